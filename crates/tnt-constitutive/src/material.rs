@@ -1,0 +1,363 @@
+//! A material: a volumetric law plus any number of networks, and its quadrature-point update.
+
+use nalgebra::{Matrix3, SMatrix};
+
+use crate::network::{Kinetics, Network, accumulate_neo_hookean, relax};
+use crate::tensor::{from_voigt, write_voigt};
+use crate::volumetric::Volumetric;
+use crate::TntError;
+
+/// Number of state values per dynamic network (its conformation tensor in Voigt order).
+pub const STATE_PER_DYNAMIC_NETWORK: usize = 6;
+
+/// The result of one quadrature-point update.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointResponse {
+    /// Cauchy stress at the end of the step, kPa (symmetric).
+    pub stress: Matrix3<f64>,
+    /// Consistent tangent `d sigma / d F_{n+1}` of the discrete update, kPa: rows are the
+    /// Voigt components of `sigma` `(11, 22, 33, 12, 13, 23)`, columns the components of `F`
+    /// in row-major order (column `3 k + l` is `F_kl`).
+    pub tangent: SMatrix<f64, 6, 9>,
+}
+
+impl PointResponse {
+    /// First Piola-Kirchhoff stress `P = J sigma F^{-T}`, kPa.
+    pub fn first_piola(&self, f: &Matrix3<f64>) -> Matrix3<f64> {
+        let j = f.determinant();
+        let f_inv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+        j * self.stress * f_inv.transpose()
+    }
+
+    /// Tangent `dP/dF` (kPa) of the first Piola-Kirchhoff stress, both indexed row-major:
+    /// entry `(3 i + j, 3 k + l)` is `dP_ij / dF_kl`.
+    pub fn first_piola_tangent(&self, f: &Matrix3<f64>) -> SMatrix<f64, 9, 9> {
+        let j = f.determinant();
+        let fi = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let s = &self.stress;
+        // sigma F^-T, i.e. (s fi^T)_ij = s_im fi_jm
+        let s_fit = s * fi.transpose();
+        let mut out = SMatrix::<f64, 9, 9>::zeros();
+        for k in 0..3 {
+            for l in 0..3 {
+                let col = 3 * k + l;
+                let column = self.tangent.column(col);
+                let ds = from_voigt(&[column[0], column[1], column[2], column[3], column[4], column[5]]);
+                let ds_fit = ds * fi.transpose();
+                for i in 0..3 {
+                    for jj in 0..3 {
+                        // dJ/dF_kl = J fi_lk ; d fi_jm / dF_kl = -fi_jk fi_lm
+                        out[(3 * i + jj, col)] = j
+                            * (fi[(l, k)] * s_fit[(i, jj)] + ds_fit[(i, jj)]
+                                - s_fit[(i, l)] * fi[(jj, k)]);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A TNT material: one volumetric law and one or more networks whose stresses add
+/// (equal-strain assembly, paper section 3.2).
+///
+/// Only dynamic networks carry state: [`state_len`](Self::state_len) values per quadrature
+/// point, 6 per dynamic network (its conformation tensor, Voigt order, dimensionless).
+///
+/// # Example
+/// ```
+/// use nalgebra::Matrix3;
+/// use tnt_constitutive::{Kinetics, Material, Network, Volumetric};
+/// // The paper's zona pellucida (Table 2) with a bulk modulus of 50 kPa.
+/// let zona = Material::try_new(
+///     Volumetric::quadratic(50.0),
+///     vec![
+///         Network::Static { shear_modulus: 1.3 },
+///         Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 1.0 / 8.9 } },
+///     ],
+/// )?;
+/// let mut state = vec![0.0; zona.state_len()];
+/// zona.init_state(&mut state);
+/// let mut next = state.clone();
+/// let f = Matrix3::new(1.0, 0.01, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0); // simple shear 1%
+/// let r = zona.update(&Matrix3::identity(), &f, 0.0, &state, &mut next)?;
+/// // instantaneous shear modulus 1.3 + 0.51 kPa
+/// approx::assert_relative_eq!(r.stress[(0, 1)], 1.81 * 0.01, max_relative = 1e-3);
+/// # Ok::<(), tnt_constitutive::TntError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct Material {
+    volumetric: Volumetric,
+    networks: Vec<Network>,
+    n_dynamic: usize,
+}
+
+fn check_positive(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(TntError::InvalidParameter {
+            name,
+            value,
+            requirement,
+        })
+    }
+}
+
+fn check_non_negative(
+    name: String,
+    value: f64,
+    requirement: &'static str,
+) -> Result<(), TntError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(TntError::InvalidParameter {
+            name,
+            value,
+            requirement,
+        })
+    }
+}
+
+impl Material {
+    /// A material from its volumetric law and networks, checked: moduli positive and finite,
+    /// rates non-negative and finite, at least one network.
+    pub fn try_new(volumetric: Volumetric, networks: Vec<Network>) -> Result<Self, TntError> {
+        if let Volumetric::Compressible { bulk_modulus, .. } = volumetric {
+            check_positive(
+                "volumetric.bulk_kpa".into(),
+                bulk_modulus,
+                "a bulk modulus must be positive and finite (kPa)",
+            )?;
+        }
+        if networks.is_empty() {
+            return Err(TntError::NoNetworks);
+        }
+        for (i, n) in networks.iter().enumerate() {
+            check_positive(
+                format!("networks[{i}].shear_kpa"),
+                n.shear_modulus(),
+                "a shear modulus must be positive and finite (kPa)",
+            )?;
+            if let Network::Dynamic { kinetics, .. } = n {
+                check_non_negative(
+                    format!("networks[{i}].rate_per_s"),
+                    kinetics.base_rate(),
+                    "a detachment rate must be non-negative and finite (1/s)",
+                )?;
+                if let Kinetics::Bell { force_scale, .. } = kinetics {
+                    check_positive(
+                        format!("networks[{i}].kinetics.force_scale"),
+                        *force_scale,
+                        "a Bell force scale must be positive and finite (dimensionless stretch)",
+                    )?;
+                }
+            }
+        }
+        let n_dynamic = networks.iter().filter(|n| n.is_dynamic()).count();
+        Ok(Material {
+            volumetric,
+            networks,
+            n_dynamic,
+        })
+    }
+
+    /// A compressible neo-Hookean solid (one static network, the paper's quadratic
+    /// volumetric energy): shear modulus and bulk modulus in kPa.
+    pub fn neo_hookean(shear_modulus: f64, bulk_modulus: f64) -> Result<Self, TntError> {
+        Self::try_new(
+            Volumetric::quadratic(bulk_modulus),
+            vec![Network::Static { shear_modulus }],
+        )
+    }
+
+    /// The volumetric law.
+    pub fn volumetric(&self) -> &Volumetric {
+        &self.volumetric
+    }
+
+    /// The networks, in the order given.
+    pub fn networks(&self) -> &[Network] {
+        &self.networks
+    }
+
+    /// Whether the material is exactly incompressible.
+    pub fn is_incompressible(&self) -> bool {
+        self.volumetric.is_incompressible()
+    }
+
+    /// Whether [`PointResponse::first_piola_tangent`] has major symmetry: true unless a
+    /// network has force-dependent kinetics.
+    pub fn has_symmetric_tangent(&self) -> bool {
+        !self.networks.iter().any(|n| match n {
+            Network::Dynamic { kinetics, .. } => kinetics.is_force_dependent(),
+            Network::Static { .. } => false,
+        })
+    }
+
+    /// Sum of the network shear moduli (the instantaneous small-strain shear modulus), kPa.
+    pub fn instantaneous_shear_modulus(&self) -> f64 {
+        self.networks.iter().map(Network::shear_modulus).sum()
+    }
+
+    /// Number of state values per quadrature point (6 per dynamic network; 0 if none).
+    pub fn state_len(&self) -> usize {
+        STATE_PER_DYNAMIC_NETWORK * self.n_dynamic
+    }
+
+    /// Writes the stress-free reference state (`mu = I` for every dynamic network).
+    ///
+    /// # Panics
+    /// If `state.len() != self.state_len()` (a programming error).
+    pub fn init_state(&self, state: &mut [f64]) {
+        assert_eq!(state.len(), self.state_len(), "state length");
+        for chunk in state.chunks_exact_mut(STATE_PER_DYNAMIC_NETWORK) {
+            chunk.copy_from_slice(&[1.0, 1.0, 1.0, 0.0, 0.0, 0.0]);
+        }
+    }
+
+    /// The conformation tensors stored in a state slice, one per dynamic network.
+    pub fn conformations<'a>(&self, state: &'a [f64]) -> impl Iterator<Item = Matrix3<f64>> + 'a {
+        state
+            .chunks_exact(STATE_PER_DYNAMIC_NETWORK)
+            .map(from_voigt)
+    }
+
+    /// Full update: network stresses plus the volumetric term (none if incompressible).
+    ///
+    /// From the deformation gradient `f_n` and state `state_n` at `t_n` to `f_new` at
+    /// `t_n + dt` (`dt` in s, >= 0; `dt = 0` is an instantaneous, purely elastic step):
+    /// writes the new state into `state_new` and returns the Cauchy stress (kPa) and the
+    /// exact tangent of this discrete update.
+    ///
+    /// # Errors
+    /// [`TntError::InadmissibleDeformation`] if `det F` is not positive and finite (at either
+    /// end), [`TntError::InvalidTimeStep`] if `dt` is negative or not finite.
+    ///
+    /// # Panics
+    /// If a state slice does not have [`state_len`](Self::state_len) values.
+    pub fn update(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<PointResponse, TntError> {
+        let mut r = self.update_networks(f_n, f_new, dt, state_n, state_new)?;
+        if let Volumetric::Compressible { .. } = self.volumetric {
+            let j = f_new.determinant();
+            let fi = f_new
+                .try_inverse()
+                .ok_or(TntError::InadmissibleDeformation { det: j })?;
+            let p = self.volumetric.mean_stress(j);
+            let dp = self.volumetric.dmean_stress_dj(j) * j;
+            for d in 0..3 {
+                r.stress[(d, d)] += p;
+            }
+            for k in 0..3 {
+                for l in 0..3 {
+                    let v = dp * fi[(l, k)];
+                    for row in 0..3 {
+                        r.tangent[(row, 3 * k + l)] += v;
+                    }
+                }
+            }
+        }
+        Ok(r)
+    }
+
+    /// The network part of [`update`](Self::update) alone: the sum of the network stresses
+    /// (each traceless, `G J_e^{-5/3} dev(mu)`), without the volumetric term. A mixed u-p
+    /// solver adds its own pressure.
+    pub fn update_networks(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<PointResponse, TntError> {
+        assert_eq!(state_n.len(), self.state_len(), "state_n length");
+        assert_eq!(state_new.len(), self.state_len(), "state_new length");
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(TntError::InvalidTimeStep { dt });
+        }
+        let j = f_new.determinant();
+        if !(j.is_finite() && j > 0.0) {
+            return Err(TntError::InadmissibleDeformation { det: j });
+        }
+        let f_inv = f_new
+            .try_inverse()
+            .ok_or(TntError::InadmissibleDeformation { det: j })?;
+        let mut stress = Matrix3::zeros();
+        let mut tangent = SMatrix::<f64, 6, 9>::zeros();
+        let mut f_n_inv: Option<Matrix3<f64>> = None;
+        let mut slot = 0;
+        for network in &self.networks {
+            match *network {
+                Network::Static { shear_modulus } => {
+                    let b = f_new * f_new.transpose();
+                    accumulate_neo_hookean(
+                        shear_modulus,
+                        0.0,
+                        &b,
+                        f_new,
+                        &f_inv,
+                        &mut stress,
+                        &mut tangent,
+                    );
+                }
+                Network::Dynamic {
+                    shear_modulus,
+                    kinetics,
+                } => {
+                    let range = slot..slot + STATE_PER_DYNAMIC_NETWORK;
+                    slot += STATE_PER_DYNAMIC_NETWORK;
+                    let mu_n = from_voigt(&state_n[range.clone()]);
+                    // 1. half relaxation at the rate of the state entering the step
+                    let (k1, _) = kinetics.rate(&mu_n);
+                    let m_half = relax(&mu_n, 0.5 * k1 * dt);
+                    // 2. affine push-forward: M = F B F^T, B = F_n^-1 M_h F_n^-T
+                    let fni = match f_n_inv {
+                        Some(x) => x,
+                        None => {
+                            let jn = f_n.determinant();
+                            let x = f_n
+                                .try_inverse()
+                                .filter(|_| jn.is_finite() && jn > 0.0)
+                                .ok_or(TntError::InadmissibleDeformation { det: jn })?;
+                            f_n_inv = Some(x);
+                            x
+                        }
+                    };
+                    let b_ref = fni * m_half * fni.transpose();
+                    let w = f_new * b_ref;
+                    let m = crate::tensor::sym(&(w * f_new.transpose()));
+                    // 3. half relaxation at the rate of the pushed-forward state
+                    let (k2, dk2_dtr) = kinetics.rate(&m);
+                    let theta = 0.5 * k2 * dt;
+                    let g_eff = shear_modulus * (-theta).exp();
+                    let dg_dtr = if g_eff > 0.0 {
+                        -g_eff * 0.5 * dt * dk2_dtr
+                    } else {
+                        0.0
+                    };
+                    accumulate_neo_hookean(
+                        g_eff,
+                        dg_dtr,
+                        &m,
+                        &w,
+                        &f_inv,
+                        &mut stress,
+                        &mut tangent,
+                    );
+                    let mu_new = relax(&m, theta);
+                    write_voigt(&mu_new, &mut state_new[range]);
+                }
+            }
+        }
+        Ok(PointResponse { stress, tangent })
+    }
+}

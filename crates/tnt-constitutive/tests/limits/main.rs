@@ -1,0 +1,10 @@
+//! Limits of the TNT law with closed-form answers: neo-Hookean (static network), standard
+//! linear solid / Maxwell (small strain), stiff and slow kinetics, convergence order in dt.
+
+#[path = "../common/mod.rs"]
+mod common;
+
+mod convergence;
+mod kinetics_extremes;
+mod neo_hookean;
+mod sls;

@@ -1,0 +1,90 @@
+use crate::common::*;
+use nalgebra::{Matrix3, SMatrix};
+use proptest::prelude::*;
+use tnt_constitutive::Material;
+
+/// A random non-trivial state: the material stepped from I to `f_n`, then held a step.
+fn state_at(material: &Material, f_n: &Matrix3<f64>, dt: f64) -> Vec<f64> {
+    run_path(material, &[*f_n, *f_n], dt).1
+}
+
+fn fd_tangent(material: &Material, f_n: &Matrix3<f64>, f: &Matrix3<f64>, dt: f64, state: &[f64]) -> SMatrix<f64, 6, 9> {
+    let h = 1e-6;
+    let mut scratch = state.to_vec();
+    let mut out = SMatrix::<f64, 6, 9>::zeros();
+    for k in 0..3 {
+        for l in 0..3 {
+            let mut fp = *f;
+            let mut fm = *f;
+            fp[(k, l)] += h;
+            fm[(k, l)] -= h;
+            let sp = material.update(f_n, &fp, dt, state, &mut scratch).unwrap().stress;
+            let sm = material.update(f_n, &fm, dt, state, &mut scratch).unwrap().stress;
+            let d = (sp - sm) / (2.0 * h);
+            let v = tnt_constitutive::tensor::to_voigt(&d);
+            out.set_column(3 * k + l, &v);
+        }
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(160))]
+
+    /// d sigma / d F_{n+1} equals central differences of the update to 1e-6 relative (of the
+    /// largest entry), for every kind of material, state and time step.
+    #[test]
+    fn tangent_matches_finite_differences(
+        material in material(),
+        f_n in deformation_gradient(),
+        inc in increment(),
+        log_dt in -4.0..2.0f64,
+    ) {
+        let dt = 10f64.powf(log_dt);
+        let f = inc * f_n;
+        prop_assume!(f.determinant() > 0.3);
+        let state = state_at(&material, &f_n, dt);
+        let mut next = state.clone();
+        let r = material.update(&f_n, &f, dt, &state, &mut next).unwrap();
+        let fd = fd_tangent(&material, &f_n, &f, dt, &state);
+        let scale = r.tangent.abs().max();
+        let err = (r.tangent - fd).abs().max();
+        prop_assert!(err <= 1e-6 * scale, "err {err:e} scale {scale:e}");
+    }
+
+    /// dP/dF equals central differences of P = J sigma F^-T; for constant-rate kinetics it has
+    /// the major symmetry of an incremental potential (so the global tangent is symmetric).
+    #[test]
+    fn first_piola_tangent_matches_and_is_symmetric(
+        material in material(),
+        f_n in deformation_gradient(),
+        inc in increment(),
+        log_dt in -4.0..2.0f64,
+    ) {
+        let dt = 10f64.powf(log_dt);
+        let f = inc * f_n;
+        prop_assume!(f.determinant() > 0.3);
+        let state = state_at(&material, &f_n, dt);
+        let mut next = state.clone();
+        let r = material.update(&f_n, &f, dt, &state, &mut next).unwrap();
+        let a = r.first_piola_tangent(&f);
+        let h = 1e-6;
+        let mut fd = SMatrix::<f64, 9, 9>::zeros();
+        for c in 0..9 {
+            let (k, l) = (c / 3, c % 3);
+            let mut fp = f;
+            let mut fm = f;
+            fp[(k, l)] += h;
+            fm[(k, l)] -= h;
+            let pp = material.update(&f_n, &fp, dt, &state, &mut next).unwrap().first_piola(&fp);
+            let pm = material.update(&f_n, &fm, dt, &state, &mut next).unwrap().first_piola(&fm);
+            let d = (pp - pm) / (2.0 * h);
+            for i in 0..3 { for j in 0..3 { fd[(3 * i + j, c)] = d[(i, j)]; } }
+        }
+        let scale = a.abs().max();
+        prop_assert!((a - fd).abs().max() <= 1e-6 * scale);
+        if material.has_symmetric_tangent() {
+            prop_assert!((a - a.transpose()).abs().max() <= 1e-10 * scale);
+        }
+    }
+}
