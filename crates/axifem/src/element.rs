@@ -1,0 +1,337 @@
+//! Q9 axisymmetric total-Lagrangian element kernels: displacement and mixed u-p
+//! (Q2 / P1-discontinuous, statically condensed).
+//!
+//! Element dof order: (u_r, u_z) interleaved per node, 18 dofs. The reduced strain operator
+//! `B` (5 x 18) maps element dofs to the increments of [F_rr, F_rZ, F_zR, F_zZ, F_tt] with
+//! F_tt = r / R (the hoop stretch). All integrals carry the weight `2 pi R dR dZ`, so the
+//! element forces are total ring forces in nN.
+
+use nalgebra::{Matrix3, SMatrix, SVector};
+
+use crate::material::{Constitutive, piola_reduced};
+use crate::shape::{GAUSS3, q9};
+
+/// Element dofs.
+pub const NDOF: usize = 18;
+/// Element tangent, 18 x 18.
+pub type ElementMatrix = SMatrix<f64, NDOF, NDOF>;
+/// Element vector, 18.
+pub type ElementVector = SVector<f64, NDOF>;
+
+/// Precomputed data of one quadrature point.
+#[derive(Debug, Clone, Copy)]
+pub struct QuadPoint {
+    /// Shape function values.
+    pub n: [f64; 9],
+    /// Reference gradients [dN/dR, dN/dZ].
+    pub dn: [[f64; 2]; 9],
+    /// Reference radius R (um).
+    pub radius: f64,
+    /// Reference volume weight `w_gauss * det(J) * 2 pi R` (um^3).
+    pub weight: f64,
+    /// Pressure modes [1, (R - Rc)/h, (Z - Zc)/h].
+    pub psi: [f64; 3],
+}
+
+/// Precomputed geometry of one element (9 quadrature points).
+#[derive(Debug, Clone)]
+pub struct ElementGeometry {
+    /// The 3 x 3 Gauss points.
+    pub qp: [QuadPoint; 9],
+}
+
+impl ElementGeometry {
+    /// From the 9 reference nodal coordinates; `None` if a Jacobian is not positive.
+    pub fn new(x: &[[f64; 2]; 9]) -> Option<Self> {
+        let centre = x[8];
+        let mut lo = [f64::INFINITY; 2];
+        let mut hi = [f64::NEG_INFINITY; 2];
+        for p in x {
+            for c in 0..2 {
+                lo[c] = lo[c].min(p[c]);
+                hi[c] = hi[c].max(p[c]);
+            }
+        }
+        let h = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
+        let mut qp = [QuadPoint { n: [0.0; 9], dn: [[0.0; 2]; 9], radius: 0.0, weight: 0.0, psi: [0.0; 3] }; 9];
+        let mut k = 0;
+        for &(eta, we) in &GAUSS3 {
+            for &(xi, wx) in &GAUSS3 {
+                let (n, dnl) = q9(xi, eta);
+                let mut jac = [[0.0; 2]; 2]; // jac[c][d] = dX_c / dxi_d
+                let mut pos = [0.0; 2];
+                for a in 0..9 {
+                    for c in 0..2 {
+                        pos[c] += n[a] * x[a][c];
+                        jac[c][0] += x[a][c] * dnl[a][0];
+                        jac[c][1] += x[a][c] * dnl[a][1];
+                    }
+                }
+                let det = jac[0][0] * jac[1][1] - jac[0][1] * jac[1][0];
+                if !(det > 0.0) || !(pos[0] > 0.0) {
+                    return None;
+                }
+                // inverse: dxi_d / dX_c
+                let inv = [[jac[1][1] / det, -jac[0][1] / det], [-jac[1][0] / det, jac[0][0] / det]];
+                let mut dn = [[0.0; 2]; 9];
+                for a in 0..9 {
+                    for c in 0..2 {
+                        dn[a][c] = dnl[a][0] * inv[0][c] + dnl[a][1] * inv[1][c];
+                    }
+                }
+                qp[k] = QuadPoint {
+                    n,
+                    dn,
+                    radius: pos[0],
+                    weight: wx * we * det * 2.0 * std::f64::consts::PI * pos[0],
+                    psi: [1.0, (pos[0] - centre[0]) / h, (pos[1] - centre[1]) / h],
+                };
+                k += 1;
+            }
+        }
+        Some(ElementGeometry { qp })
+    }
+}
+
+/// How an element treats the volume.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Volumetric {
+    /// Plain displacement element: the material's full stress (volumetric term included).
+    Displacement,
+    /// Mixed u-theta-p (Hu-Washizu, P1 theta and p, condensed): network stress from the
+    /// material plus the mean stress `U'(theta)` of the projected dilatation.
+    Mixed,
+    /// Exact incompressibility by augmented Lagrangian: mean stress
+    /// `p = lambda + penalty (theta - 1)`, lambda the element multipliers (P1).
+    Augmented {
+        /// Penalty modulus (kPa).
+        penalty: f64,
+        /// Multiplier coefficients on the modes [1, (R-Rc)/h, (Z-Zc)/h] (kPa).
+        lambda: [f64; 3],
+    },
+}
+
+/// Inputs of one element evaluation.
+pub struct ElementInput<'a> {
+    /// Element geometry.
+    pub geometry: &'a ElementGeometry,
+    /// Material.
+    pub material: &'a dyn Constitutive,
+    /// Volume treatment.
+    pub volumetric: Volumetric,
+    /// Current nodal displacements (u_r, u_z interleaved), um.
+    pub u: &'a [f64; NDOF],
+    /// Displacements of the last converged state, um.
+    pub u_n: &'a [f64; NDOF],
+    /// Time step (s).
+    pub dt: f64,
+    /// Internal state at t_n: 9 x `state_len` values (empty when the law has none).
+    pub state_n: &'a [f64],
+    /// Compute the tangent too.
+    pub tangent: bool,
+}
+
+/// Outputs of one element evaluation.
+#[derive(Debug, Clone)]
+pub struct ElementOutput {
+    /// Internal force (nN).
+    pub residual: ElementVector,
+    /// External force of pressure loads on the element's sides (nN), included in `residual`
+    /// with a minus sign.
+    pub external: ElementVector,
+    /// Tangent d residual / d u (nN/um), if requested.
+    pub matrix: ElementMatrix,
+    /// Mixed elements: mean-stress coefficients p (kPa) on the pressure modes.
+    pub mean_stress: [f64; 3],
+    /// Mixed elements: coefficients of theta - 1 on the pressure modes (projected J - 1).
+    pub dilatation: [f64; 3],
+    /// Seconds spent in material updates.
+    pub material_seconds: f64,
+}
+
+impl Default for ElementOutput {
+    fn default() -> Self {
+        ElementOutput {
+            residual: ElementVector::zeros(),
+            external: ElementVector::zeros(),
+            matrix: ElementMatrix::zeros(),
+            mean_stress: [0.0; 3],
+            dilatation: [0.0; 3],
+            material_seconds: 0.0,
+        }
+    }
+}
+
+/// Failure inside an element.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inverted {
+    /// Offending Jacobian (J, the hoop stretch, or the projected dilatation).
+    pub jacobian: f64,
+}
+
+/// Deformation gradient (3D, hoop included) at a quadrature point.
+#[inline]
+pub fn deformation_gradient(q: &QuadPoint, u: &[f64; NDOF]) -> Matrix3<f64> {
+    let mut f = Matrix3::identity();
+    for a in 0..9 {
+        let (ur, uz) = (u[2 * a], u[2 * a + 1]);
+        f[(0, 0)] += ur * q.dn[a][0];
+        f[(0, 1)] += ur * q.dn[a][1];
+        f[(1, 0)] += uz * q.dn[a][0];
+        f[(1, 1)] += uz * q.dn[a][1];
+        f[(2, 2)] += ur * q.n[a] / q.radius;
+    }
+    f
+}
+
+#[inline]
+fn b_matrix(q: &QuadPoint) -> SMatrix<f64, 5, NDOF> {
+    let mut b = SMatrix::<f64, 5, NDOF>::zeros();
+    for a in 0..9 {
+        b[(0, 2 * a)] = q.dn[a][0];
+        b[(1, 2 * a)] = q.dn[a][1];
+        b[(4, 2 * a)] = q.n[a] / q.radius;
+        b[(2, 2 * a + 1)] = q.dn[a][0];
+        b[(3, 2 * a + 1)] = q.dn[a][1];
+    }
+    b
+}
+
+/// dJ/dF and d2J/dF2 on the reduced components [F_rr, F_rZ, F_zR, F_zZ, F_tt].
+#[inline]
+fn jacobian_derivatives(f: &Matrix3<f64>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
+    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
+    let j = f.determinant();
+    let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let mut dj = [0.0; 5];
+    let mut d2j = [[0.0; 5]; 5];
+    for (a, &(i, jj)) in IDX.iter().enumerate() {
+        dj[a] = j * finv[(jj, i)];
+        for (b, &(m, nn)) in IDX.iter().enumerate() {
+            d2j[a][b] = j * (finv[(nn, m)] * finv[(jj, i)] - finv[(jj, m)] * finv[(i, nn)]);
+        }
+    }
+    (j, dj, d2j)
+}
+
+#[inline]
+fn solve3(m: &nalgebra::Matrix3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
+    m.lu().solve(b).unwrap_or_else(nalgebra::Vector3::zeros)
+}
+
+/// Evaluates one element: internal force, tangent and (mixed) element pressure data.
+/// `state_new` receives the updated internal state (9 x `state_len`).
+pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut ElementOutput) -> Result<(), Inverted> {
+    let ns = input.material.state_len();
+    let geometry = input.geometry;
+    out.residual.fill(0.0);
+    out.external.fill(0.0);
+    if input.tangent {
+        out.matrix.fill(0.0);
+    }
+    out.mean_stress = [0.0; 3];
+    out.dilatation = [0.0; 3];
+    let mixed = !matches!(input.volumetric, Volumetric::Displacement);
+    // Pass 1: kinematics and material response at each quadrature point.
+    let mut f_q = [Matrix3::zeros(); 9];
+    let mut p5 = [[0.0; 5]; 9];
+    let mut a5 = [[[0.0; 5]; 5]; 9];
+    let clock = std::time::Instant::now();
+    for (k, q) in geometry.qp.iter().enumerate() {
+        let f = deformation_gradient(q, input.u);
+        let det = f.determinant();
+        if !(det > 0.0) || !(f[(2, 2)] > 0.0) {
+            return Err(Inverted { jacobian: det.min(f[(2, 2)]) });
+        }
+        let f_n = deformation_gradient(q, input.u_n);
+        let (sn, snew) = if ns > 0 {
+            (&input.state_n[k * ns..(k + 1) * ns], &mut state_new[k * ns..(k + 1) * ns])
+        } else {
+            (&input.state_n[..0], &mut state_new[..0])
+        };
+        let resp = if mixed {
+            input.material.update_networks(&f_n, &f, input.dt, sn, snew)
+        } else {
+            input.material.update(&f_n, &f, input.dt, sn, snew)
+        };
+        let (p, a) = piola_reduced(&f, &resp);
+        f_q[k] = f;
+        p5[k] = p;
+        a5[k] = a;
+    }
+    out.material_seconds = clock.elapsed().as_secs_f64();
+    // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
+    let mut pq = [0.0; 9];
+    let mut d2jq = [[[0.0; 5]; 5]; 9];
+    let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
+    let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
+    if mixed {
+        let mut mm = nalgebra::Matrix3::<f64>::zeros();
+        let mut g = nalgebra::Vector3::<f64>::zeros();
+        for (k, q) in geometry.qp.iter().enumerate() {
+            let (j, dj, d2j) = jacobian_derivatives(&f_q[k]);
+            d2jq[k] = d2j;
+            let psi = nalgebra::Vector3::from(q.psi);
+            mm += psi * psi.transpose() * q.weight;
+            g += psi * (j * q.weight);
+            let b = b_matrix(q);
+            let djv = SVector::<f64, 5>::from(dj);
+            let row = (b.transpose() * djv).transpose() * q.weight;
+            for c in 0..3 {
+                for d in 0..NDOF {
+                    gmat[(c, d)] += q.psi[c] * row[d];
+                }
+            }
+        }
+        let theta = solve3(&mm, &g);
+        let e0 = nalgebra::Vector3::new(1.0, 0.0, 0.0);
+        out.dilatation = (theta - e0).into();
+        let p = match input.volumetric {
+            Volumetric::Augmented { penalty, lambda } => {
+                // M^-1 H M^-1 = penalty M^-1
+                vol_block = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * penalty;
+                nalgebra::Vector3::from(lambda) + (theta - e0) * penalty
+            }
+            _ => {
+                let mut h = nalgebra::Vector3::<f64>::zeros();
+                let mut hh = nalgebra::Matrix3::<f64>::zeros();
+                for q in geometry.qp.iter() {
+                    let psi = nalgebra::Vector3::from(q.psi);
+                    let th = psi.dot(&theta);
+                    if !(th > 0.0) {
+                        return Err(Inverted { jacobian: th });
+                    }
+                    h += psi * (input.material.mean_stress(th) * q.weight);
+                    hh += psi * psi.transpose() * (input.material.dmean_stress_dj(th) * q.weight);
+                }
+                let minv = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
+                vol_block = minv * hh * minv;
+                minv * h
+            }
+        };
+        out.mean_stress = p.into();
+        for (k, q) in geometry.qp.iter().enumerate() {
+            pq[k] = q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2];
+        }
+    }
+    // Pass 3: integrate.
+    for (k, q) in geometry.qp.iter().enumerate() {
+        let b = b_matrix(q);
+        let mut pk = SVector::<f64, 5>::from(p5[k]);
+        let mut ak = SMatrix::<f64, 5, 5>::from_fn(|i, j| a5[k][i][j]);
+        if mixed {
+            let (_, dj, _) = jacobian_derivatives(&f_q[k]);
+            pk += SVector::<f64, 5>::from(dj) * pq[k];
+            ak += SMatrix::<f64, 5, 5>::from_fn(|i, j| d2jq[k][i][j]) * pq[k];
+        }
+        out.residual += b.transpose() * pk * q.weight;
+        if input.tangent {
+            let ab = ak * b * q.weight;
+            out.matrix += b.transpose() * ab;
+        }
+    }
+    if mixed && input.tangent {
+        out.matrix += gmat.transpose() * vol_block * gmat;
+    }
+    Ok(())
+}

@@ -1,0 +1,23 @@
+#![doc = include_str!("../README.md")]
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod bc;
+pub mod element;
+pub mod error;
+pub mod material;
+pub mod mesh;
+pub mod output;
+pub mod shape;
+pub mod solver;
+pub mod sparse;
+
+pub use bc::{Component, Condition, History, NodalConstraint};
+pub use error::{Error, Result};
+pub use material::{Constitutive, NeoHookean, StressTangent};
+pub use mesh::{BoundaryEdge, Mesh};
+pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
+pub use solver::{
+    ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, Outputs, Parallelism, RegionFormulation,
+    Simulation, SolverOptions, StateView, StepOptions, StepReport,
+};

@@ -1,0 +1,216 @@
+//! The material interface the elements call at every quadrature point.
+//!
+//! Index convention: 3D index 0 = r, 1 = z, 2 = theta (hoop). The axisymmetric deformation
+//! gradient is `F = [[F_rr, F_rZ, 0], [F_zR, F_zZ, 0], [0, 0, r/R]]`. Stresses are Cauchy
+//! (kPa); tangents are `d sigma / d F` with rows in Voigt order (rr, zz, tt, rz, r-theta,
+//! z-theta) and columns the components of `F` row-major (`k * 3 + l`).
+
+use nalgebra::{Matrix3, SMatrix};
+
+/// Cauchy stress (kPa) and its consistent tangent `d sigma / d F_new` (kPa), 6 x 9.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StressTangent {
+    /// Cauchy stress, kPa.
+    pub stress: Matrix3<f64>,
+    /// Rows: Voigt (11, 22, 33, 12, 13, 23); columns: F row-major.
+    pub tangent: SMatrix<f64, 6, 9>,
+}
+
+/// A material law evaluated per quadrature point (implemented for
+/// `tnt_constitutive::Material`, and by [`NeoHookean`] for verification).
+///
+/// Internal state is a flat slice of `state_len()` values per quadrature point; laws without
+/// internal variables return 0 and the solver allocates nothing for them.
+pub trait Constitutive: Send + Sync + std::fmt::Debug {
+    /// Number of f64 internal variables per quadrature point (0 for elastic laws).
+    fn state_len(&self) -> usize;
+    /// Writes the stress-free reference state into `state` (length `state_len()`).
+    fn init_state(&self, state: &mut [f64]);
+    /// True if the law has no volumetric energy: the solver supplies the pressure.
+    fn is_incompressible(&self) -> bool;
+    /// Bulk modulus (kPa) of a compressible law, `None` if incompressible.
+    fn bulk_modulus(&self) -> Option<f64>;
+    /// Volumetric mean stress `U'(J)` (kPa); 0 for an incompressible law.
+    fn mean_stress(&self, j: f64) -> f64;
+    /// `U''(J)` (kPa).
+    fn dmean_stress_dj(&self, j: f64) -> f64;
+    /// Full update from `f_n` to `f_new` over `dt` (s): Cauchy stress including the
+    /// volumetric term, and its tangent. `state_new` receives the updated internal state.
+    fn update(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> StressTangent;
+    /// Same without the volumetric term (traceless network stress), for mixed elements.
+    fn update_networks(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> StressTangent;
+    /// False if the tangent lacks major symmetry (force-dependent kinetics). The global
+    /// solve symmetrises the tangent then (Newton loses its quadratic rate).
+    fn has_symmetric_tangent(&self) -> bool {
+        true
+    }
+    /// Instantaneous shear modulus (kPa) at the reference state: `d sigma_rz / d F_rz` at
+    /// `F = I`, `dt = 0`. Used to scale penalties and tolerances.
+    fn initial_shear_modulus(&self) -> f64 {
+        let eye = Matrix3::identity();
+        let n = self.state_len();
+        let mut s0 = vec![0.0; n];
+        self.init_state(&mut s0);
+        let mut s1 = s0.clone();
+        let resp = self.update_networks(&eye, &eye, 0.0, &s0, &mut s1);
+        resp.tangent[(3, 1)]
+    }
+}
+
+/// Compressible neo-Hookean solid, `psi = G/2 (J^(-2/3) tr b - 3) + K/2 (J - 1)^2`, so
+/// `sigma = G J^(-5/3) dev(b) + K (J - 1) I`; with `bulk_modulus = None` the incompressible
+/// network part only. A verification material (the TNT static network has the same law).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NeoHookean {
+    /// Shear modulus G, kPa.
+    pub shear_modulus: f64,
+    /// Bulk modulus K, kPa (`None`: incompressible).
+    pub bulk_modulus: Option<f64>,
+}
+
+impl NeoHookean {
+    fn network(&self, f: &Matrix3<f64>) -> StressTangent {
+        let g = self.shear_modulus;
+        let j = f.determinant();
+        let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+        let b = f * f.transpose();
+        let trb = b.trace();
+        let dev = b - Matrix3::identity() * (trb / 3.0);
+        let c = g * j.powf(-5.0 / 3.0);
+        let stress = dev * c;
+        let mut tangent = SMatrix::<f64, 6, 9>::zeros();
+        for (v, &(i, jj)) in VOIGT.iter().enumerate() {
+            for m in 0..3 {
+                for nn in 0..3 {
+                    let dij = if i == jj { 1.0 } else { 0.0 };
+                    let db = (if i == m { f[(jj, nn)] } else { 0.0 }) + (if jj == m { f[(i, nn)] } else { 0.0 });
+                    let val = c * (-5.0 / 3.0 * finv[(nn, m)] * dev[(i, jj)] + db - 2.0 / 3.0 * f[(m, nn)] * dij);
+                    tangent[(v, m * 3 + nn)] = val;
+                }
+            }
+        }
+        StressTangent { stress, tangent }
+    }
+}
+
+/// Voigt pairs (11, 22, 33, 12, 13, 23) as 0-based index pairs.
+pub const VOIGT: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
+
+/// Voigt row of the symmetric pair (i, j).
+#[inline]
+pub fn voigt_index(i: usize, j: usize) -> usize {
+    match (i.min(j), i.max(j)) {
+        (0, 0) => 0,
+        (1, 1) => 1,
+        (2, 2) => 2,
+        (0, 1) => 3,
+        (0, 2) => 4,
+        _ => 5,
+    }
+}
+
+impl Constitutive for NeoHookean {
+    fn state_len(&self) -> usize {
+        0
+    }
+    fn init_state(&self, _state: &mut [f64]) {}
+    fn is_incompressible(&self) -> bool {
+        self.bulk_modulus.is_none()
+    }
+    fn bulk_modulus(&self) -> Option<f64> {
+        self.bulk_modulus
+    }
+    fn mean_stress(&self, j: f64) -> f64 {
+        self.bulk_modulus.map_or(0.0, |k| k * (j - 1.0))
+    }
+    fn dmean_stress_dj(&self, _j: f64) -> f64 {
+        self.bulk_modulus.unwrap_or(0.0)
+    }
+    fn update(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> StressTangent {
+        let mut out = self.network(f);
+        if let Some(k) = self.bulk_modulus {
+            let j = f.determinant();
+            let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+            for d in 0..3 {
+                out.stress[(d, d)] += k * (j - 1.0);
+                for m in 0..3 {
+                    for nn in 0..3 {
+                        out.tangent[(d, m * 3 + nn)] += k * j * finv[(nn, m)];
+                    }
+                }
+            }
+        }
+        out
+    }
+    fn update_networks(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> StressTangent {
+        self.network(f)
+    }
+}
+
+/// Reduced first Piola-Kirchhoff stress and tangent on the five non-zero axisymmetric
+/// components of `F`, ordered [F_rr, F_rZ, F_zR, F_zZ, F_tt] (row-major 3D indices
+/// 0, 1, 3, 4, 8): `P = J sigma F^-T`, `A = dP/dF` (kPa).
+pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64; 5]; 5]) {
+    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
+    let j = f.determinant();
+    let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let sig = &resp.stress;
+    // S = sigma F^-T: S_iJ = sigma_ik Finv_Jk
+    let s = sig * finv.transpose();
+    let mut p = [0.0; 5];
+    for (a, &(i, jj)) in IDX.iter().enumerate() {
+        p[a] = j * s[(i, jj)];
+    }
+    let mut amat = [[0.0; 5]; 5];
+    for (a, &(i, jj)) in IDX.iter().enumerate() {
+        for (b, &(m, nn)) in IDX.iter().enumerate() {
+            let col = m * 3 + nn;
+            let mut dsig = 0.0;
+            for k in 0..3 {
+                dsig += resp.tangent[(voigt_index(i, k), col)] * finv[(jj, k)];
+            }
+            amat[a][b] = j * (finv[(nn, m)] * s[(i, jj)] + dsig - finv[(jj, m)] * s[(i, nn)]);
+        }
+    }
+    (p, amat)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neo_hookean_tangent_matches_finite_differences() {
+        let mat = NeoHookean { shear_modulus: 1.3, bulk_modulus: Some(7.0) };
+        let f = Matrix3::new(1.1, 0.2, 0.0, -0.1, 0.9, 0.0, 0.0, 0.0, 1.05);
+        let r = mat.update(&f, &f, 0.0, &[], &mut []);
+        let h = 1e-7;
+        for col in 0..9 {
+            let mut fp = f;
+            fp[(col / 3, col % 3)] += h;
+            let mut fm = f;
+            fm[(col / 3, col % 3)] -= h;
+            let sp = mat.update(&fp, &fp, 0.0, &[], &mut []).stress;
+            let sm = mat.update(&fm, &fm, 0.0, &[], &mut []).stress;
+            for (v, &(i, j)) in VOIGT.iter().enumerate() {
+                let fd = (sp[(i, j)] - sm[(i, j)]) / (2.0 * h);
+                assert!((fd - r.tangent[(v, col)]).abs() < 1e-6, "v {v} col {col}: {fd} vs {}", r.tangent[(v, col)]);
+            }
+        }
+        assert!((mat.initial_shear_modulus() - 1.3).abs() < 1e-12);
+    }
+}

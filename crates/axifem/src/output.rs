@@ -1,0 +1,83 @@
+//! Results and solver statistics.
+
+/// Counters and timings of a simulation (seconds are wall-clock, except `material_seconds`,
+/// which sums the time spent in material updates over all threads).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SolverStats {
+    /// Nodal dofs, 2 x nodes (constrained ones included: the pattern is fixed).
+    pub dofs: usize,
+    /// Unconstrained dofs at the last step.
+    pub free_dofs: usize,
+    /// Elements.
+    pub elements: usize,
+    /// Mixed u-p elements.
+    pub mixed_elements: usize,
+    /// Stored pressure unknowns (3 multipliers per exactly incompressible element).
+    pub pressure_unknowns: usize,
+    /// Stored internal variables (f64 per state, all quadrature points).
+    pub internal_variables: usize,
+    /// Nonzeros of the lower triangle of the tangent.
+    pub nonzeros: usize,
+    /// Converged steps.
+    pub steps: usize,
+    /// Newton iterations (factorizations + solves).
+    pub newton_iterations: usize,
+    /// Step cut-backs.
+    pub cutbacks: usize,
+    /// Augmented-Lagrangian multiplier updates.
+    pub uzawa_updates: usize,
+    /// Active-set passes (issue 5's contact).
+    pub active_set_passes: usize,
+    /// Line-search halvings.
+    pub line_search_backtracks: usize,
+    /// Assemblies (residual + tangent).
+    pub assemblies: usize,
+    /// Symbolic analyses.
+    pub symbolic_factorizations: usize,
+    /// Numeric factorizations.
+    pub factorizations: usize,
+    /// Time in assembly (element loop + scatter), s.
+    pub assembly_seconds: f64,
+    /// Time in numeric (and symbolic) factorization, s.
+    pub factorization_seconds: f64,
+    /// Time in triangular solves, s.
+    pub solve_seconds: f64,
+    /// Time in material updates (summed over threads), s.
+    pub material_seconds: f64,
+    /// Wall time inside `run`, s.
+    pub wall_seconds: f64,
+}
+
+/// Recorded values at one sample time.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Sample {
+    /// Time, s (exactly the requested sample time).
+    pub time: f64,
+    /// Total reaction (r, z) in nN on each requested node set (same order as
+    /// `RunOutput::reaction_sets`): the force the constraints apply to the body.
+    pub reactions: Vec<[f64; 2]>,
+}
+
+/// Deformed coordinates of an edge set at one time.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SurfaceSnapshot {
+    /// Time, s.
+    pub time: f64,
+    /// Edge set name.
+    pub edge_set: String,
+    /// Ordered (r, z) of the set's nodes, um.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// Everything [`crate::Simulation::run`] records.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RunOutput {
+    /// Node sets of `Sample::reactions`.
+    pub reaction_sets: Vec<String>,
+    /// One per sample time.
+    pub samples: Vec<Sample>,
+    /// Surfaces at the requested times.
+    pub surfaces: Vec<SurfaceSnapshot>,
+    /// Statistics at the end of the run (cumulative over the simulation).
+    pub stats: SolverStats,
+}

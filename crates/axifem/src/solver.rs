@@ -1,0 +1,1211 @@
+//! The simulation: model set-up, assembly, Newton with line search, augmented-Lagrangian
+//! incompressibility, and adaptive time stepping over a protocol.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::bc::{Component, Condition, History, NodalConstraint};
+use crate::element::{self, ElementGeometry, ElementInput, ElementMatrix, ElementOutput, NDOF, Volumetric};
+use crate::error::{Error, Result};
+use crate::material::Constitutive;
+use crate::mesh::Mesh;
+use crate::output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
+use crate::shape::{GAUSS3, SIDE_NODES, lagrange3};
+use crate::sparse::{Cholesky, Pattern};
+
+/// Serial or rayon-parallel element loop (the sparse solves are single-threaded).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum Parallelism {
+    /// One thread (use this when running one simulation per core).
+    #[default]
+    Serial,
+    /// Element loop on a dedicated rayon pool of `threads` threads (0: rayon's global pool).
+    Rayon {
+        /// Threads (0 = global pool).
+        threads: usize,
+    },
+}
+
+/// Which element formulation compressible regions get.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum ElementChoice {
+    /// Mixed u-p when bulk/shear >= `mixed_threshold`, displacement otherwise.
+    #[default]
+    Auto,
+    /// Displacement elements for every compressible region (to show locking).
+    Displacement,
+    /// Mixed u-p for every region.
+    Mixed,
+}
+
+/// Element formulation options.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct FormulationOptions {
+    /// Compressible regions with bulk/shear at or above this get mixed elements
+    /// (default 10, i.e. Poisson ratio >= 0.45; see the README for the justification).
+    pub mixed_threshold: f64,
+    /// Override of the automatic choice.
+    pub choice: ElementChoice,
+    /// Augmented-Lagrangian penalty of incompressible regions, as a multiple of the
+    /// instantaneous shear modulus (default 1e3).
+    pub penalty_factor: f64,
+    /// Uzawa stops when every element's projected |J - 1| (P1 coefficients) is below this
+    /// (default 1e-10).
+    pub constraint_tolerance: f64,
+    /// Maximum Uzawa (multiplier) updates per step (default 25).
+    pub max_uzawa: usize,
+}
+
+impl Default for FormulationOptions {
+    fn default() -> Self {
+        FormulationOptions {
+            mixed_threshold: 10.0,
+            choice: ElementChoice::Auto,
+            penalty_factor: 1e3,
+            constraint_tolerance: 1e-10,
+            max_uzawa: 25,
+        }
+    }
+}
+
+/// Newton options.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct NewtonOptions {
+    /// Iteration limit per solve (default 25).
+    pub max_iterations: usize,
+    /// Converged when max |residual| over free dofs <= `relative_tolerance` x the largest
+    /// nodal force (internal, external or reaction) (default 1e-10) ...
+    pub relative_tolerance: f64,
+    /// ... or below this absolute floor in units of G_max L^2 (default 1e-13).
+    pub absolute_tolerance: f64,
+    /// Backtracking line search on the residual norm (default true).
+    pub line_search: bool,
+    /// Maximum halvings of the step (default 8).
+    pub max_backtracks: usize,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            max_iterations: 25,
+            relative_tolerance: 1e-10,
+            absolute_tolerance: 1e-13,
+            line_search: true,
+            max_backtracks: 8,
+        }
+    }
+}
+
+/// Adaptive time-step options (s).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StepOptions {
+    /// First step (default 0.1 s).
+    pub dt_initial: f64,
+    /// Smallest step before giving up (default 1e-8 s).
+    pub dt_min: f64,
+    /// Largest step (default 1 s).
+    pub dt_max: f64,
+    /// Growth factor after an easy step (default 1.5).
+    pub growth: f64,
+    /// A step is easy if Newton needed at most this many iterations (default 5).
+    pub easy_iterations: usize,
+    /// Extrapolate the previous step's motion as the predictor (default true).
+    pub extrapolate: bool,
+}
+
+impl Default for StepOptions {
+    fn default() -> Self {
+        StepOptions { dt_initial: 0.1, dt_min: 1e-8, dt_max: 1.0, growth: 1.5, easy_iterations: 5, extrapolate: true }
+    }
+}
+
+/// All solver options.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct SolverOptions {
+    /// Element formulation.
+    pub formulation: FormulationOptions,
+    /// Newton.
+    pub newton: NewtonOptions,
+    /// Time steps.
+    pub steps: StepOptions,
+    /// Element-loop parallelism.
+    pub parallelism: Parallelism,
+}
+
+/// What to record during [`Simulation::run`].
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Outputs {
+    /// Times (s) at which samples are taken; the solver steps on them exactly. The run ends
+    /// at the last one.
+    pub sample_times: Vec<f64>,
+    /// Node sets whose total reaction force (nN) is recorded at each sample.
+    pub reaction_sets: Vec<String>,
+    /// Edge sets whose deformed node coordinates are recorded ...
+    pub surfaces: Vec<String>,
+    /// ... at these times (must be sample times to be hit exactly; others are skipped).
+    pub surface_times: Vec<f64>,
+}
+
+/// View of the state given to an [`ActiveSet`].
+#[derive(Debug)]
+pub struct StateView<'a> {
+    /// Target time of the step (s).
+    pub time: f64,
+    /// Reference nodal coordinates (r, z), um.
+    pub reference: &'a [[f64; 2]],
+    /// Nodal displacements (u_r, u_z interleaved), um.
+    pub displacement: &'a [f64],
+    /// Internal minus external nodal force (global frame, nN): the reaction at constrained dofs.
+    pub residual: &'a [f64],
+    /// True after a converged Newton solve, false at the start of a step.
+    pub converged: bool,
+}
+
+/// Hook that chooses nodal constraints in rotated frames (issue 5: contact active sets).
+pub trait ActiveSet {
+    /// Called at the start of every step attempt (`converged == false`) and after every
+    /// converged Newton solve. Rewrites `constraints`; returns true if they changed, in which
+    /// case the step's Newton solve is repeated with the new set.
+    fn update(&mut self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) -> bool;
+}
+
+/// No extra constraints.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoActiveSet;
+
+impl ActiveSet for NoActiveSet {
+    fn update(&mut self, _view: &StateView<'_>, _constraints: &mut Vec<NodalConstraint>) -> bool {
+        false
+    }
+}
+
+/// How one region is discretised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RegionFormulation {
+    /// Displacement elements.
+    Displacement,
+    /// Mixed u-p, compressible volumetric law, condensed (no stored unknowns).
+    Mixed,
+    /// Mixed u-p with exact incompressibility (augmented Lagrangian, penalty in kPa).
+    Incompressible {
+        /// Penalty modulus (kPa).
+        penalty: f64,
+    },
+}
+
+#[derive(Debug, Clone)]
+struct PrescribedDof {
+    dof: usize,
+    history: Option<usize>,
+}
+
+#[derive(Debug, Clone)]
+struct PressureLoad {
+    edges: Vec<(usize, usize)>,
+    history: History,
+}
+
+/// Report of one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepReport {
+    /// Newton iterations (all Uzawa and active-set passes).
+    pub iterations: usize,
+    /// Multiplier updates.
+    pub uzawa: usize,
+}
+
+/// An axisymmetric finite-strain simulation of one scene.
+pub struct Simulation {
+    mesh: Mesh,
+    materials: Vec<Arc<dyn Constitutive>>,
+    formulations: Vec<RegionFormulation>,
+    geometry: Vec<ElementGeometry>,
+    options: SolverOptions,
+    // internal state (only for laws with state)
+    state_offset: Vec<usize>,
+    state_n: Vec<f64>,
+    state_new: Vec<f64>,
+    // multipliers of incompressible elements
+    lambda_index: Vec<usize>,
+    lambda_n: Vec<[f64; 3]>,
+    lambda: Vec<[f64; 3]>,
+    // kinematics
+    time: f64,
+    dt_prev: f64,
+    u: Vec<f64>,
+    u_n: Vec<f64>,
+    u_prev: Vec<f64>,
+    // conditions
+    prescribed: Vec<PrescribedDof>,
+    histories: Vec<History>,
+    pressures: Vec<PressureLoad>,
+    element_loads: Vec<Vec<(usize, usize)>>,
+    extra: Vec<NodalConstraint>,
+    // per step constraint data (local frames)
+    frame: Vec<Option<[f64; 2]>>,
+    fixed: Vec<bool>,
+    target: Vec<f64>,
+    // linear algebra
+    pattern: Pattern,
+    values: Vec<f64>,
+    cholesky: Option<Cholesky>,
+    residual: Vec<f64>,
+    external: Vec<f64>,
+    rhs: Vec<f64>,
+    outputs: Vec<ElementOutput>,
+    element_mean_stress: Vec<[f64; 3]>,
+    element_dilatation: Vec<[f64; 3]>,
+    pool: Option<rayon::ThreadPool>,
+    g_ref: f64,
+    length: f64,
+    stats: SolverStats,
+}
+
+impl std::fmt::Debug for Simulation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Simulation")
+            .field("nodes", &self.mesh.nodes.len())
+            .field("elements", &self.mesh.elements.len())
+            .field("time", &self.time)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Simulation {
+    /// Builds a simulation: one material per region name, the boundary conditions and loads.
+    /// The axis (node set `"axis"`, and any node at r = 0) gets u_r = 0 automatically.
+    pub fn try_new(
+        mesh: Mesh,
+        materials: &[(&str, Arc<dyn Constitutive>)],
+        conditions: &[Condition],
+        options: SolverOptions,
+    ) -> Result<Simulation> {
+        mesh.validate()?;
+        check_options(&options)?;
+        let known = mesh.regions.join(", ");
+        let mut region_material: Vec<Option<Arc<dyn Constitutive>>> = vec![None; mesh.regions.len()];
+        for (name, m) in materials {
+            let idx = mesh
+                .regions
+                .iter()
+                .position(|r| r == name)
+                .ok_or_else(|| Error::UnknownRegion { region: name.to_string(), known: known.clone() })?;
+            region_material[idx] = Some(m.clone());
+        }
+        let mut mats = Vec::with_capacity(mesh.regions.len());
+        for (i, m) in region_material.into_iter().enumerate() {
+            match m {
+                Some(m) => mats.push(m),
+                None => {
+                    // a region without elements may stay empty
+                    if mesh.element_regions.contains(&i) {
+                        return Err(Error::MissingMaterial { region: mesh.regions[i].clone() });
+                    }
+                    mats.push(Arc::new(crate::material::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(1.0) }));
+                }
+            }
+        }
+        let fo = options.formulation;
+        let mut g_ref: f64 = 0.0;
+        let mut formulations = Vec::with_capacity(mats.len());
+        for m in &mats {
+            let g = m.initial_shear_modulus();
+            if !(g > 0.0) || !g.is_finite() {
+                return Err(Error::InvalidParameter { name: "shear_modulus", value: g, reason: "instantaneous shear modulus must be > 0" });
+            }
+            g_ref = g_ref.max(g);
+            let f = if m.is_incompressible() {
+                RegionFormulation::Incompressible { penalty: fo.penalty_factor * g }
+            } else {
+                let k = m.bulk_modulus().unwrap_or(0.0);
+                match fo.choice {
+                    ElementChoice::Displacement => RegionFormulation::Displacement,
+                    ElementChoice::Mixed => RegionFormulation::Mixed,
+                    ElementChoice::Auto if k / g >= fo.mixed_threshold => RegionFormulation::Mixed,
+                    ElementChoice::Auto => RegionFormulation::Displacement,
+                }
+            };
+            formulations.push(f);
+        }
+        let mut geometry = Vec::with_capacity(mesh.elements.len());
+        for (e, conn) in mesh.elements.iter().enumerate() {
+            let x: [[f64; 2]; 9] = std::array::from_fn(|a| mesh.nodes[conn[a]]);
+            geometry.push(ElementGeometry::new(&x).ok_or_else(|| Error::InvalidMesh {
+                reason: format!("element {e} has a non-positive Jacobian or a Gauss point at r <= 0"),
+            })?);
+        }
+        // internal state and multipliers: only where declared
+        let mut state_offset = Vec::with_capacity(mesh.elements.len() + 1);
+        let mut off = 0;
+        let mut lambda_index = vec![usize::MAX; mesh.elements.len()];
+        let mut n_lambda = 0;
+        for (e, &reg) in mesh.element_regions.iter().enumerate() {
+            state_offset.push(off);
+            off += 9 * mats[reg].state_len();
+            if matches!(formulations[reg], RegionFormulation::Incompressible { .. }) {
+                lambda_index[e] = n_lambda;
+                n_lambda += 1;
+            }
+        }
+        state_offset.push(off);
+        let mut state_n = vec![0.0; off];
+        for (e, &reg) in mesh.element_regions.iter().enumerate() {
+            let ns = mats[reg].state_len();
+            if ns > 0 {
+                for k in 0..9 {
+                    let s = state_offset[e] + k * ns;
+                    mats[reg].init_state(&mut state_n[s..s + ns]);
+                }
+            }
+        }
+        let state_new = state_n.clone();
+        // conditions
+        let n_nodes = mesh.nodes.len();
+        let length = mesh.length_scale();
+        let mut prescribed: Vec<PrescribedDof> = Vec::new();
+        let mut histories = Vec::new();
+        let mut pressures = Vec::new();
+        let mut seen = vec![false; 2 * n_nodes];
+        let mut add = |dof: usize, history: Option<usize>, prescribed: &mut Vec<PrescribedDof>| {
+            if let Some(p) = prescribed.iter_mut().find(|p| p.dof == dof) {
+                // the later condition wins
+                p.history = history;
+            } else {
+                prescribed.push(PrescribedDof { dof, history });
+            }
+            seen[dof] = true;
+        };
+        let axis_tol = 1e-12 * length;
+        for (i, p) in mesh.nodes.iter().enumerate() {
+            if p[0] <= axis_tol {
+                add(2 * i, None, &mut prescribed);
+            }
+        }
+        if let Some(axis) = mesh.node_sets.get("axis") {
+            for &i in axis {
+                add(2 * i, None, &mut prescribed);
+            }
+        }
+        for c in conditions {
+            match c {
+                Condition::Fixed { node_set, component } | Condition::Prescribed { node_set, component, .. } => {
+                    let set = mesh.node_sets.get(node_set).ok_or_else(|| Error::UnknownNodeSet { name: node_set.clone() })?;
+                    let h = if let Condition::Prescribed { displacement, .. } = c {
+                        histories.push(displacement.clone());
+                        Some(histories.len() - 1)
+                    } else {
+                        None
+                    };
+                    for &i in set {
+                        add(2 * i + component.offset(), h, &mut prescribed);
+                    }
+                }
+                Condition::Pressure { edge_set, pressure } => {
+                    let set = mesh.edge_sets.get(edge_set).ok_or_else(|| Error::UnknownEdgeSet { name: edge_set.clone() })?;
+                    pressures.push(PressureLoad {
+                        edges: set.iter().map(|e| (e.element, e.side as usize)).collect(),
+                        history: pressure.clone(),
+                    });
+                }
+            }
+        }
+        let mut element_loads = vec![Vec::new(); mesh.elements.len()];
+        for (l, p) in pressures.iter().enumerate() {
+            for &(e, s) in &p.edges {
+                element_loads[e].push((l, s));
+            }
+        }
+        let pattern = Pattern::new(n_nodes, &mesh.elements)?;
+        let values = vec![0.0; pattern.nnz()];
+        let pool = match options.parallelism {
+            Parallelism::Rayon { threads } if threads > 0 => Some(
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .map_err(|e| Error::InvalidParameter { name: "threads", value: threads as f64, reason: if e.to_string().is_empty() { "thread pool" } else { "thread pool could not be built" } })?,
+            ),
+            _ => None,
+        };
+        let n_el = mesh.elements.len();
+        let outputs = match options.parallelism {
+            Parallelism::Serial => vec![ElementOutput::default()],
+            Parallelism::Rayon { .. } => vec![ElementOutput::default(); n_el],
+        };
+        let stats = SolverStats {
+            dofs: 2 * n_nodes,
+            elements: n_el,
+            mixed_elements: mesh
+                .element_regions
+                .iter()
+                .filter(|&&r| !matches!(formulations[r], RegionFormulation::Displacement))
+                .count(),
+            pressure_unknowns: 3 * n_lambda,
+            internal_variables: off,
+            nonzeros: pattern.nnz(),
+            ..Default::default()
+        };
+        Ok(Simulation {
+            materials: mats,
+            formulations,
+            geometry,
+            options,
+            state_offset,
+            state_n,
+            state_new,
+            lambda_index,
+            lambda_n: vec![[0.0; 3]; n_lambda],
+            lambda: vec![[0.0; 3]; n_lambda],
+            time: 0.0,
+            dt_prev: 0.0,
+            u: vec![0.0; 2 * n_nodes],
+            u_n: vec![0.0; 2 * n_nodes],
+            u_prev: vec![0.0; 2 * n_nodes],
+            prescribed,
+            histories,
+            pressures,
+            element_loads,
+            extra: Vec::new(),
+            frame: vec![None; n_nodes],
+            fixed: vec![false; 2 * n_nodes],
+            target: vec![0.0; 2 * n_nodes],
+            values,
+            cholesky: None,
+            residual: vec![0.0; 2 * n_nodes],
+            external: vec![0.0; 2 * n_nodes],
+            rhs: vec![0.0; 2 * n_nodes],
+            outputs,
+            element_mean_stress: vec![[0.0; 3]; n_el],
+            element_dilatation: vec![[0.0; 3]; n_el],
+            pattern,
+            pool,
+            g_ref,
+            length,
+            stats,
+            mesh,
+        })
+    }
+
+    /// The mesh.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    /// Current time (s) of the last converged state.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// Nodal displacements of the last converged state, (u_r, u_z) interleaved (um), 2 x n_nodes.
+    pub fn displacement(&self) -> &[f64] {
+        &self.u_n
+    }
+    /// Formulation of each region.
+    pub fn region_formulations(&self) -> &[RegionFormulation] {
+        &self.formulations
+    }
+    /// Solver statistics so far.
+    pub fn stats(&self) -> &SolverStats {
+        &self.stats
+    }
+    /// Deformed nodal coordinates (r, z), um.
+    pub fn deformed_nodes(&self) -> Vec<[f64; 2]> {
+        self.mesh.nodes.iter().enumerate().map(|(i, p)| [p[0] + self.u_n[2 * i], p[1] + self.u_n[2 * i + 1]]).collect()
+    }
+    /// Deformed coordinates of an edge set's nodes, ordered along the set (um).
+    pub fn deformed_surface(&self, edge_set: &str) -> Result<Vec<[f64; 2]>> {
+        let ids = self.mesh.ordered_edge_nodes(edge_set)?;
+        Ok(ids.iter().map(|&i| [self.mesh.nodes[i][0] + self.u_n[2 * i], self.mesh.nodes[i][1] + self.u_n[2 * i + 1]]).collect())
+    }
+    /// Internal minus external nodal force at the last converged state, global frame (nN):
+    /// at constrained dofs this is the force the constraint applies to the body.
+    pub fn nodal_residual(&self) -> &[f64] {
+        &self.residual
+    }
+    /// Total reaction (r, z) in nN on a node set: the force the constraints apply to the
+    /// body there, with the 2 pi r weighting (an indenter pushing down gives a negative z).
+    pub fn reaction(&self, node_set: &str) -> Result<[f64; 2]> {
+        let set = self.mesh.node_sets.get(node_set).ok_or_else(|| Error::UnknownNodeSet { name: node_set.to_string() })?;
+        let mut f = [0.0; 2];
+        for &i in set {
+            f[0] += self.residual[2 * i];
+            f[1] += self.residual[2 * i + 1];
+        }
+        Ok(f)
+    }
+    /// Multiplier of a nodal constraint: the residual's component along `normal` (nN).
+    pub fn nodal_reaction(&self, node: usize, normal: [f64; 2]) -> f64 {
+        self.residual[2 * node] * normal[0] + self.residual[2 * node + 1] * normal[1]
+    }
+    /// Mean stress (kPa, tension positive) on the P1 modes [1, (R-Rc)/h, (Z-Zc)/h] of each
+    /// element (zeros for displacement elements).
+    pub fn element_mean_stress(&self) -> &[[f64; 3]] {
+        &self.element_mean_stress
+    }
+    /// Projected dilatation theta - 1 of each mixed element (P1 coefficients).
+    pub fn element_dilatation(&self) -> &[[f64; 3]] {
+        &self.element_dilatation
+    }
+    /// Internal variables of the last converged state, (n_elements x 9 x state_len) flat.
+    pub fn internal_state(&self) -> &[f64] {
+        &self.state_n
+    }
+    /// Replaces the extra nodal constraints (rotated frames) used from the next step on.
+    pub fn set_nodal_constraints(&mut self, constraints: Vec<NodalConstraint>) {
+        self.extra = constraints;
+    }
+
+    /// Cauchy stress (rr, zz, tt, rz; kPa) at the 9 Gauss points of every element, at the
+    /// last converged state (n_elements x 9).
+    pub fn gauss_point_stress(&self) -> Vec<[[f64; 4]; 9]> {
+        let mut out = Vec::with_capacity(self.mesh.elements.len());
+        for (e, conn) in self.mesh.elements.iter().enumerate() {
+            let reg = self.mesh.element_regions[e];
+            let m = &self.materials[reg];
+            let ns = m.state_len();
+            let u: [f64; NDOF] = std::array::from_fn(|i| self.u_n[2 * conn[i / 2] + i % 2]);
+            let mut res = [[0.0; 4]; 9];
+            let mixed = !matches!(self.formulations[reg], RegionFormulation::Displacement);
+            let p = self.element_mean_stress[e];
+            for (k, q) in self.geometry[e].qp.iter().enumerate() {
+                let f = element::deformation_gradient(q, &u);
+                // the converged state already holds the stress at t_n: evaluate with dt = 0
+                let s0 = &self.state_n[self.state_offset[e] + k * ns..self.state_offset[e] + (k + 1) * ns];
+                let mut s1 = s0.to_vec();
+                let r = if mixed { m.update_networks(&f, &f, 0.0, s0, &mut s1) } else { m.update(&f, &f, 0.0, s0, &mut s1) };
+                let pm = if mixed { q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2] } else { 0.0 };
+                res[k] = [r.stress[(0, 0)] + pm, r.stress[(1, 1)] + pm, r.stress[(2, 2)] + pm, r.stress[(0, 1)]];
+            }
+            out.push(res);
+        }
+        out
+    }
+
+    fn set_constraints(&mut self, t: f64) -> Result<()> {
+        self.fixed.iter_mut().for_each(|x| *x = false);
+        self.frame.iter_mut().for_each(|x| *x = None);
+        for p in &self.prescribed {
+            self.fixed[p.dof] = true;
+            self.target[p.dof] = p.history.map_or(0.0, |h| self.histories[h].at(t));
+        }
+        for c in &self.extra {
+            let n = c.normal;
+            let len = (n[0] * n[0] + n[1] * n[1]).sqrt();
+            if c.node >= self.mesh.nodes.len() || !(len > 0.0) {
+                return Err(Error::InvalidParameter { name: "nodal_constraint", value: c.node as f64, reason: "node out of range or zero normal" });
+            }
+            let n = [n[0] / len, n[1] / len];
+            let (dr, dz) = (2 * c.node, 2 * c.node + 1);
+            // global constraints on this node must align with the rotated frame (n, t), t = (n_z, -n_r)
+            let (gr, gz) = (self.fixed[dr], self.fixed[dz]);
+            let (tr, tz) = (self.target[dr], self.target[dz]);
+            self.frame[c.node] = Some(n);
+            self.fixed[dr] = true; // local dof 0: normal
+            self.target[dr] = c.value;
+            self.fixed[dz] = false;
+            if gr || gz {
+                // t = (n_z, -n_r): t . u = n_z u_r - n_r u_z
+                if gr && !gz && n[0].abs() < 1e-12 {
+                    self.fixed[dz] = true;
+                    self.target[dz] = n[1] * tr;
+                } else if gz && !gr && n[1].abs() < 1e-12 {
+                    self.fixed[dz] = true;
+                    self.target[dz] = -n[0] * tz;
+                } else {
+                    return Err(Error::InvalidParameter {
+                        name: "nodal_constraint",
+                        value: c.node as f64,
+                        reason: "a rotated constraint conflicts with a fixed component of the node",
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Current value of a local-frame dof of `u`.
+    #[inline]
+    fn local_value(&self, u: &[f64], dof: usize) -> f64 {
+        let node = dof / 2;
+        match self.frame[node] {
+            None => u[dof],
+            Some(n) => {
+                let (ur, uz) = (u[2 * node], u[2 * node + 1]);
+                if dof % 2 == 0 { n[0] * ur + n[1] * uz } else { n[1] * ur - n[0] * uz }
+            }
+        }
+    }
+
+    /// Assembles the residual (global frame), and with `tangent` the constrained system
+    /// (local frames) into `values` / `rhs`. Returns (max free residual, force scale, max pending).
+    fn assemble(&mut self, t: f64, dt: f64, tangent: bool) -> Result<(f64, f64, f64)> {
+        let clock = Instant::now();
+        self.residual.iter_mut().for_each(|x| *x = 0.0);
+        self.external.iter_mut().for_each(|x| *x = 0.0);
+        if tangent {
+            self.values.iter_mut().for_each(|x| *x = 0.0);
+        }
+        let pressures: Vec<f64> = self.pressures.iter().map(|p| p.history.at(t)).collect();
+        let n_el = self.mesh.elements.len();
+        let mut material_seconds = 0.0;
+        let mut coupling = std::mem::take(&mut self.rhs);
+        coupling.iter_mut().for_each(|x| *x = 0.0);
+        // pending increments of constrained local dofs
+        let pending = std::mem::take(&mut self.target);
+        let pend: Vec<f64> = (0..pending.len())
+            .map(|d| if self.fixed[d] { pending[d] - self.local_value(&self.u, d) } else { 0.0 })
+            .collect();
+        match self.options.parallelism {
+            Parallelism::Serial => {
+                let mut out = std::mem::take(&mut self.outputs[0]);
+                let mut state_new = std::mem::take(&mut self.state_new);
+                for e in 0..n_el {
+                    let st = &mut state_new[self.state_offset[e]..self.state_offset[e + 1]];
+                    let r = self.eval_element(e, dt, tangent, &pressures, &mut out, st);
+                    if let Err(err) = r {
+                        self.outputs[0] = out;
+                        self.state_new = state_new;
+                        self.target = pending;
+                        self.rhs = coupling;
+                        return Err(err);
+                    }
+                    material_seconds += out.material_seconds;
+                    self.scatter(e, &mut out, tangent, &pend, &mut coupling);
+                }
+                self.state_new = state_new;
+                self.outputs[0] = out;
+            }
+            Parallelism::Rayon { .. } => {
+                let mut outs = std::mem::take(&mut self.outputs);
+                let mut state_new = std::mem::take(&mut self.state_new);
+                let result = {
+                    let mut slices: Vec<&mut [f64]> = Vec::with_capacity(n_el);
+                    let mut rest: &mut [f64] = &mut state_new;
+                    for e in 0..n_el {
+                        let len = self.state_offset[e + 1] - self.state_offset[e];
+                        let (a, b) = rest.split_at_mut(len);
+                        slices.push(a);
+                        rest = b;
+                    }
+                    let this = &*self;
+                    let pr = &pressures;
+                    let work = || {
+                        outs.par_iter_mut()
+                            .zip(slices.into_par_iter())
+                            .enumerate()
+                            .try_for_each(|(e, (out, st))| this.eval_element(e, dt, tangent, pr, out, st))
+                    };
+                    match &self.pool {
+                        Some(pool) => pool.install(work),
+                        None => work(),
+                    }
+                };
+                self.state_new = state_new;
+                if let Err(err) = result {
+                    self.outputs = outs;
+                    self.target = pending;
+                    self.rhs = coupling;
+                    return Err(err);
+                }
+                for (e, out) in outs.iter_mut().enumerate() {
+                    material_seconds += out.material_seconds;
+                    self.scatter(e, out, tangent, &pend, &mut coupling);
+                }
+                self.outputs = outs;
+            }
+        }
+        // residual norms and right-hand side in local frames
+        let mut rmax: f64 = 0.0;
+        let mut fscale: f64 = 0.0;
+        let mut pmax: f64 = 0.0;
+        for node in 0..self.mesh.nodes.len() {
+            let (dr, dz) = (2 * node, 2 * node + 1);
+            let (rr, rz) = (self.residual[dr], self.residual[dz]);
+            let (lr, lz) = match self.frame[node] {
+                None => (rr, rz),
+                Some(n) => (n[0] * rr + n[1] * rz, n[1] * rr - n[0] * rz),
+            };
+            fscale = fscale.max(self.external[dr].abs()).max(self.external[dz].abs());
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                if self.fixed[d] {
+                    fscale = fscale.max(l.abs());
+                    pmax = pmax.max(pend[d].abs());
+                } else {
+                    rmax = rmax.max(l.abs());
+                }
+            }
+            if tangent {
+                for (d, l) in [(dr, lr), (dz, lz)] {
+                    coupling[d] = if self.fixed[d] { pend[d] } else { -l + coupling[d] };
+                }
+            }
+        }
+        if tangent {
+            // constrained dofs: unit rows scaled to the diagonal
+            let mut scale: f64 = 0.0;
+            for d in 0..self.pattern.n {
+                if !self.fixed[d] {
+                    scale = scale.max(self.values[self.pattern.diag_slot[d]].abs());
+                }
+            }
+            if !(scale > 0.0) {
+                scale = 1.0;
+            }
+            for d in 0..self.pattern.n {
+                if self.fixed[d] {
+                    self.values[self.pattern.diag_slot[d]] = scale;
+                    coupling[d] *= scale;
+                }
+            }
+        }
+        self.target = pending;
+        self.rhs = coupling;
+        if !rmax.is_finite() || !fscale.is_finite() {
+            return Err(Error::NonFinite { what: "residual" });
+        }
+        self.stats.assembly_seconds += clock.elapsed().as_secs_f64();
+        self.stats.material_seconds += material_seconds;
+        self.stats.assemblies += 1;
+        Ok((rmax, fscale, pmax))
+    }
+
+    /// Evaluates element `e` (material, volume treatment, pressure loads) into `out`.
+    fn eval_element(
+        &self,
+        e: usize,
+        dt: f64,
+        tangent: bool,
+        pressures: &[f64],
+        out: &mut ElementOutput,
+        state_new: &mut [f64],
+    ) -> Result<()> {
+        let conn = &self.mesh.elements[e];
+        let reg = self.mesh.element_regions[e];
+        let u: [f64; NDOF] = std::array::from_fn(|i| self.u[2 * conn[i / 2] + i % 2]);
+        let u_n: [f64; NDOF] = std::array::from_fn(|i| self.u_n[2 * conn[i / 2] + i % 2]);
+        let volumetric = match self.formulations[reg] {
+            RegionFormulation::Displacement => Volumetric::Displacement,
+            RegionFormulation::Mixed => Volumetric::Mixed,
+            RegionFormulation::Incompressible { penalty } => Volumetric::Augmented { penalty, lambda: self.lambda[self.lambda_index[e]] },
+        };
+        let (s0, s1) = (self.state_offset[e], self.state_offset[e + 1]);
+        let input = ElementInput {
+            geometry: &self.geometry[e],
+            material: self.materials[reg].as_ref(),
+            volumetric,
+            u: &u,
+            u_n: &u_n,
+            dt,
+            state_n: &self.state_n[s0..s1],
+            tangent,
+        };
+        element::evaluate(&input, state_new, out).map_err(|inv| Error::ElementInverted { element: e, jacobian: inv.jacobian })?;
+        // pressure loads on this element's sides
+        for &(l, side) in &self.element_loads[e] {
+            let p = pressures[l];
+            if p != 0.0 {
+                pressure_side(&self.mesh.nodes, conn, &u, side, p, out, tangent);
+            }
+        }
+        Ok(())
+    }
+
+    fn scatter(&mut self, e: usize, out: &mut ElementOutput, tangent: bool, pend: &[f64], coupling: &mut [f64]) {
+        let conn = self.mesh.elements[e];
+        self.element_mean_stress[e] = out.mean_stress;
+        self.element_dilatation[e] = out.dilatation;
+        let g: [usize; NDOF] = std::array::from_fn(|i| 2 * conn[i / 2] + i % 2);
+        for i in 0..NDOF {
+            self.residual[g[i]] += out.residual[i];
+            self.external[g[i]] += out.external[i];
+        }
+        if !tangent {
+            return;
+        }
+        // rotate rows/columns of nodes with a frame: K' = T^T K T
+        let km: &mut ElementMatrix = &mut out.matrix;
+        for a in 0..9 {
+            if let Some(n) = self.frame[conn[a]] {
+                let q = [[n[0], n[1]], [n[1], -n[0]]]; // rows: local axes (n, t) in global components
+                let (i0, i1) = (2 * a, 2 * a + 1);
+                for j in 0..NDOF {
+                    let (x, y) = (km[(i0, j)], km[(i1, j)]);
+                    km[(i0, j)] = q[0][0] * x + q[0][1] * y;
+                    km[(i1, j)] = q[1][0] * x + q[1][1] * y;
+                }
+                for j in 0..NDOF {
+                    let (x, y) = (km[(j, i0)], km[(j, i1)]);
+                    km[(j, i0)] = q[0][0] * x + q[0][1] * y;
+                    km[(j, i1)] = q[1][0] * x + q[1][1] * y;
+                }
+            }
+        }
+        let fixed = &self.fixed;
+        for i in 0..NDOF {
+            if fixed[g[i]] {
+                continue;
+            }
+            for j in 0..NDOF {
+                if fixed[g[j]] && pend[g[j]] != 0.0 {
+                    coupling[g[i]] -= km[(i, j)] * pend[g[j]];
+                }
+            }
+        }
+        let slots = &self.pattern.element_slots[e];
+        let mut k = 0;
+        for i in 0..NDOF {
+            let fi = fixed[g[i]];
+            for j in 0..=i {
+                if !fi && !fixed[g[j]] {
+                    let v = if i == j { km[(i, i)] } else { 0.5 * (km[(i, j)] + km[(j, i)]) };
+                    self.values[slots[k] as usize] += v;
+                }
+                k += 1;
+            }
+        }
+    }
+}
+
+/// Follower pressure `p` on side `side` of an element: residual -F_ext with
+/// F_ext = -p int N (z', -r') 2 pi r dxi (current configuration, outward normal of a
+/// counter-clockwise side), and the symmetric tangent of the enclosed-volume potential
+/// W = -p pi int r^2 z' dxi (exact when the loaded chain ends on the axis or on nodes with
+/// prescribed u_z; see the README).
+fn pressure_side(nodes: &[[f64; 2]], conn: &[usize; 9], u: &[f64; NDOF], side: usize, p: f64, out: &mut ElementOutput, tangent: bool) {
+    let loc = SIDE_NODES[side];
+    let x: [[f64; 2]; 3] = std::array::from_fn(|k| {
+        let a = loc[k];
+        [nodes[conn[a]][0] + u[2 * a], nodes[conn[a]][1] + u[2 * a + 1]]
+    });
+    let two_pi = 2.0 * std::f64::consts::PI;
+    for &(s, w) in &GAUSS3 {
+        let (n, dn) = lagrange3(s);
+        let (mut r, mut dr, mut dz) = (0.0, 0.0, 0.0);
+        for k in 0..3 {
+            r += n[k] * x[k][0];
+            dr += dn[k] * x[k][0];
+            dz += dn[k] * x[k][1];
+        }
+        for a in 0..3 {
+            let fa_r = -p * n[a] * dz * two_pi * r * w;
+            let fa_z = p * n[a] * dr * two_pi * r * w;
+            let (ia, _) = (loc[a], 0);
+            out.residual[2 * ia] -= fa_r;
+            out.residual[2 * ia + 1] -= fa_z;
+            out.external[2 * ia] += fa_r;
+            out.external[2 * ia + 1] += fa_z;
+            if tangent {
+                for b in 0..3 {
+                    let ib = loc[b];
+                    let c = p * std::f64::consts::PI * w;
+                    out.matrix[(2 * ia, 2 * ib)] += c * 2.0 * n[a] * n[b] * dz;
+                    out.matrix[(2 * ia, 2 * ib + 1)] += c * 2.0 * r * n[a] * dn[b];
+                    out.matrix[(2 * ia + 1, 2 * ib)] += c * 2.0 * r * dn[a] * n[b];
+                }
+            }
+        }
+    }
+}
+
+fn check_options(o: &SolverOptions) -> Result<()> {
+    let checks: [(&'static str, f64, bool, &'static str); 8] = [
+        ("mixed_threshold", o.formulation.mixed_threshold, o.formulation.mixed_threshold > 0.0, "must be > 0"),
+        ("penalty_factor", o.formulation.penalty_factor, o.formulation.penalty_factor > 0.0, "must be > 0"),
+        ("constraint_tolerance", o.formulation.constraint_tolerance, o.formulation.constraint_tolerance > 0.0, "must be > 0"),
+        ("relative_tolerance", o.newton.relative_tolerance, o.newton.relative_tolerance > 0.0, "must be > 0"),
+        ("dt_initial", o.steps.dt_initial, o.steps.dt_initial > 0.0, "must be > 0"),
+        ("dt_min", o.steps.dt_min, o.steps.dt_min > 0.0 && o.steps.dt_min <= o.steps.dt_initial, "must be in (0, dt_initial]"),
+        ("dt_max", o.steps.dt_max, o.steps.dt_max >= o.steps.dt_initial, "must be >= dt_initial"),
+        ("growth", o.steps.growth, o.steps.growth >= 1.0, "must be >= 1"),
+    ];
+    for (name, value, ok, reason) in checks {
+        if !ok || !value.is_finite() {
+            return Err(Error::InvalidParameter { name, value, reason });
+        }
+    }
+    Ok(())
+}
+
+#[allow(dead_code)]
+fn _unused(_: Component) {}
+
+impl Simulation {
+    fn force_tolerance(&self, fscale: f64) -> f64 {
+        let o = self.options.newton;
+        (o.relative_tolerance * fscale).max(o.absolute_tolerance * self.g_ref * self.length * self.length)
+    }
+
+    fn pending(&self, d: usize) -> f64 {
+        if self.fixed[d] { self.target[d] - self.local_value(&self.u, d) } else { 0.0 }
+    }
+
+    /// Newton solve at time `t` (step `dt`) from the current `u`, constraints set.
+    /// Returns the iterations made.
+    fn newton(&mut self, t: f64, dt: f64, trace: &mut Vec<f64>) -> Result<usize> {
+        let o = self.options.newton;
+        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true)?;
+        let disp_tol = 1e-13 * self.length;
+        let n = self.pattern.n;
+        let mut du = vec![0.0; n];
+        let mut u0 = vec![0.0; n];
+        trace.clear();
+        trace.push(rmax);
+        for it in 0..o.max_iterations {
+            if pmax <= disp_tol && rmax <= self.force_tolerance(fscale) {
+                return Ok(it);
+            }
+            if self.cholesky.is_none() {
+                let clock = Instant::now();
+                self.cholesky = Some(Cholesky::analyse(&self.pattern)?);
+                self.stats.symbolic_factorizations += 1;
+                self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+            }
+            let Some(chol) = self.cholesky.as_mut() else {
+                return Err(Error::Factorization { reason: "no symbolic factorization".into() });
+            };
+            let clock = Instant::now();
+            chol.factorize(&self.pattern, &self.values)?;
+            self.stats.factorizations += 1;
+            self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+            let clock = Instant::now();
+            du.copy_from_slice(&self.rhs);
+            chol.solve(&mut du)?;
+            self.stats.solve_seconds += clock.elapsed().as_secs_f64();
+            for (d, x) in du.iter_mut().enumerate() {
+                if self.fixed[d] {
+                    *x = self.pending(d);
+                }
+            }
+            for (node, fr) in self.frame.iter().enumerate() {
+                if let Some(nv) = fr {
+                    let (a, b) = (du[2 * node], du[2 * node + 1]);
+                    du[2 * node] = a * nv[0] + b * nv[1];
+                    du[2 * node + 1] = a * nv[1] - b * nv[0];
+                }
+            }
+            if du.iter().any(|x| !x.is_finite()) {
+                return Err(Error::NonFinite { what: "Newton increment" });
+            }
+            let dnorm = du.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            u0.copy_from_slice(&self.u);
+            let r0 = rmax;
+            let constrained_step = pmax > disp_tol;
+            let mut alpha = 1.0;
+            let mut backtracks = 0;
+            loop {
+                for ((u, a), d) in self.u.iter_mut().zip(&u0).zip(&du) {
+                    *u = a + alpha * d;
+                }
+                match self.assemble(t, dt, true) {
+                    Ok((r, f, p)) => {
+                        let accept = !o.line_search
+                            || constrained_step
+                            || r <= (1.0 - 1e-4 * alpha) * r0
+                            || r <= self.force_tolerance(f)
+                            || backtracks >= o.max_backtracks;
+                        if accept {
+                            rmax = r;
+                            fscale = f;
+                            pmax = p;
+                            break;
+                        }
+                    }
+                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. }) if backtracks < o.max_backtracks => {}
+                    Err(e) => return Err(e),
+                }
+                alpha *= 0.5;
+                backtracks += 1;
+            }
+            self.stats.newton_iterations += 1;
+            self.stats.line_search_backtracks += backtracks;
+            trace.push(rmax);
+            // round-off floor: the increment no longer moves anything
+            if alpha == 1.0 && dnorm <= 1e-14 * self.length && pmax <= disp_tol && rmax <= 1e3 * self.force_tolerance(fscale) {
+                return Ok(it + 1);
+            }
+        }
+        if pmax <= disp_tol && rmax <= self.force_tolerance(fscale) {
+            return Ok(o.max_iterations);
+        }
+        Err(Error::NewtonDiverged { time: t, iterations: o.max_iterations, residual: rmax })
+    }
+
+    fn restore(&mut self) {
+        self.u.copy_from_slice(&self.u_n);
+        self.lambda.copy_from_slice(&self.lambda_n);
+    }
+
+    /// One step from the current time to `t_new` (s): predictor, Newton, multiplier
+    /// (Uzawa) updates of incompressible elements, and active-set passes of `hook`. On
+    /// failure the last converged state is kept.
+    pub fn step(&mut self, t_new: f64, hook: &mut dyn ActiveSet) -> Result<StepReport> {
+        let mut trace = Vec::new();
+        self.step_traced(t_new, hook, &mut trace)
+    }
+
+    /// As [`Simulation::step`], also returning in `trace` the residual norms (nN) of the
+    /// last Newton solve, one per iteration (for convergence studies).
+    pub fn step_traced(&mut self, t_new: f64, hook: &mut dyn ActiveSet, trace: &mut Vec<f64>) -> Result<StepReport> {
+        let dt = t_new - self.time;
+        if !(dt > 0.0) || !t_new.is_finite() {
+            return Err(Error::InvalidParameter { name: "t_new", value: t_new, reason: "must be finite and after the current time" });
+        }
+        let r = self.step_inner(t_new, dt, hook, trace);
+        if r.is_err() {
+            self.restore();
+        }
+        r
+    }
+
+    fn step_inner(&mut self, t_new: f64, dt: f64, hook: &mut dyn ActiveSet, trace: &mut Vec<f64>) -> Result<StepReport> {
+        self.u.copy_from_slice(&self.u_n);
+        if self.options.steps.extrapolate && self.dt_prev > 0.0 {
+            let s = dt / self.dt_prev;
+            for ((u, a), b) in self.u.iter_mut().zip(&self.u_n).zip(&self.u_prev) {
+                *u += s * (a - b);
+            }
+        }
+        self.lambda.copy_from_slice(&self.lambda_n);
+        {
+            let view = StateView { time: t_new, reference: &self.mesh.nodes, displacement: &self.u, residual: &self.residual, converged: false };
+            hook.update(&view, &mut self.extra);
+        }
+        self.set_constraints(t_new)?;
+        let fo = self.options.formulation;
+        let (mut iterations, mut uzawa, mut passes) = (0, 0, 0);
+        loop {
+            iterations += self.newton(t_new, dt, trace)?;
+            if !self.lambda.is_empty() {
+                let mut viol: f64 = 0.0;
+                for (e, &li) in self.lambda_index.iter().enumerate() {
+                    if li != usize::MAX {
+                        viol = self.element_dilatation[e].iter().fold(viol, |m, x| m.max(x.abs()));
+                    }
+                }
+                if viol > fo.constraint_tolerance {
+                    if uzawa >= fo.max_uzawa {
+                        return Err(Error::ConstraintNotConverged { time: t_new, updates: uzawa, violation: viol });
+                    }
+                    for (e, &li) in self.lambda_index.iter().enumerate() {
+                        if li != usize::MAX {
+                            self.lambda[li] = self.element_mean_stress[e];
+                        }
+                    }
+                    uzawa += 1;
+                    self.stats.uzawa_updates += 1;
+                    continue;
+                }
+            }
+            let changed = {
+                let view = StateView { time: t_new, reference: &self.mesh.nodes, displacement: &self.u, residual: &self.residual, converged: true };
+                hook.update(&view, &mut self.extra)
+            };
+            if changed {
+                passes += 1;
+                self.stats.active_set_passes += 1;
+                if passes > 100 {
+                    return Err(Error::ActiveSetNotConverged { time: t_new, passes });
+                }
+                self.set_constraints(t_new)?;
+                continue;
+            }
+            break;
+        }
+        // accept
+        std::mem::swap(&mut self.u_prev, &mut self.u_n);
+        self.u_n.copy_from_slice(&self.u);
+        std::mem::swap(&mut self.state_n, &mut self.state_new);
+        self.lambda_n.copy_from_slice(&self.lambda);
+        self.dt_prev = dt;
+        self.time = t_new;
+        self.stats.steps += 1;
+        self.stats.free_dofs = self.fixed.iter().filter(|f| !**f).count();
+        Ok(StepReport { iterations, uzawa })
+    }
+
+    /// Runs the protocol to the last sample time with adaptive steps (cut-back by 4 on
+    /// failure, growth after easy steps), stepping exactly on sample times and on the kinks
+    /// of every history. See [`Simulation::run_with`] for an active-set hook.
+    pub fn run(&mut self, outputs: &Outputs) -> Result<RunOutput> {
+        self.run_with(outputs, &mut NoActiveSet)
+    }
+
+    /// [`Simulation::run`] with an active-set hook (issue 5's contact).
+    pub fn run_with(&mut self, outputs: &Outputs, hook: &mut dyn ActiveSet) -> Result<RunOutput> {
+        let wall = Instant::now();
+        for w in outputs.sample_times.windows(2) {
+            if !(w[1] > w[0]) {
+                return Err(Error::InvalidParameter { name: "sample_times", value: w[1], reason: "must increase strictly" });
+            }
+        }
+        if let Some(&t0) = outputs.sample_times.first() {
+            if !(t0 >= self.time) || !t0.is_finite() {
+                return Err(Error::InvalidParameter { name: "sample_times", value: t0, reason: "must be finite and not before the current time" });
+            }
+        }
+        for name in &outputs.reaction_sets {
+            if !self.mesh.node_sets.contains_key(name) {
+                return Err(Error::UnknownNodeSet { name: name.clone() });
+            }
+        }
+        for name in &outputs.surfaces {
+            if !self.mesh.edge_sets.contains_key(name) {
+                return Err(Error::UnknownEdgeSet { name: name.clone() });
+            }
+        }
+        let t_end = outputs.sample_times.last().copied().unwrap_or(self.time);
+        let mut breaks: Vec<(f64, bool)> = outputs.sample_times.iter().map(|&t| (t, true)).collect();
+        for h in self.histories.iter().map(|h| h.breakpoints()).chain(self.pressures.iter().map(|p| p.history.breakpoints())) {
+            for &t in h {
+                if t > self.time && t < t_end && !outputs.sample_times.contains(&t) {
+                    breaks.push((t, false));
+                }
+            }
+        }
+        breaks.sort_by(|a, b| a.0.total_cmp(&b.0));
+        breaks.dedup_by(|a, b| a.0 == b.0);
+        let so = self.options.steps;
+        let mut dt = so.dt_initial;
+        let mut out = RunOutput { reaction_sets: outputs.reaction_sets.clone(), ..Default::default() };
+        let mut last_error = String::new();
+        for &(tb, is_sample) in &breaks {
+            while self.time < tb {
+                let mut t_try = (self.time + dt).min(tb);
+                if tb - t_try < 0.2 * dt {
+                    t_try = tb;
+                }
+                match self.step(t_try, hook) {
+                    Ok(rep) => {
+                        if rep.iterations <= so.easy_iterations {
+                            dt = (dt * so.growth).min(so.dt_max);
+                        }
+                    }
+                    Err(e @ Error::InvalidParameter { .. }) => return Err(e),
+                    Err(e) => {
+                        self.stats.cutbacks += 1;
+                        last_error = e.to_string();
+                        dt = 0.25 * (t_try - self.time);
+                        if dt < so.dt_min {
+                            return Err(Error::StepFailed { time: self.time, dt, reason: last_error });
+                        }
+                    }
+                }
+            }
+            if is_sample {
+                let mut reactions = Vec::with_capacity(outputs.reaction_sets.len());
+                for name in &outputs.reaction_sets {
+                    reactions.push(self.reaction(name)?);
+                }
+                out.samples.push(Sample { time: tb, reactions });
+                if outputs.surface_times.iter().any(|&s| s == tb) {
+                    for name in &outputs.surfaces {
+                        out.surfaces.push(SurfaceSnapshot { time: tb, edge_set: name.clone(), points: self.deformed_surface(name)? });
+                    }
+                }
+            }
+        }
+        let _ = last_error;
+        self.stats.wall_seconds += wall.elapsed().as_secs_f64();
+        out.stats = self.stats.clone();
+        Ok(out)
+    }
+}
