@@ -1,0 +1,16 @@
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod contour;
+pub mod error;
+pub mod generate;
+pub mod mesh;
+pub mod vtk;
+
+pub use contour::{ContourKind, RadialProfile, arc_length_resample, radial_profile};
+pub use error::{GeomError, Result};
+pub use generate::{
+    Body, MeshOptions, MeshPreset, MeshSpec, Section, generate, oocyte, sphere, two_layer,
+};
+pub use mesh::{BoundaryEdge, Mesh, MeshQuality, SIDE_NODES, q9};
