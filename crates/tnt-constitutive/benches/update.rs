@@ -14,10 +14,7 @@ fn materials() -> Vec<(&'static str, Material)> {
     };
     let ok = |r: Result<Material, _>| r.unwrap_or_else(|e| panic!("{e}"));
     vec![
-        (
-            "static_compressible",
-            ok(Material::neo_hookean(1.3, 50.0)),
-        ),
+        ("static_compressible", ok(Material::neo_hookean(1.3, 50.0))),
         (
             "hybrid_zona",
             ok(Material::try_new(
@@ -27,7 +24,10 @@ fn materials() -> Vec<(&'static str, Material)> {
         ),
         (
             "incompressible_cytoplasm",
-            ok(Material::try_new(Volumetric::Incompressible, vec![dynamic(0.1, 1.0)])),
+            ok(Material::try_new(
+                Volumetric::Incompressible,
+                vec![dynamic(0.1, 1.0)],
+            )),
         ),
         (
             "hybrid_zona_bell",
@@ -37,7 +37,10 @@ fn materials() -> Vec<(&'static str, Material)> {
                     Network::Static { shear_modulus: 1.3 },
                     Network::Dynamic {
                         shear_modulus: 0.51,
-                        kinetics: Kinetics::Bell { detachment_rate: 0.112, force_scale: 0.2 },
+                        kinetics: Kinetics::Bell {
+                            detachment_rate: 0.112,
+                            force_scale: 0.2,
+                        },
                     },
                 ],
             )),
@@ -58,8 +61,14 @@ fn bench_update(c: &mut Criterion) {
         group.bench_function(name, |b| {
             b.iter(|| {
                 black_box(
-                    m.update(black_box(&f_n), black_box(&f), black_box(0.05), &state, &mut next)
-                        .map(|r| r.stress[(0, 1)]),
+                    m.update(
+                        black_box(&f_n),
+                        black_box(&f),
+                        black_box(0.05),
+                        &state,
+                        &mut next,
+                    )
+                    .map(|r| r.stress[(0, 1)]),
                 )
             })
         });

@@ -215,11 +215,16 @@ impl PointProtocol {
                 if spec.times.is_some() || spec.f.is_some() {
                     return Err(invalid(
                         "path.times",
-                        format!("`times` and `f` belong to kind = \"deformation_gradient\", not \"{kind_name}\""),
+                        format!(
+                            "`times` and `f` belong to kind = \"deformation_gradient\", not \"{kind_name}\""
+                        ),
                     ));
                 }
                 let rate = spec.rate_per_s.ok_or_else(|| {
-                    invalid("path.rate_per_s", format!("required for kind = \"{kind_name}\""))
+                    invalid(
+                        "path.rate_per_s",
+                        format!("required for kind = \"{kind_name}\""),
+                    )
                 })?;
                 if !rate.is_finite() {
                     return Err(TntError::InvalidParameter {
@@ -229,7 +234,10 @@ impl PointProtocol {
                     });
                 }
                 let t_end = spec.t_end_s.ok_or_else(|| {
-                    invalid("path.t_end_s", format!("required for kind = \"{kind_name}\""))
+                    invalid(
+                        "path.t_end_s",
+                        format!("required for kind = \"{kind_name}\""),
+                    )
                 })?;
                 if !(t_end.is_finite() && t_end >= 0.0) {
                     return Err(TntError::InvalidParameter {
@@ -258,21 +266,23 @@ impl PointProtocol {
                         "not used by kind = \"deformation_gradient\" (the table sets the rate); remove it",
                     ));
                 }
-                let times = spec
-                    .times
-                    .clone()
-                    .ok_or_else(|| invalid("path.times", "required for kind = \"deformation_gradient\""))?;
-                let rows = spec
-                    .f
-                    .as_ref()
-                    .ok_or_else(|| invalid("path.f", "required for kind = \"deformation_gradient\""))?;
+                let times = spec.times.clone().ok_or_else(|| {
+                    invalid("path.times", "required for kind = \"deformation_gradient\"")
+                })?;
+                let rows = spec.f.as_ref().ok_or_else(|| {
+                    invalid("path.f", "required for kind = \"deformation_gradient\"")
+                })?;
                 if times.is_empty() {
                     return Err(invalid("path.times", "needs at least one time"));
                 }
                 if rows.len() != times.len() {
                     return Err(invalid(
                         "path.f",
-                        format!("has {} rows but path.times has {} entries: one 3x3 row-major F per time", rows.len(), times.len()),
+                        format!(
+                            "has {} rows but path.times has {} entries: one 3x3 row-major F per time",
+                            rows.len(),
+                            times.len()
+                        ),
                     ));
                 }
                 if times[0] != 0.0 {
@@ -296,7 +306,10 @@ impl PointProtocol {
                     if row.len() != 9 {
                         return Err(invalid(
                             &format!("path.f[{i}]"),
-                            format!("has {} values: give the 9 entries of F row-major", row.len()),
+                            format!(
+                                "has {} values: give the 9 entries of F row-major",
+                                row.len()
+                            ),
                         ));
                     }
                     if let Some(bad) = row.iter().find(|v| !v.is_finite()) {
@@ -393,7 +406,9 @@ impl PointProtocol {
 
     fn breakpoints(&self) -> Vec<f64> {
         let end = self.end_time();
-        let mut pts: Vec<f64> = (0..self.sample_count()).map(|i| i as f64 * self.dt).collect();
+        let mut pts: Vec<f64> = (0..self.sample_count())
+            .map(|i| i as f64 * self.dt)
+            .collect();
         if self.t_end < end {
             pts.push(self.t_end);
         }
@@ -573,7 +588,9 @@ pub fn run_point(
     let breakpoints = protocol.breakpoints();
     for &t_b in breakpoints.iter().skip(1) {
         let h_max = protocol.dt;
-        let mut n = ((t_b - cursor.time) / h_max * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let mut n = ((t_b - cursor.time) / h_max * (1.0 - 1e-12))
+            .ceil()
+            .max(1.0) as usize;
         let mut coarse = driver.integrate(&cursor, t_b, n)?;
         loop {
             let fine = driver.integrate(&cursor, t_b, 2 * n)?;

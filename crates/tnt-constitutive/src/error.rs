@@ -30,7 +30,9 @@ pub enum TntError {
     #[error("networks: a material needs at least one network (static or dynamic)")]
     NoNetworks,
     /// The deformation gradient is inverted, singular or not finite.
-    #[error("deformation gradient with det F = {det} is not admissible (det F must be positive and finite)")]
+    #[error(
+        "deformation gradient with det F = {det} is not admissible (det F must be positive and finite)"
+    )]
     InadmissibleDeformation {
         /// Its determinant.
         det: f64,
@@ -42,7 +44,9 @@ pub enum TntError {
         dt: f64,
     },
     /// The traction-free lateral stretch of a uniaxial path could not be found.
-    #[error("uniaxial path at t = {time} s: the traction-free lateral stretch did not converge (|s22| = {residual} kPa)")]
+    #[error(
+        "uniaxial path at t = {time} s: the traction-free lateral stretch did not converge (|s22| = {residual} kPa)"
+    )]
     LateralSolve {
         /// Time of the failure, s.
         time: f64,

@@ -2,10 +2,10 @@
 
 use nalgebra::{Matrix3, SMatrix};
 
+use crate::TntError;
 use crate::network::{Kinetics, Network, accumulate_neo_hookean, relax};
 use crate::tensor::{from_voigt, write_voigt};
 use crate::volumetric::Volumetric;
-use crate::TntError;
 
 /// Number of state values per dynamic network (its conformation tensor in Voigt order).
 pub const STATE_PER_DYNAMIC_NETWORK: usize = 6;
@@ -42,7 +42,9 @@ impl PointResponse {
             for l in 0..3 {
                 let col = 3 * k + l;
                 let column = self.tangent.column(col);
-                let ds = from_voigt(&[column[0], column[1], column[2], column[3], column[4], column[5]]);
+                let ds = from_voigt(&[
+                    column[0], column[1], column[2], column[3], column[4], column[5],
+                ]);
                 let ds_fit = ds * fi.transpose();
                 for i in 0..3 {
                     for jj in 0..3 {
@@ -104,11 +106,7 @@ fn check_positive(name: String, value: f64, requirement: &'static str) -> Result
     }
 }
 
-fn check_non_negative(
-    name: String,
-    value: f64,
-    requirement: &'static str,
-) -> Result<(), TntError> {
+fn check_non_negative(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {

@@ -55,9 +55,10 @@ impl Kinetics {
     /// The force-free detachment rate `k_0`, 1/s.
     pub fn base_rate(&self) -> f64 {
         match *self {
-            Kinetics::Constant { detachment_rate } | Kinetics::Bell { detachment_rate, .. } => {
-                detachment_rate
-            }
+            Kinetics::Constant { detachment_rate }
+            | Kinetics::Bell {
+                detachment_rate, ..
+            } => detachment_rate,
         }
     }
 

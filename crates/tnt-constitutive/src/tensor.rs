@@ -12,7 +12,14 @@ pub const VOIGT_PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0
 /// Voigt vector of a symmetric tensor (the upper triangle is read).
 #[inline]
 pub fn to_voigt(m: &Matrix3<f64>) -> Vector6<f64> {
-    Vector6::new(m[(0, 0)], m[(1, 1)], m[(2, 2)], m[(0, 1)], m[(0, 2)], m[(1, 2)])
+    Vector6::new(
+        m[(0, 0)],
+        m[(1, 1)],
+        m[(2, 2)],
+        m[(0, 1)],
+        m[(0, 2)],
+        m[(1, 2)],
+    )
 }
 
 /// Symmetric tensor from its Voigt vector.

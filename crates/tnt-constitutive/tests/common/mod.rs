@@ -28,7 +28,8 @@ pub fn deformation_gradient() -> impl Strategy<Value = Matrix3<f64>> {
 
 /// A small perturbation `I + eps A` of a deformation gradient.
 pub fn increment() -> impl Strategy<Value = Matrix3<f64>> {
-    prop::array::uniform9(-0.08..0.08f64).prop_map(|a| Matrix3::identity() + Matrix3::from_row_slice(&a))
+    prop::array::uniform9(-0.08..0.08f64)
+        .prop_map(|a| Matrix3::identity() + Matrix3::from_row_slice(&a))
 }
 
 /// Hybrid materials over wide parameter ranges, compressible (both energies) or not, with
@@ -56,14 +57,20 @@ pub fn material() -> impl Strategy<Value = Material> {
                 None => Volumetric::Incompressible,
             };
             let kinetics = match bell {
-                Some(s) => Kinetics::Bell { detachment_rate: k, force_scale: s },
+                Some(s) => Kinetics::Bell {
+                    detachment_rate: k,
+                    force_scale: s,
+                },
                 None => Kinetics::Constant { detachment_rate: k },
             };
             Material::try_new(
                 volumetric,
                 vec![
                     Network::Static { shear_modulus: gs },
-                    Network::Dynamic { shear_modulus: gd, kinetics },
+                    Network::Dynamic {
+                        shear_modulus: gd,
+                        kinetics,
+                    },
                 ],
             )
             .expect("valid test material")
@@ -76,7 +83,10 @@ pub fn sls(gs: f64, gd: f64, k: f64, volumetric: Volumetric) -> Material {
         volumetric,
         vec![
             Network::Static { shear_modulus: gs },
-            Network::Dynamic { shear_modulus: gd, kinetics: Kinetics::Constant { detachment_rate: k } },
+            Network::Dynamic {
+                shear_modulus: gd,
+                kinetics: Kinetics::Constant { detachment_rate: k },
+            },
         ],
     )
     .expect("valid SLS")
@@ -84,20 +94,32 @@ pub fn sls(gs: f64, gd: f64, k: f64, volumetric: Volumetric) -> Material {
 
 /// A single dynamic network (Maxwell), given volumetric law.
 pub fn maxwell(gd: f64, kinetics: Kinetics, volumetric: Volumetric) -> Material {
-    Material::try_new(volumetric, vec![Network::Dynamic { shear_modulus: gd, kinetics }])
-        .expect("valid Maxwell")
+    Material::try_new(
+        volumetric,
+        vec![Network::Dynamic {
+            shear_modulus: gd,
+            kinetics,
+        }],
+    )
+    .expect("valid Maxwell")
 }
 
 /// Runs `material` through `path` (deformation gradients at equal steps `dt`), returning the
 /// stresses after each step and the final state.
-pub fn run_path(material: &Material, path: &[Matrix3<f64>], dt: f64) -> (Vec<Matrix3<f64>>, Vec<f64>) {
+pub fn run_path(
+    material: &Material,
+    path: &[Matrix3<f64>],
+    dt: f64,
+) -> (Vec<Matrix3<f64>>, Vec<f64>) {
     let mut state = vec![0.0; material.state_len()];
     material.init_state(&mut state);
     let mut next = state.clone();
     let mut f_prev = Matrix3::identity();
     let mut out = Vec::with_capacity(path.len());
     for f in path {
-        let r = material.update(&f_prev, f, dt, &state, &mut next).expect("update");
+        let r = material
+            .update(&f_prev, f, dt, &state, &mut next)
+            .expect("update");
         out.push(r.stress);
         std::mem::swap(&mut state, &mut next);
         f_prev = *f;

@@ -22,14 +22,21 @@ fn errors(material: &Material) -> Vec<f64> {
     let stress_at_samples = |h: f64| -> Vec<f64> {
         let (s, _) = run_path(material, &path(h), h);
         let every = (sample / h).round() as usize;
-        s.iter().skip(every - 1).step_by(every).map(|m| m[(0, 1)]).collect()
+        s.iter()
+            .skip(every - 1)
+            .step_by(every)
+            .map(|m| m[(0, 1)])
+            .collect()
     };
     let reference = stress_at_samples(sample / 2048.0);
     [1.0, 2.0, 4.0, 8.0]
         .iter()
         .map(|d| {
             let s = stress_at_samples(sample / d);
-            s.iter().zip(&reference).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+            s.iter()
+                .zip(&reference)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
         })
         .collect()
 }
@@ -53,7 +60,13 @@ fn second_order_for_constant_kinetics() {
 fn first_order_for_bell_kinetics() {
     let m = Material::try_new(
         Volumetric::quadratic(30.0),
-        vec![Network::Dynamic { shear_modulus: 2.0, kinetics: Kinetics::Bell { detachment_rate: 1.0, force_scale: 0.1 } }],
+        vec![Network::Dynamic {
+            shear_modulus: 2.0,
+            kinetics: Kinetics::Bell {
+                detachment_rate: 1.0,
+                force_scale: 0.1,
+            },
+        }],
     )
     .unwrap();
     let e = errors(&m);

@@ -16,7 +16,8 @@ fn closed_form(g: f64, kappa: f64, f: &Matrix3<f64>) -> Matrix3<f64> {
 
 fn energy(g: f64, kappa: f64, f: &Matrix3<f64>) -> f64 {
     let j = f.determinant();
-    0.5 * g * (j.powf(-2.0 / 3.0) * (f * f.transpose()).trace() - 3.0) + 0.5 * kappa * (j - 1.0).powi(2)
+    0.5 * g * (j.powf(-2.0 / 3.0) * (f * f.transpose()).trace() - 3.0)
+        + 0.5 * kappa * (j - 1.0).powi(2)
 }
 
 proptest! {
@@ -60,24 +61,40 @@ proptest! {
 fn log_barrier_volumetric_stress() {
     let kappa = 10.0;
     let m = Material::try_new(
-        Volumetric::Compressible { bulk_modulus: kappa, energy: VolumetricEnergy::LogBarrier },
+        Volumetric::Compressible {
+            bulk_modulus: kappa,
+            energy: VolumetricEnergy::LogBarrier,
+        },
         vec![Network::Static { shear_modulus: 1.0 }],
     )
     .unwrap();
     for j in [0.05f64, 0.5, 1.0, 1.5, 3.0] {
         let f = Matrix3::identity() * j.cbrt();
-        let r = m.update(&Matrix3::identity(), &f, 0.0, &[], &mut []).unwrap();
+        let r = m
+            .update(&Matrix3::identity(), &f, 0.0, &[], &mut [])
+            .unwrap();
         // pure dilatation: the network stress vanishes
-        assert_relative_eq!(r.stress[(0, 0)], 0.5 * kappa * (j - 1.0 / j), max_relative = 1e-12, epsilon = 1e-12);
+        assert_relative_eq!(
+            r.stress[(0, 0)],
+            0.5 * kappa * (j - 1.0 / j),
+            max_relative = 1e-12,
+            epsilon = 1e-12
+        );
         assert!(r.stress[(0, 1)].abs() < 1e-14);
     }
     // Strong compression: the barrier keeps growing while the quadratic law saturates at -kappa.
     let f = Matrix3::identity() * 0.01f64.cbrt();
-    let barrier = m.update(&Matrix3::identity(), &f, 0.0, &[], &mut []).unwrap().stress[(0, 0)];
+    let barrier = m
+        .update(&Matrix3::identity(), &f, 0.0, &[], &mut [])
+        .unwrap()
+        .stress[(0, 0)];
     assert!(barrier < -400.0, "{barrier}");
     let small = 1e-6;
     let f = Matrix3::identity() * (1.0 + small);
-    let linear = m.update(&Matrix3::identity(), &f, 0.0, &[], &mut []).unwrap().stress[(0, 0)];
+    let linear = m
+        .update(&Matrix3::identity(), &f, 0.0, &[], &mut [])
+        .unwrap()
+        .stress[(0, 0)];
     assert_relative_eq!(linear, kappa * 3.0 * small, max_relative = 1e-5);
 }
 
@@ -85,14 +102,28 @@ fn log_barrier_volumetric_stress() {
 #[test]
 fn incompressible_simple_shear_normal_stress_differences() {
     let g = 2.0;
-    let m = Material::try_new(Volumetric::Incompressible, vec![Network::Static { shear_modulus: g }]).unwrap();
+    let m = Material::try_new(
+        Volumetric::Incompressible,
+        vec![Network::Static { shear_modulus: g }],
+    )
+    .unwrap();
     for gamma in [0.1, 1.0, 3.0] {
         let mut f = Matrix3::identity();
         f[(0, 1)] = gamma;
-        let s = m.update(&Matrix3::identity(), &f, 0.0, &[], &mut []).unwrap().stress;
+        let s = m
+            .update(&Matrix3::identity(), &f, 0.0, &[], &mut [])
+            .unwrap()
+            .stress;
         assert_relative_eq!(s[(0, 1)], g * gamma, max_relative = 1e-13);
-        assert_relative_eq!(s[(0, 0)] - s[(1, 1)], g * gamma * gamma, max_relative = 1e-13);
+        assert_relative_eq!(
+            s[(0, 0)] - s[(1, 1)],
+            g * gamma * gamma,
+            max_relative = 1e-13
+        );
         assert!((s[(1, 1)] - s[(2, 2)]).abs() < 1e-13 * g);
-        assert!(s.trace().abs() < 1e-13 * g * (1.0 + gamma * gamma), "network stress is traceless");
+        assert!(
+            s.trace().abs() < 1e-13 * g * (1.0 + gamma * gamma),
+            "network stress is traceless"
+        );
     }
 }

@@ -24,7 +24,10 @@ fn step_strain_relaxation_hybrid() {
     let mut f = nalgebra::Matrix3::identity();
     f[(0, 1)] = g0;
     let p = PointProtocol {
-        path: LoadPath::DeformationGradient { times: vec![0.0, 30.0], f: vec![f, f] },
+        path: LoadPath::DeformationGradient {
+            times: vec![0.0, 30.0],
+            f: vec![f, f],
+        },
         t_end: 30.0,
         hold: 0.0,
         dt: 0.5,
@@ -41,11 +44,18 @@ fn step_strain_relaxation_hybrid() {
 #[test]
 fn step_strain_relaxation_maxwell() {
     let (gd, k, g0) = (0.7, 2.0, 1e-5);
-    let m = maxwell(gd, Kinetics::Constant { detachment_rate: k }, Volumetric::Incompressible);
+    let m = maxwell(
+        gd,
+        Kinetics::Constant { detachment_rate: k },
+        Volumetric::Incompressible,
+    );
     let mut f = nalgebra::Matrix3::identity();
     f[(0, 1)] = g0;
     let p = PointProtocol {
-        path: LoadPath::DeformationGradient { times: vec![0.0], f: vec![f] },
+        path: LoadPath::DeformationGradient {
+            times: vec![0.0],
+            f: vec![f],
+        },
         t_end: 0.0,
         hold: 5.0,
         dt: 0.25,
@@ -53,7 +63,9 @@ fn step_strain_relaxation_maxwell() {
     let run = run_point(&m, &p, &DriverOptions::default()).unwrap();
     for s in &run.samples {
         let expected = gd * (-k * s.time).exp() * g0;
-        assert!((s.stress[(0, 1)] - expected).abs() <= 1e-4 * gd * g0 * (-k * s.time).exp() + 1e-16);
+        assert!(
+            (s.stress[(0, 1)] - expected).abs() <= 1e-4 * gd * g0 * (-k * s.time).exp() + 1e-16
+        );
     }
 }
 
@@ -63,13 +75,24 @@ fn step_strain_relaxation_maxwell() {
 fn shear_ramp_hold_sls() {
     let (gs, gd, k, rate, t_end) = (1.3, 0.51, 0.3, 1e-6, 10.0);
     let m = sls(gs, gd, k, Volumetric::quadratic(1e3));
-    let p = PointProtocol { path: LoadPath::SimpleShear { rate }, t_end, hold: 30.0, dt: 0.5 };
+    let p = PointProtocol {
+        path: LoadPath::SimpleShear { rate },
+        t_end,
+        hold: 30.0,
+        dt: 0.5,
+    };
     let run = run_point(&m, &p, &DriverOptions::default()).unwrap();
     let peak = ramp_hold(gs, gd, k, rate, t_end, t_end);
     assert_eq!(run.samples.len(), 81);
     for s in &run.samples {
         let expected = ramp_hold(gs, gd, k, rate, t_end, s.time);
-        assert!((s.stress[(0, 1)] - expected).abs() <= 1e-4 * peak, "t={} {} vs {}", s.time, s.stress[(0, 1)], expected);
+        assert!(
+            (s.stress[(0, 1)] - expected).abs() <= 1e-4 * peak,
+            "t={} {} vs {}",
+            s.time,
+            s.stress[(0, 1)],
+            expected
+        );
     }
 }
 
@@ -78,7 +101,12 @@ fn shear_ramp_hold_sls() {
 fn uniaxial_incompressible_ramp_hold() {
     let (gs, gd, k, rate, t_end) = (0.4, 1.1, 0.05, 1e-6, 20.0);
     let m = sls(gs, gd, k, Volumetric::Incompressible);
-    let p = PointProtocol { path: LoadPath::Uniaxial { rate }, t_end, hold: 40.0, dt: 1.0 };
+    let p = PointProtocol {
+        path: LoadPath::Uniaxial { rate },
+        t_end,
+        hold: 40.0,
+        dt: 1.0,
+    };
     let run = run_point(&m, &p, &DriverOptions::default()).unwrap();
     let peak = ramp_hold(3.0 * gs, 3.0 * gd, k, rate, t_end, t_end);
     for s in &run.samples {
@@ -97,7 +125,12 @@ fn uniaxial_compressible_traction_free() {
     let (gs, gd, k, kappa) = (1.0, 1.0, 10.0, 5.0);
     let m = sls(gs, gd, k, Volumetric::quadratic(kappa));
     let eps = 1e-6;
-    let p = PointProtocol { path: LoadPath::Uniaxial { rate: eps / 1e-3 }, t_end: 1e-3, hold: 5.0, dt: 1e-3 };
+    let p = PointProtocol {
+        path: LoadPath::Uniaxial { rate: eps / 1e-3 },
+        t_end: 1e-3,
+        hold: 5.0,
+        dt: 1e-3,
+    };
     let run = run_point(&m, &p, &DriverOptions::default()).unwrap();
     let young = |g: f64| 9.0 * kappa * g / (3.0 * kappa + g);
     let poisson = |g: f64| (3.0 * kappa - 2.0 * g) / (2.0 * (3.0 * kappa + g));
@@ -106,9 +139,21 @@ fn uniaxial_compressible_traction_free() {
     }
     let first = &run.samples[1];
     // the 1 ms ramp at k = 10 relaxes ~0.5%: compare with the ramp average loosely
-    assert_relative_eq!(first.stress[(0, 0)] / eps, young(gs + gd), max_relative = 1e-2);
-    assert_relative_eq!(-(first.deformation_gradient[(1, 1)] - 1.0) / eps, poisson(gs + gd), max_relative = 1e-2);
+    assert_relative_eq!(
+        first.stress[(0, 0)] / eps,
+        young(gs + gd),
+        max_relative = 1e-2
+    );
+    assert_relative_eq!(
+        -(first.deformation_gradient[(1, 1)] - 1.0) / eps,
+        poisson(gs + gd),
+        max_relative = 1e-2
+    );
     let last = run.samples.last().unwrap();
     assert_relative_eq!(last.stress[(0, 0)] / eps, young(gs), max_relative = 1e-4);
-    assert_relative_eq!(-(last.deformation_gradient[(1, 1)] - 1.0) / eps, poisson(gs), max_relative = 1e-4);
+    assert_relative_eq!(
+        -(last.deformation_gradient[(1, 1)] - 1.0) / eps,
+        poisson(gs),
+        max_relative = 1e-4
+    );
 }

@@ -8,7 +8,13 @@ fn state_at(material: &Material, f_n: &Matrix3<f64>, dt: f64) -> Vec<f64> {
     run_path(material, &[*f_n, *f_n], dt).1
 }
 
-fn fd_tangent(material: &Material, f_n: &Matrix3<f64>, f: &Matrix3<f64>, dt: f64, state: &[f64]) -> SMatrix<f64, 6, 9> {
+fn fd_tangent(
+    material: &Material,
+    f_n: &Matrix3<f64>,
+    f: &Matrix3<f64>,
+    dt: f64,
+    state: &[f64],
+) -> SMatrix<f64, 6, 9> {
     let h = 1e-6;
     let mut scratch = state.to_vec();
     let mut out = SMatrix::<f64, 6, 9>::zeros();
@@ -18,8 +24,14 @@ fn fd_tangent(material: &Material, f_n: &Matrix3<f64>, f: &Matrix3<f64>, dt: f64
             let mut fm = *f;
             fp[(k, l)] += h;
             fm[(k, l)] -= h;
-            let sp = material.update(f_n, &fp, dt, state, &mut scratch).unwrap().stress;
-            let sm = material.update(f_n, &fm, dt, state, &mut scratch).unwrap().stress;
+            let sp = material
+                .update(f_n, &fp, dt, state, &mut scratch)
+                .unwrap()
+                .stress;
+            let sm = material
+                .update(f_n, &fm, dt, state, &mut scratch)
+                .unwrap()
+                .stress;
             let d = (sp - sm) / (2.0 * h);
             let v = tnt_constitutive::tensor::to_voigt(&d);
             out.set_column(3 * k + l, &v);
