@@ -5,6 +5,7 @@
 pub mod contour;
 pub mod error;
 pub mod generate;
+pub mod gmsh;
 pub mod mesh;
 pub mod vtk;
 

@@ -4,9 +4,7 @@ use std::f64::consts::{FRAC_PI_2, PI};
 
 use approx::assert_relative_eq;
 use oocyte_geom::contour::polyline_length;
-use oocyte_geom::{
-    ContourKind, MeshOptions, Section, arc_length_resample, oocyte, radial_profile,
-};
+use oocyte_geom::{ContourKind, MeshOptions, Section, arc_length_resample, oocyte, radial_profile};
 
 /// Meridian of an ellipse with semi-axes `a` (along r) and `b` (along z), from the top pole.
 fn ellipse(a: f64, b: f64, n: usize, theta_max: f64) -> Vec<[f64; 2]> {
@@ -78,7 +76,11 @@ fn indented_surface_uses_the_farthest_crossing() {
     assert!(!p.star_shaped);
     assert_relative_eq!(p.radius_um[0], 40.0, epsilon = 1e-12);
     // theta = 3 deg: only the floor.
-    assert_relative_eq!(p.radius_um[3], 40.0 / 3f64.to_radians().cos(), epsilon = 1e-9);
+    assert_relative_eq!(
+        p.radius_um[3],
+        40.0 / 3f64.to_radians().cos(),
+        epsilon = 1e-9
+    );
     // theta = 7 deg: the farthest crossing is on the lip from (8, 72) to (12, 74).
     let t = 7f64.to_radians();
     let (d, q, e) = ([t.sin(), t.cos()], [8.0, 72.0], [4.0, 2.0]);
@@ -134,11 +136,15 @@ fn mesh_outer_surface_contour() {
 #[test]
 fn contour_errors() {
     let e = radial_profile(&[[0.0, 1.0]], [0.0, 0.0], 10, PI).unwrap_err();
-    assert_eq!(e.to_string(), "contour: a polyline needs at least 2 points, got 1");
+    assert_eq!(
+        e.to_string(),
+        "contour: a polyline needs at least 2 points, got 1"
+    );
     let quarter = ellipse(10.0, 10.0, 100, FRAC_PI_2);
     let e = radial_profile(&quarter, [0.0, 0.0], 10, PI).unwrap_err();
     assert!(
-        e.to_string().starts_with("contour: the ray at theta = 1.745329 rad"),
+        e.to_string()
+            .starts_with("contour: the ray at theta = 1.745329 rad"),
         "{e}"
     );
     let e = radial_profile(&[[0.0, 1.0], [f64::NAN, 0.0]], [0.0, 0.0], 10, PI).unwrap_err();

@@ -35,7 +35,13 @@ fn vtu_round_trips_through_vtkio() {
         assert_eq!(pts[3 * i + 2], 0.0);
     }
     assert_eq!(piece.cells.types.len(), m.n_elements());
-    assert!(piece.cells.types.iter().all(|t| *t == CellType::BiquadraticQuad));
+    assert!(
+        piece
+            .cells
+            .types
+            .iter()
+            .all(|t| *t == CellType::BiquadraticQuad)
+    );
     assert_eq!(CellType::BiquadraticQuad as u8, VTK_BIQUADRATIC_QUAD);
     let (conn, offsets) = match piece.cells.cell_verts {
         VertexNumbers::XML {
