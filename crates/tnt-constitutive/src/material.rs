@@ -243,12 +243,9 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<PointResponse, TntError> {
-        let mut r = self.update_networks(f_n, f_new, dt, state_n, state_new)?;
+        let (mut r, fi) = self.networks_and_inverse(f_n, f_new, dt, state_n, state_new)?;
         if let Volumetric::Compressible { .. } = self.volumetric {
             let j = f_new.determinant();
-            let fi = f_new
-                .try_inverse()
-                .ok_or(TntError::InadmissibleDeformation { det: j })?;
             let p = self.volumetric.mean_stress(j);
             let dp = self.volumetric.dmean_stress_dj(j) * j;
             for d in 0..3 {
@@ -277,6 +274,19 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<PointResponse, TntError> {
+        self.networks_and_inverse(f_n, f_new, dt, state_n, state_new)
+            .map(|(r, _)| r)
+    }
+
+    /// The network update, also returning `F_{n+1}^{-1}` for the volumetric term.
+    fn networks_and_inverse(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<(PointResponse, Matrix3<f64>), TntError> {
         assert_eq!(state_n.len(), self.state_len(), "state_n length");
         assert_eq!(state_new.len(), self.state_len(), "state_new length");
         if !(dt.is_finite() && dt >= 0.0) {
@@ -356,6 +366,6 @@ impl Material {
                 }
             }
         }
-        Ok(PointResponse { stress, tangent })
+        Ok((PointResponse { stress, tangent }, f_inv))
     }
 }

@@ -192,7 +192,8 @@ pub(crate) fn accumulate_neo_hookean(
     tangent: &mut SMatrix<f64, 6, 9>,
 ) {
     let det = m.determinant();
-    let scale = det.powf(-5.0 / 6.0);
+    // det^{-5/6} = 1 / (det^{1/2} det^{1/3}); cheaper and as accurate as powf
+    let scale = 1.0 / (det.sqrt() * det.cbrt());
     let c = g_eff * scale;
     let dev_m = crate::tensor::dev(m);
     *stress += c * dev_m;
