@@ -5,6 +5,7 @@
 mod common;
 
 mod convergence;
+mod direct_eq1;
 mod kinetics_extremes;
 mod neo_hookean;
 mod sls;
