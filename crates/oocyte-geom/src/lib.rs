@@ -6,6 +6,7 @@ pub mod contour;
 pub mod error;
 pub mod generate;
 pub mod gmsh;
+pub mod measure;
 pub mod mesh;
 pub mod vtk;
 
@@ -14,4 +15,5 @@ pub use error::{GeomError, Result};
 pub use generate::{
     Body, MeshOptions, MeshPreset, MeshSpec, Section, generate, oocyte, sphere, two_layer,
 };
+pub use measure::{Measurement, measure_image};
 pub use mesh::{BoundaryEdge, Mesh, MeshQuality, SIDE_NODES, q9};

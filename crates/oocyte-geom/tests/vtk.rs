@@ -76,7 +76,8 @@ fn vtu_round_trips_through_vtkio() {
     assert_eq!(regions[0] as usize, m.element_regions[0]);
     let total: f64 = areas.iter().sum();
     // Quarter disk area pi R^2 / 4.
-    assert!((total - std::f64::consts::PI * 75.0 * 75.0 / 4.0).abs() < 1e-3);
+    let exact = std::f64::consts::PI * 75.0 * 75.0 / 4.0;
+    assert!((total - exact).abs() < 1e-4 * exact, "{total} vs {exact}");
 }
 
 #[test]

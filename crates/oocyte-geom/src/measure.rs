@@ -1,0 +1,515 @@
+//! Geometry of a free oocyte from a bright-field image (paper section 4.1): Canny edges,
+//! then robust circle fits for the outer zona boundary and the oolemma.
+//!
+//! Pipeline ([`measure_gray`]):
+//! 1. grayscale (8- or 16-bit PNG/TIFF) to `[0, 1]`, contrast stretched between the 0.5 and
+//!    99.5 percentiles, to 8 bits;
+//! 2. Canny edges (`imageproc`, Gaussian sigma 1.4), thresholds from the gradient
+//!    statistics (high = max(4 x median, 0.15 x 99.5th percentile), low = high / 2);
+//! 3. the first circle by RANSAC over the edge points (3-point circles, seeded, so the
+//!    result is deterministic), refined by geometric least squares (Levenberg-Marquardt on
+//!    `sqrt((x - a)^2 + (y - b)^2) - r`) started from an algebraic (Kasa) fit, with iterative
+//!    trimming at 2.5 robust standard deviations (MAD): edges of the pipette, the polar body
+//!    and debris fall out as outliers;
+//! 4. the second, concentric circle from the radial histogram of the remaining edge points
+//!    about the first centre (the radius whose circle is best covered), refined the same way;
+//! 5. the larger circle is the outer zona boundary, the smaller the oolemma.
+//!
+//! Pixel coordinates: `(x, y)`, x to the right, y down, pixel centres at integers.
+
+use std::path::Path;
+
+use image::{DynamicImage, GrayImage, ImageBuffer, Luma};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{GeomError, Result, positive};
+
+/// A circle in pixel coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Circle {
+    /// Centre `[x, y]`, px.
+    pub center_px: [f64; 2],
+    /// Radius, px.
+    pub radius_px: f64,
+}
+
+impl Circle {
+    fn residual(&self, p: [f64; 2]) -> f64 {
+        (p[0] - self.center_px[0]).hypot(p[1] - self.center_px[1]) - self.radius_px
+    }
+}
+
+/// Result of [`measure_image`]: the cell geometry in um and the fit diagnostics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Measurement {
+    /// Outer radius of the zona pellucida R, um.
+    pub outer_radius_um: f64,
+    /// Radius of the oolemma (inner boundary of the zona), um.
+    pub inner_radius_um: f64,
+    /// `outer_radius_um - inner_radius_um`, um.
+    pub zona_thickness_um: f64,
+    /// Centre of the outer circle `[x, y]`, px (x right, y down, pixel centres at integers).
+    pub center_px: [f64; 2],
+    /// Centre of the inner circle, px.
+    pub inner_center_px: [f64; 2],
+    /// Outer radius, px.
+    pub outer_radius_px: f64,
+    /// Inner radius, px.
+    pub inner_radius_px: f64,
+    /// RMS geometric residual over the inliers of both circles, px.
+    pub rms_residual_px: f64,
+    /// RMS residual of the outer fit, px.
+    pub outer_rms_px: f64,
+    /// RMS residual of the inner fit, px.
+    pub inner_rms_px: f64,
+    /// Edge points used by the outer fit.
+    pub outer_inliers: usize,
+    /// Edge points used by the inner fit.
+    pub inner_inliers: usize,
+    /// All Canny edge points.
+    pub edge_points: usize,
+    /// Pixel size used, um per px.
+    pub pixel_size_um: f64,
+    /// Image `[width, height]`, px.
+    pub image_size_px: [u32; 2],
+}
+
+/// Tuning of [`measure_gray`]. Defaults suit a cell filling a good part of the frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MeasureOptions {
+    /// Smallest circle radius considered, px. Default 10.
+    pub min_radius_px: f64,
+    /// Largest radius as a fraction of the smaller image side. Default 0.75.
+    pub max_radius_fraction: f64,
+    /// RANSAC trials. Default 3000.
+    pub ransac_trials: usize,
+    /// RANSAC inlier band, px. Default 1.5.
+    pub inlier_tolerance_px: f64,
+    /// Seed of the RANSAC sampler. Default 1.
+    pub seed: u64,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        Self {
+            min_radius_px: 10.0,
+            max_radius_fraction: 0.75,
+            ransac_trials: 3000,
+            inlier_tolerance_px: 1.5,
+            seed: 1,
+        }
+    }
+}
+
+fn fail(reason: impl Into<String>) -> GeomError {
+    GeomError::Measurement {
+        reason: reason.into(),
+    }
+}
+
+/// Loads an image file (PNG or TIFF, 8 or 16 bit, colour converted to luma) as `[0, 1]`
+/// grayscale.
+pub fn load_gray(path: &Path) -> Result<ImageBuffer<Luma<f32>, Vec<f32>>> {
+    if !path.exists() {
+        return Err(GeomError::Io {
+            action: "read",
+            path: path.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+        });
+    }
+    let img = image::open(path).map_err(|e| GeomError::ImageDecode {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    Ok(img.to_luma32f())
+}
+
+/// Measures the oocyte in the image at `path` with pixel size `pixel_size_um` (um/px).
+pub fn measure_image(path: &Path, pixel_size_um: f64) -> Result<Measurement> {
+    positive("pixel_size_um", pixel_size_um)?;
+    let gray = load_gray(path)?;
+    measure_gray(&gray, pixel_size_um, &MeasureOptions::default())
+}
+
+/// In-memory variant of [`measure_image`] for any decoded image.
+pub fn measure_dynamic(image: &DynamicImage, pixel_size_um: f64) -> Result<Measurement> {
+    measure_gray(
+        &image.to_luma32f(),
+        pixel_size_um,
+        &MeasureOptions::default(),
+    )
+}
+
+/// Stretches `[0, 1]` luma to 8 bits between its 0.5 and 99.5 percentiles.
+fn to_u8(gray: &ImageBuffer<Luma<f32>, Vec<f32>>) -> Result<GrayImage> {
+    let (w, h) = gray.dimensions();
+    if w == 0 || h == 0 {
+        return Err(fail(format!("the image is empty ({w} x {h} pixels)")));
+    }
+    if w < 16 || h < 16 {
+        return Err(fail(format!(
+            "the image is too small ({w} x {h} pixels): at least 16 x 16 are needed"
+        )));
+    }
+    let mut v: Vec<f32> = gray.pixels().map(|p| p.0[0]).collect();
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(fail("the image holds non-finite pixel values"));
+    }
+    v.sort_by(f32::total_cmp);
+    let q = |f: f64| v[((v.len() - 1) as f64 * f).round() as usize];
+    let (lo, hi) = (q(0.005), q(0.995));
+    if hi - lo < 2e-3 {
+        return Err(fail(format!(
+            "the image is uniform (intensities {lo:.4} to {hi:.4} of full scale): no cell outline to measure"
+        )));
+    }
+    Ok(ImageBuffer::from_fn(w, h, |x, y| {
+        let t = ((gray.get_pixel(x, y).0[0] - lo) / (hi - lo)).clamp(0.0, 1.0);
+        Luma([(t * 255.0).round() as u8])
+    }))
+}
+
+/// Canny edge points `[x, y]` (px) of an 8-bit image, with automatic thresholds.
+pub fn edge_points(img: &GrayImage) -> Vec<[f64; 2]> {
+    let blurred = imageproc::filter::gaussian_blur_f32(img, 1.4);
+    let g = imageproc::gradients::sobel_gradients(&blurred);
+    let mut mags: Vec<u16> = g.pixels().map(|p| p.0[0]).collect();
+    mags.sort_unstable();
+    let pct = |f: f64| mags[((mags.len() - 1) as f64 * f).round() as usize] as f32;
+    let high = (4.0 * pct(0.5)).max(0.15 * pct(0.995)).max(8.0);
+    let low = 0.5 * high;
+    let edges = imageproc::edges::canny(img, low, high);
+    let (w, h) = edges.dimensions();
+    let mut pts = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            // The blur and Sobel stencils make the outermost pixels unreliable.
+            if x < 2 || y < 2 || x + 2 >= w || y + 2 >= h {
+                continue;
+            }
+            if edges.get_pixel(x, y).0[0] > 0 {
+                pts.push([x as f64, y as f64]);
+            }
+        }
+    }
+    pts
+}
+
+/// xorshift64* generator (deterministic RANSAC).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+}
+
+fn circle_through(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> Option<Circle> {
+    let d = 2.0 * (a[0] * (b[1] - c[1]) + b[0] * (c[1] - a[1]) + c[0] * (a[1] - b[1]));
+    if d.abs() < 1e-9 {
+        return None;
+    }
+    let (a2, b2, c2) = (
+        a[0] * a[0] + a[1] * a[1],
+        b[0] * b[0] + b[1] * b[1],
+        c[0] * c[0] + c[1] * c[1],
+    );
+    let ux = (a2 * (b[1] - c[1]) + b2 * (c[1] - a[1]) + c2 * (a[1] - b[1])) / d;
+    let uy = (a2 * (c[0] - b[0]) + b2 * (a[0] - c[0]) + c2 * (b[0] - a[0])) / d;
+    Some(Circle {
+        center_px: [ux, uy],
+        radius_px: (a[0] - ux).hypot(a[1] - uy),
+    })
+}
+
+fn solve3(m: [[f64; 3]; 3], v: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: [[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(m);
+    if d.abs() < 1e-300 || !d.is_finite() {
+        return None;
+    }
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let mut mk = m;
+        for i in 0..3 {
+            mk[i][k] = v[i];
+        }
+        *o = det(mk) / d;
+    }
+    Some(out)
+}
+
+/// Algebraic (Kasa) circle fit: least squares on `x^2 + y^2 + D x + E y + F = 0`.
+/// Coordinates are shifted to the centroid for conditioning.
+pub fn fit_circle_kasa(points: &[[f64; 2]]) -> Option<Circle> {
+    if points.len() < 3 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let mx = points.iter().map(|p| p[0]).sum::<f64>() / n;
+    let my = points.iter().map(|p| p[1]).sum::<f64>() / n;
+    let mut m = [[0.0; 3]; 3];
+    let mut v = [0.0; 3];
+    for p in points {
+        let (x, y) = (p[0] - mx, p[1] - my);
+        let row = [x, y, 1.0];
+        let rhs = -(x * x + y * y);
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += row[i] * row[j];
+            }
+            v[i] += row[i] * rhs;
+        }
+    }
+    let [d, e, f] = solve3(m, v)?;
+    let (a, b) = (-d / 2.0, -e / 2.0);
+    let r2 = a * a + b * b - f;
+    (r2 > 0.0).then(|| Circle {
+        center_px: [a + mx, b + my],
+        radius_px: r2.sqrt(),
+    })
+}
+
+/// Geometric least-squares circle fit (Levenberg-Marquardt) from `start`.
+pub fn fit_circle_geometric(points: &[[f64; 2]], start: Circle) -> Circle {
+    let mut c = start;
+    let cost = |c: &Circle| points.iter().map(|&p| c.residual(p).powi(2)).sum::<f64>();
+    let mut f = cost(&c);
+    let mut lambda = 1e-3;
+    for _ in 0..100 {
+        let mut jtj = [[0.0; 3]; 3];
+        let mut jtr = [0.0; 3];
+        for &p in points {
+            let dx = p[0] - c.center_px[0];
+            let dy = p[1] - c.center_px[1];
+            let d = dx.hypot(dy).max(1e-12);
+            let r = d - c.radius_px;
+            let j = [-dx / d, -dy / d, -1.0];
+            for i in 0..3 {
+                for k in 0..3 {
+                    jtj[i][k] += j[i] * j[k];
+                }
+                jtr[i] += j[i] * r;
+            }
+        }
+        let mut improved = false;
+        for _ in 0..10 {
+            let mut a = jtj;
+            for (i, row) in a.iter_mut().enumerate() {
+                row[i] *= 1.0 + lambda;
+            }
+            let Some(step) = solve3(a, [-jtr[0], -jtr[1], -jtr[2]]) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial = Circle {
+                center_px: [c.center_px[0] + step[0], c.center_px[1] + step[1]],
+                radius_px: c.radius_px + step[2],
+            };
+            let ft = cost(&trial);
+            if ft <= f {
+                let small = step.iter().map(|s| s.abs()).fold(0.0, f64::max) < 1e-10;
+                c = trial;
+                f = ft;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    c
+}
+
+/// Robust refinement: geometric fits on the points within a band around the circle, the
+/// band shrunk to 2.5 robust standard deviations (1.4826 MAD, at least 0.75 px) each round.
+/// Returns the circle, its inlier count and RMS residual (px).
+fn refine(points: &[[f64; 2]], start: Circle, band: f64) -> Option<(Circle, usize, f64)> {
+    let mut c = start;
+    let mut band = band;
+    let mut sel: Vec<[f64; 2]> = Vec::new();
+    for _ in 0..8 {
+        sel = points
+            .iter()
+            .copied()
+            .filter(|&p| c.residual(p).abs() < band)
+            .collect();
+        if sel.len() < 8 {
+            return None;
+        }
+        let start = fit_circle_kasa(&sel).filter(|k| (k.radius_px - c.radius_px).abs() < band);
+        c = fit_circle_geometric(&sel, start.unwrap_or(c));
+        let mut res: Vec<f64> = sel.iter().map(|&p| c.residual(p)).collect();
+        res.iter_mut().for_each(|r| *r = r.abs());
+        res.sort_by(f64::total_cmp);
+        let mad = res[res.len() / 2];
+        band = (2.5 * 1.4826 * mad).max(0.75);
+    }
+    let res: Vec<f64> = sel.iter().map(|&p| c.residual(p)).collect();
+    let rms = (res.iter().map(|r| r * r).sum::<f64>() / res.len() as f64).sqrt();
+    Some((c, sel.len(), rms))
+}
+
+/// Measures the two circles in a `[0, 1]` grayscale image (see the module docs).
+pub fn measure_gray(
+    gray: &ImageBuffer<Luma<f32>, Vec<f32>>,
+    pixel_size_um: f64,
+    options: &MeasureOptions,
+) -> Result<Measurement> {
+    positive("pixel_size_um", pixel_size_um)?;
+    let img = to_u8(gray)?;
+    let (w, h) = img.dimensions();
+    let pts = edge_points(&img);
+    if pts.len() < 50 {
+        return Err(fail(format!(
+            "only {} edge points found: the image shows no cell outline (check focus, contrast and exposure)",
+            pts.len()
+        )));
+    }
+    let r_min = options.min_radius_px;
+    let r_max = options.max_radius_fraction * w.min(h) as f64;
+    let tol = options.inlier_tolerance_px;
+    let inside = |c: &Circle| {
+        c.radius_px >= r_min
+            && c.radius_px <= r_max
+            && c.center_px[0] >= 0.0
+            && c.center_px[1] >= 0.0
+            && c.center_px[0] <= (w - 1) as f64
+            && c.center_px[1] <= (h - 1) as f64
+    };
+
+    // 1. RANSAC for the best-supported circle, scored on a subsample.
+    let mut rng = Rng(options.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let score_pts: Vec<[f64; 2]> = if pts.len() > 4000 {
+        (0..4000).map(|_| pts[rng.below(pts.len())]).collect()
+    } else {
+        pts.clone()
+    };
+    let mut best: Option<(usize, Circle)> = None;
+    for _ in 0..options.ransac_trials {
+        let (a, b, c) = (
+            pts[rng.below(pts.len())],
+            pts[rng.below(pts.len())],
+            pts[rng.below(pts.len())],
+        );
+        let Some(circ) = circle_through(a, b, c) else {
+            continue;
+        };
+        if !inside(&circ) {
+            continue;
+        }
+        // Prefer well-covered circles: inliers per unit circumference, times coverage.
+        let n = score_pts
+            .iter()
+            .filter(|&&p| circ.residual(p).abs() < tol)
+            .count();
+        if best.is_none_or(|(m, _)| n > m) {
+            best = Some((n, circ));
+        }
+    }
+    let Some((_, first)) = best else {
+        return Err(fail(
+            "no circle found among the edges: the image shows no round cell".to_string(),
+        ));
+    };
+    let (c1, n1, rms1) = refine(&pts, first, 3.0 * tol)
+        .ok_or_else(|| fail("the circle fit did not converge: no round cell outline"))?;
+    let coverage1 = n1 as f64 / (2.0 * std::f64::consts::PI * c1.radius_px);
+    if coverage1 < 0.3 {
+        return Err(fail(format!(
+            "no ring found: the best circle (radius {:.1} px) is supported by only {:.0}% of its circumference",
+            c1.radius_px,
+            100.0 * coverage1
+        )));
+    }
+
+    // 2. The concentric second circle from the radial histogram of the other points.
+    let rest: Vec<[f64; 2]> = pts
+        .iter()
+        .copied()
+        .filter(|&p| c1.residual(p).abs() > 3.0)
+        .collect();
+    let lo = (0.3 * c1.radius_px).max(r_min);
+    let hi = (1.7 * c1.radius_px).min(r_max);
+    let nb = ((hi - lo).max(1.0)).ceil() as usize + 1;
+    let mut hist = vec![0.0f64; nb];
+    for p in &rest {
+        let d = (p[0] - c1.center_px[0]).hypot(p[1] - c1.center_px[1]);
+        if d >= lo && d < hi {
+            hist[((d - lo) as usize).min(nb - 1)] += 1.0;
+        }
+    }
+    let mut second: Option<(f64, f64)> = None; // (coverage, radius)
+    for k in 1..nb.saturating_sub(1) {
+        let r = lo + k as f64 + 0.5;
+        if (r - c1.radius_px).abs() < 4.0 {
+            continue;
+        }
+        let cov = (hist[k - 1] + hist[k] + hist[k + 1]) / (2.0 * std::f64::consts::PI * r);
+        if second.is_none_or(|(c, _)| cov > c) {
+            second = Some((cov, r));
+        }
+    }
+    let no_inner = || {
+        fail(format!(
+            "found one boundary (radius {:.1} px) but no second concentric circle: the zona's outer edge and the oolemma must both be visible",
+            c1.radius_px
+        ))
+    };
+    let Some((cov2, r2)) = second else {
+        return Err(no_inner());
+    };
+    if cov2 < 0.3 {
+        return Err(no_inner());
+    }
+    let start2 = Circle {
+        center_px: c1.center_px,
+        radius_px: r2,
+    };
+    let (c2, n2, rms2) = refine(&rest, start2, 3.0).ok_or_else(no_inner)?;
+    let coverage2 = n2 as f64 / (2.0 * std::f64::consts::PI * c2.radius_px);
+    let offset = (c1.center_px[0] - c2.center_px[0]).hypot(c1.center_px[1] - c2.center_px[1]);
+    if coverage2 < 0.3 || offset > 0.5 * (c1.radius_px - c2.radius_px).abs() + 3.0 {
+        return Err(no_inner());
+    }
+    let ((outer, no, rmso), (inner, ni, rmsi)) = if c1.radius_px >= c2.radius_px {
+        ((c1, n1, rms1), (c2, n2, rms2))
+    } else {
+        ((c2, n2, rms2), (c1, n1, rms1))
+    };
+    let rms = ((rmso * rmso * no as f64 + rmsi * rmsi * ni as f64) / (no + ni) as f64).sqrt();
+    Ok(Measurement {
+        outer_radius_um: outer.radius_px * pixel_size_um,
+        inner_radius_um: inner.radius_px * pixel_size_um,
+        zona_thickness_um: (outer.radius_px - inner.radius_px) * pixel_size_um,
+        center_px: outer.center_px,
+        inner_center_px: inner.center_px,
+        outer_radius_px: outer.radius_px,
+        inner_radius_px: inner.radius_px,
+        rms_residual_px: rms,
+        outer_rms_px: rmso,
+        inner_rms_px: rmsi,
+        outer_inliers: no,
+        inner_inliers: ni,
+        edge_points: pts.len(),
+        pixel_size_um,
+        image_size_px: [w, h],
+    })
+}
