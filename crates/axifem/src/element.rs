@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
-use crate::material::{Constitutive, piola_reduced};
+use crate::material::{Constitutive, MaterialFailure, piola_reduced};
 use crate::shape::{GAUSS3, q9};
 
 /// Element dofs.
@@ -163,10 +163,15 @@ impl Default for ElementOutput {
 }
 
 /// Failure inside an element.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Inverted {
-    /// Offending Jacobian (J, the hoop stretch, or the projected dilatation).
-    pub jacobian: f64,
+#[derive(Debug, Clone, PartialEq)]
+pub enum ElementFailure {
+    /// J, the hoop stretch or the projected dilatation is not positive.
+    Inverted {
+        /// Offending value.
+        jacobian: f64,
+    },
+    /// The material update failed.
+    Material(MaterialFailure),
 }
 
 /// Deformation gradient (3D, hoop included) at a quadrature point.
@@ -221,7 +226,7 @@ fn solve3(m: &nalgebra::Matrix3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::V
 
 /// Evaluates one element: internal force, tangent and (mixed) element pressure data.
 /// `state_new` receives the updated internal state (9 x `state_len`).
-pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut ElementOutput) -> Result<(), Inverted> {
+pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut ElementOutput) -> Result<(), ElementFailure> {
     let ns = input.material.state_len();
     let geometry = input.geometry;
     out.residual.fill(0.0);
@@ -241,7 +246,7 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
         let f = deformation_gradient(q, input.u);
         let det = f.determinant();
         if !(det > 0.0) || !(f[(2, 2)] > 0.0) {
-            return Err(Inverted { jacobian: det.min(f[(2, 2)]) });
+            return Err(ElementFailure::Inverted { jacobian: det.min(f[(2, 2)]) });
         }
         let f_n = deformation_gradient(q, input.u_n);
         let (sn, snew) = if ns > 0 {
@@ -253,7 +258,8 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
             input.material.update_networks(&f_n, &f, input.dt, sn, snew)
         } else {
             input.material.update(&f_n, &f, input.dt, sn, snew)
-        };
+        }
+        .map_err(ElementFailure::Material)?;
         let (p, a) = piola_reduced(&f, &resp);
         f_q[k] = f;
         p5[k] = p;
@@ -299,7 +305,7 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
                     let psi = nalgebra::Vector3::from(q.psi);
                     let th = psi.dot(&theta);
                     if !(th > 0.0) {
-                        return Err(Inverted { jacobian: th });
+                        return Err(ElementFailure::Inverted { jacobian: th });
                     }
                     h += psi * (input.material.mean_stress(th) * q.weight);
                     hh += psi * psi.transpose() * (input.material.dmean_stress_dj(th) * q.weight);

@@ -59,6 +59,14 @@ pub enum Error {
         /// The offending Jacobian determinant.
         jacobian: f64,
     },
+    /// A material update failed at a quadrature point of an element.
+    #[error("material update failed in element {element}: {reason}")]
+    Material {
+        /// Element index.
+        element: usize,
+        /// The material's message.
+        reason: String,
+    },
     /// A NaN or infinity appeared.
     #[error("non-finite value in {what}")]
     NonFinite {

@@ -16,6 +16,13 @@ pub struct StressTangent {
     pub tangent: SMatrix<f64, 6, 9>,
 }
 
+/// A material update that could not be carried out (inadmissible deformation, bad step).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MaterialFailure {
+    /// The material's message.
+    pub reason: String,
+}
+
 /// A material law evaluated per quadrature point (implemented for
 /// `tnt_constitutive::Material`, and by [`NeoHookean`] for verification).
 ///
@@ -43,7 +50,7 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         dt: f64,
         state_n: &[f64],
         state_new: &mut [f64],
-    ) -> StressTangent;
+    ) -> Result<StressTangent, MaterialFailure>;
     /// Same without the volumetric term (traceless network stress), for mixed elements.
     fn update_networks(
         &self,
@@ -52,7 +59,7 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         dt: f64,
         state_n: &[f64],
         state_new: &mut [f64],
-    ) -> StressTangent;
+    ) -> Result<StressTangent, MaterialFailure>;
     /// False if the tangent lacks major symmetry (force-dependent kinetics). The global
     /// solve symmetrises the tangent then (Newton loses its quadratic rate).
     fn has_symmetric_tangent(&self) -> bool {
@@ -66,8 +73,7 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         let mut s0 = vec![0.0; n];
         self.init_state(&mut s0);
         let mut s1 = s0.clone();
-        let resp = self.update_networks(&eye, &eye, 0.0, &s0, &mut s1);
-        resp.tangent[(3, 1)]
+        self.update_networks(&eye, &eye, 0.0, &s0, &mut s1).map_or(f64::NAN, |r| r.tangent[(3, 1)])
     }
 }
 
@@ -140,7 +146,7 @@ impl Constitutive for NeoHookean {
     fn dmean_stress_dj(&self, _j: f64) -> f64 {
         self.bulk_modulus.unwrap_or(0.0)
     }
-    fn update(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> StressTangent {
+    fn update(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
         let mut out = self.network(f);
         if let Some(k) = self.bulk_modulus {
             let j = f.determinant();
@@ -154,10 +160,10 @@ impl Constitutive for NeoHookean {
                 }
             }
         }
-        out
+        Ok(out)
     }
-    fn update_networks(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> StressTangent {
-        self.network(f)
+    fn update_networks(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+        Ok(self.network(f))
     }
 }
 
@@ -189,6 +195,44 @@ pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64
     (p, amat)
 }
 
+/// The TNT material of `tnt-constitutive` (static and dynamic networks, volumetric law).
+impl Constitutive for tnt_constitutive::Material {
+    fn state_len(&self) -> usize {
+        tnt_constitutive::Material::state_len(self)
+    }
+    fn init_state(&self, state: &mut [f64]) {
+        tnt_constitutive::Material::init_state(self, state)
+    }
+    fn is_incompressible(&self) -> bool {
+        tnt_constitutive::Material::is_incompressible(self)
+    }
+    fn bulk_modulus(&self) -> Option<f64> {
+        self.volumetric().bulk_modulus()
+    }
+    fn mean_stress(&self, j: f64) -> f64 {
+        self.volumetric().mean_stress(j)
+    }
+    fn dmean_stress_dj(&self, j: f64) -> f64 {
+        self.volumetric().dmean_stress_dj(j)
+    }
+    fn update(&self, f_n: &Matrix3<f64>, f_new: &Matrix3<f64>, dt: f64, state_n: &[f64], state_new: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+        tnt_constitutive::Material::update(self, f_n, f_new, dt, state_n, state_new)
+            .map(|r| StressTangent { stress: r.stress, tangent: r.tangent })
+            .map_err(|e| MaterialFailure { reason: e.to_string() })
+    }
+    fn update_networks(&self, f_n: &Matrix3<f64>, f_new: &Matrix3<f64>, dt: f64, state_n: &[f64], state_new: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+        tnt_constitutive::Material::update_networks(self, f_n, f_new, dt, state_n, state_new)
+            .map(|r| StressTangent { stress: r.stress, tangent: r.tangent })
+            .map_err(|e| MaterialFailure { reason: e.to_string() })
+    }
+    fn has_symmetric_tangent(&self) -> bool {
+        tnt_constitutive::Material::has_symmetric_tangent(self)
+    }
+    fn initial_shear_modulus(&self) -> f64 {
+        self.instantaneous_shear_modulus()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -197,15 +241,15 @@ mod tests {
     fn neo_hookean_tangent_matches_finite_differences() {
         let mat = NeoHookean { shear_modulus: 1.3, bulk_modulus: Some(7.0) };
         let f = Matrix3::new(1.1, 0.2, 0.0, -0.1, 0.9, 0.0, 0.0, 0.0, 1.05);
-        let r = mat.update(&f, &f, 0.0, &[], &mut []);
+        let r = mat.update(&f, &f, 0.0, &[], &mut []).unwrap();
         let h = 1e-7;
         for col in 0..9 {
             let mut fp = f;
             fp[(col / 3, col % 3)] += h;
             let mut fm = f;
             fm[(col / 3, col % 3)] -= h;
-            let sp = mat.update(&fp, &fp, 0.0, &[], &mut []).stress;
-            let sm = mat.update(&fm, &fm, 0.0, &[], &mut []).stress;
+            let sp = mat.update(&fp, &fp, 0.0, &[], &mut []).unwrap().stress;
+            let sm = mat.update(&fm, &fm, 0.0, &[], &mut []).unwrap().stress;
             for (v, &(i, j)) in VOIGT.iter().enumerate() {
                 let fd = (sp[(i, j)] - sm[(i, j)]) / (2.0 * h);
                 assert!((fd - r.tangent[(v, col)]).abs() < 1e-6, "v {v} col {col}: {fd} vs {}", r.tangent[(v, col)]);

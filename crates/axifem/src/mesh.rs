@@ -39,6 +39,26 @@ pub struct Mesh {
     pub edge_sets: BTreeMap<String, Vec<BoundaryEdge>>,
 }
 
+impl From<oocyte_geom::BoundaryEdge> for BoundaryEdge {
+    fn from(e: oocyte_geom::BoundaryEdge) -> Self {
+        BoundaryEdge { element: e.element, side: e.side, nodes: e.nodes }
+    }
+}
+
+/// Field-by-field conversion from oocyte-geom's mesh (same layout).
+impl From<oocyte_geom::Mesh> for Mesh {
+    fn from(m: oocyte_geom::Mesh) -> Self {
+        Mesh {
+            nodes: m.nodes,
+            elements: m.elements,
+            element_regions: m.element_regions,
+            regions: m.regions,
+            node_sets: m.node_sets,
+            edge_sets: m.edge_sets.into_iter().map(|(k, v)| (k, v.into_iter().map(BoundaryEdge::from).collect())).collect(),
+        }
+    }
+}
+
 impl Mesh {
     /// Checks indices, lengths and that every element has a positive Jacobian at its
     /// 3 x 3 Gauss points.

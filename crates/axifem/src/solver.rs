@@ -6,7 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 
-use crate::bc::{Component, Condition, History, NodalConstraint};
+use crate::bc::{Condition, History, NodalConstraint};
 use crate::element::{self, ElementGeometry, ElementInput, ElementMatrix, ElementOutput, NDOF, Volumetric};
 use crate::error::{Error, Result};
 use crate::material::Constitutive;
@@ -212,6 +212,8 @@ struct PressureLoad {
 pub struct StepReport {
     /// Newton iterations (all Uzawa and active-set passes).
     pub iterations: usize,
+    /// Most iterations of one Newton solve in the step.
+    pub max_solve_iterations: usize,
     /// Multiplier updates.
     pub uzawa: usize,
 }
@@ -572,6 +574,7 @@ impl Simulation {
                 let s0 = &self.state_n[self.state_offset[e] + k * ns..self.state_offset[e] + (k + 1) * ns];
                 let mut s1 = s0.to_vec();
                 let r = if mixed { m.update_networks(&f, &f, 0.0, s0, &mut s1) } else { m.update(&f, &f, 0.0, s0, &mut s1) };
+                let Ok(r) = r else { continue };
                 let pm = if mixed { q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2] } else { 0.0 };
                 res[k] = [r.stress[(0, 0)] + pm, r.stress[(1, 1)] + pm, r.stress[(2, 2)] + pm, r.stress[(0, 1)]];
             }
@@ -798,7 +801,10 @@ impl Simulation {
             state_n: &self.state_n[s0..s1],
             tangent,
         };
-        element::evaluate(&input, state_new, out).map_err(|inv| Error::ElementInverted { element: e, jacobian: inv.jacobian })?;
+        element::evaluate(&input, state_new, out).map_err(|f| match f {
+            element::ElementFailure::Inverted { jacobian } => Error::ElementInverted { element: e, jacobian },
+            element::ElementFailure::Material(m) => Error::Material { element: e, reason: m.reason },
+        })?;
         // pressure loads on this element's sides
         for &(l, side) in &self.element_loads[e] {
             let p = pressures[l];
@@ -925,9 +931,6 @@ fn check_options(o: &SolverOptions) -> Result<()> {
     Ok(())
 }
 
-#[allow(dead_code)]
-fn _unused(_: Component) {}
-
 impl Simulation {
     fn force_tolerance(&self, fscale: f64) -> f64 {
         let o = self.options.newton;
@@ -1009,7 +1012,7 @@ impl Simulation {
                             break;
                         }
                     }
-                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. }) if backtracks < o.max_backtracks => {}
+                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. } | Error::Material { .. }) if backtracks < o.max_backtracks => {}
                     Err(e) => return Err(e),
                 }
                 alpha *= 0.5;
@@ -1071,9 +1074,11 @@ impl Simulation {
         }
         self.set_constraints(t_new)?;
         let fo = self.options.formulation;
-        let (mut iterations, mut uzawa, mut passes) = (0, 0, 0);
+        let (mut iterations, mut uzawa, mut passes, mut max_solve) = (0, 0, 0, 0);
         loop {
-            iterations += self.newton(t_new, dt, trace)?;
+            let it = self.newton(t_new, dt, trace)?;
+            iterations += it;
+            max_solve = max_solve.max(it);
             if !self.lambda.is_empty() {
                 let mut viol: f64 = 0.0;
                 for (e, &li) in self.lambda_index.iter().enumerate() {
@@ -1119,7 +1124,7 @@ impl Simulation {
         self.time = t_new;
         self.stats.steps += 1;
         self.stats.free_dofs = self.fixed.iter().filter(|f| !**f).count();
-        Ok(StepReport { iterations, uzawa })
+        Ok(StepReport { iterations, max_solve_iterations: max_solve, uzawa })
     }
 
     /// Runs the protocol to the last sample time with adaptive steps (cut-back by 4 on
@@ -1175,7 +1180,7 @@ impl Simulation {
                 }
                 match self.step(t_try, hook) {
                     Ok(rep) => {
-                        if rep.iterations <= so.easy_iterations {
+                        if rep.max_solve_iterations <= so.easy_iterations {
                             dt = (dt * so.growth).min(so.dt_max);
                         }
                     }

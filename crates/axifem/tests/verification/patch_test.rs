@@ -42,7 +42,7 @@ fn patch(formulation: axifem::ElementChoice) {
         err = err.max((u[2 * i] - a * x[0]).abs()).max((u[2 * i + 1] - c * x[1]).abs());
     }
     let f = Matrix3::new(1.0 + a, 0.0, 0.0, 0.0, 1.0 + c, 0.0, 0.0, 0.0, 1.0 + a);
-    let s = mat.update(&f, &f, 0.0, &[], &mut []).stress;
+    let s = mat.update(&f, &f, 0.0, &[], &mut []).unwrap().stress;
     let mut serr: f64 = 0.0;
     for qp in sim.gauss_point_stress() {
         for st in qp {
