@@ -1,0 +1,28 @@
+#![doc = include_str!("../README.md")]
+#![forbid(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod dataset;
+pub mod error;
+pub mod features;
+pub mod model;
+pub mod report;
+pub mod rng;
+pub mod sampling;
+pub mod space;
+pub mod toy;
+
+pub use dataset::{
+    Dataset, DatasetSpec, ForceHistory, LoadedSamples, MergeSummary, OutputRequest, Progress,
+    RunOptions, RunSummary, SampleOutputs, SampleRecord, SampleStatus, Shard, load_samples,
+    merge_shards, run_dataset,
+};
+pub use error::{Error, Result};
+pub use sampling::Sampler;
+pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};
+pub use features::{ForceTransform, InputSpec, Normalisation};
+pub use model::{
+    Architecture, ModelCard, ParameterMetrics, Prediction, Preset, TrainConfig, TrainReport,
+    TrainedModel, train,
+};
+pub use report::write_plots;
