@@ -15,6 +15,9 @@
 //!    about the first centre (the radius whose circle is best covered), refined the same way;
 //! 5. the larger circle is the outer zona boundary, the smaller the oolemma.
 //!
+//! [`extract_contour`] turns an image of an indented cell into the outer meridian polyline
+//! `(r, z)` in um about a given centre, ready for [`crate::contour`].
+//!
 //! Pixel coordinates: `(x, y)`, x to the right, y down, pixel centres at integers.
 
 use std::path::Path;
@@ -512,4 +515,282 @@ pub fn measure_gray(
         pixel_size_um,
         image_size_px: [w, h],
     })
+}
+
+/// Which half of the image's profile [`extract_contour`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ProfileSide {
+    /// The half with `x > center` (default).
+    #[default]
+    Right,
+    /// The half with `x < center`, mirrored.
+    Left,
+    /// The mean of both halves where both are found (the right half elsewhere).
+    Mean,
+}
+
+/// Tuning of [`extract_contour`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ContourOptions {
+    /// Number of rays, equally spaced in polar angle from the top pole (0) to the far
+    /// pole (pi). Default 181.
+    pub n_rays: usize,
+    /// Radial search window as fractions of the radius hint. Default `[0.5, 1.3]`.
+    pub search: [f64; 2],
+    /// Largest change of radius between neighbouring rays, px, for the edge tracking.
+    /// Default 4.
+    pub max_jump_px: f64,
+    /// Which half of the profile to read. Default right.
+    pub side: ProfileSide,
+}
+
+impl Default for ContourOptions {
+    fn default() -> Self {
+        Self {
+            n_rays: 181,
+            search: [0.5, 1.3],
+            max_jump_px: 4.0,
+            side: ProfileSide::Right,
+        }
+    }
+}
+
+fn bilinear(img: &ImageBuffer<Luma<f32>, Vec<f32>>, x: f64, y: f64) -> Option<f64> {
+    let (w, h) = img.dimensions();
+    if x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 {
+        return None;
+    }
+    let (x0, y0) = (x.floor() as u32, y.floor() as u32);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+    let p = |a: u32, b: u32| img.get_pixel(a, b).0[0] as f64;
+    Some(
+        (1.0 - fy) * ((1.0 - fx) * p(x0, y0) + fx * p(x1, y0))
+            + fy * ((1.0 - fx) * p(x0, y1) + fx * p(x1, y1)),
+    )
+}
+
+/// Tracks the outer edge along rays from `center` on one side (+1 right, -1 left).
+/// Returns the radius (px) per ray, `None` where no edge was accepted.
+fn track_side(
+    edges: &GrayImage,
+    smooth: &ImageBuffer<Luma<f32>, Vec<f32>>,
+    center: [f64; 2],
+    hint: f64,
+    o: &ContourOptions,
+    sign: f64,
+) -> Vec<Option<f64>> {
+    let n = o.n_rays;
+    let (w, h) = edges.dimensions();
+    let dir = |k: usize| {
+        let t = std::f64::consts::PI * k as f64 / (n - 1) as f64;
+        [sign * t.sin(), -t.cos()]
+    };
+    // Edge candidates along each ray: centres of runs of edge pixels.
+    let candidates = |k: usize| -> Vec<f64> {
+        let d = dir(k);
+        let (t0, t1) = (o.search[0] * hint, o.search[1] * hint);
+        let mut out = Vec::new();
+        let mut run: Option<(f64, f64)> = None;
+        let mut t = t0;
+        while t <= t1 {
+            let (x, y) = (center[0] + t * d[0], center[1] + t * d[1]);
+            let hit = x >= 0.0
+                && y >= 0.0
+                && (x.round() as u32) < w
+                && (y.round() as u32) < h
+                && edges.get_pixel(x.round() as u32, y.round() as u32).0[0] > 0;
+            run = match (hit, run) {
+                (true, None) => Some((t, t)),
+                (true, Some((a, _))) => Some((a, t)),
+                (false, Some((a, b))) => {
+                    out.push(0.5 * (a + b));
+                    None
+                }
+                (false, None) => None,
+            };
+            t += 0.25;
+        }
+        if let Some((a, b)) = run {
+            out.push(0.5 * (a + b));
+        }
+        out
+    };
+    // Sub-pixel position: extremum of the intensity derivative along the ray.
+    let refine = |k: usize, t: f64| -> f64 {
+        let d = dir(k);
+        let at = |s: f64| bilinear(smooth, center[0] + s * d[0], center[1] + s * d[1]);
+        let mut best = (0.0, t);
+        let mut s = t - 2.5;
+        let step = 0.25;
+        let mut g = Vec::new();
+        while s <= t + 2.5 {
+            if let (Some(a), Some(b)) = (at(s - step), at(s + step)) {
+                let v = ((b - a) / (2.0 * step)).abs();
+                g.push((s, v));
+                if v > best.0 {
+                    best = (v, s);
+                }
+            }
+            s += step;
+        }
+        let i = g.iter().position(|&(s, _)| s == best.1);
+        match i {
+            Some(i) if i > 0 && i + 1 < g.len() => {
+                let (a, b, c) = (g[i - 1].1, g[i].1, g[i + 1].1);
+                let den = a - 2.0 * b + c;
+                if den.abs() > 1e-12 {
+                    best.1 + 0.5 * step * (a - c) / den
+                } else {
+                    best.1
+                }
+            }
+            _ => best.1,
+        }
+    };
+    let mut out = vec![None; n];
+    let k_mid = (n - 1) / 2;
+    // Start at the equator with the candidate nearest the hint, then walk both ways.
+    let start = candidates(k_mid)
+        .into_iter()
+        .min_by(|a, b| (a - hint).abs().total_cmp(&(b - hint).abs()));
+    let Some(t_mid) = start else {
+        return out;
+    };
+    if (t_mid - hint).abs() > 0.25 * hint {
+        return out;
+    }
+    out[k_mid] = Some(refine(k_mid, t_mid));
+    for range in [
+        (0..k_mid).rev().collect::<Vec<_>>(),
+        ((k_mid + 1)..n).collect::<Vec<_>>(),
+    ] {
+        let mut prev = out[k_mid].unwrap_or(hint);
+        let mut gap = 0usize;
+        for k in range {
+            let best = candidates(k)
+                .into_iter()
+                .min_by(|a, b| (a - prev).abs().total_cmp(&(b - prev).abs()));
+            match best {
+                Some(t) if (t - prev).abs() <= o.max_jump_px * (1 + gap) as f64 => {
+                    let t = refine(k, t);
+                    out[k] = Some(t);
+                    prev = t;
+                    gap = 0;
+                }
+                _ => gap += 1,
+            }
+        }
+    }
+    out
+}
+
+/// Outer meridian of a (possibly indented) cell in a `[0, 1]` grayscale image, as an
+/// `(r, z)` polyline in um about `center_px` (normally the centre measured on the free
+/// cell, [`Measurement::center_px`]), ordered from the top pole: point k lies on the ray
+/// at polar angle `theta_k = k pi / (n_rays - 1)` from the top (image up), `r` toward the
+/// chosen side. `radius_hint_px` is the free cell's outer radius.
+///
+/// The edge is tracked ray by ray from the equator toward both poles (the Canny edge nearest
+/// the previous ray's radius, refined to sub-pixel by the extremum of the intensity
+/// derivative), so edges of the indenter, the pipette or debris that are not continuous
+/// with the outline are skipped; rays without an accepted edge are interpolated from their
+/// neighbours. Along a ray the surface must be crossed once near the tracked radius, so a
+/// dimple deeper than it is wide is seen as its envelope.
+///
+/// Errors: a bad image (as in [`measure_gray`]), a non-positive hint or pixel size, or more
+/// than 20% of the rays without an edge.
+pub fn extract_contour(
+    gray: &ImageBuffer<Luma<f32>, Vec<f32>>,
+    center_px: [f64; 2],
+    radius_hint_px: f64,
+    pixel_size_um: f64,
+    options: &ContourOptions,
+) -> Result<Vec<[f64; 2]>> {
+    positive("pixel_size_um", pixel_size_um)?;
+    positive("radius_hint_px", radius_hint_px)?;
+    crate::error::finite("center_px", center_px[0])?;
+    crate::error::finite("center_px", center_px[1])?;
+    if options.n_rays < 3 {
+        return Err(fail(format!(
+            "n_rays = {} is too small: use at least 3",
+            options.n_rays
+        )));
+    }
+    let img = to_u8(gray)?;
+    let blurred = imageproc::filter::gaussian_blur_f32(&img, 1.4);
+    let g = imageproc::gradients::sobel_gradients(&blurred);
+    let mut mags: Vec<u16> = g.pixels().map(|p| p.0[0]).collect();
+    mags.sort_unstable();
+    let pct = |f: f64| mags[((mags.len() - 1) as f64 * f).round() as usize] as f32;
+    let high = (4.0 * pct(0.5)).max(0.15 * pct(0.995)).max(8.0);
+    let edges = imageproc::edges::canny(&img, 0.5 * high, high);
+    let smooth: ImageBuffer<Luma<f32>, Vec<f32>> =
+        ImageBuffer::from_fn(blurred.width(), blurred.height(), |x, y| {
+            Luma([blurred.get_pixel(x, y).0[0] as f32])
+        });
+    let right = || track_side(&edges, &smooth, center_px, radius_hint_px, options, 1.0);
+    let left = || track_side(&edges, &smooth, center_px, radius_hint_px, options, -1.0);
+    let radii: Vec<Option<f64>> = match options.side {
+        ProfileSide::Right => right(),
+        ProfileSide::Left => left(),
+        ProfileSide::Mean => {
+            let (r, l) = (right(), left());
+            r.iter()
+                .zip(&l)
+                .map(|(a, b)| match (a, b) {
+                    (Some(a), Some(b)) if (a - b).abs() < 2.0 => Some(0.5 * (a + b)),
+                    (Some(a), _) => Some(*a),
+                    (None, b) => *b,
+                })
+                .collect()
+        }
+    };
+    let n = radii.len();
+    let found: Vec<usize> = (0..n).filter(|&k| radii[k].is_some()).collect();
+    if found.len() * 5 < n * 4 {
+        return Err(fail(format!(
+            "the outline was found on only {} of {} rays: check the centre ({:.1}, {:.1}) px and the radius hint {:.1} px",
+            found.len(),
+            n,
+            center_px[0],
+            center_px[1],
+            radius_hint_px
+        )));
+    }
+    // Fill gaps by linear interpolation in angle (constant beyond the ends).
+    let mut rho = vec![0.0; n];
+    for k in 0..n {
+        rho[k] = match radii[k] {
+            Some(v) => v,
+            None => {
+                let before = found.iter().rev().find(|&&j| j < k);
+                let after = found.iter().find(|&&j| j > k);
+                match (before, after) {
+                    (Some(&a), Some(&b)) => {
+                        let (ra, rb) = (radii[a].unwrap_or(0.0), radii[b].unwrap_or(0.0));
+                        ra + (rb - ra) * (k - a) as f64 / (b - a) as f64
+                    }
+                    (Some(&a), None) => radii[a].unwrap_or(0.0),
+                    (None, Some(&b)) => radii[b].unwrap_or(0.0),
+                    (None, None) => radius_hint_px,
+                }
+            }
+        };
+    }
+    Ok((0..n)
+        .map(|k| {
+            let t = std::f64::consts::PI * k as f64 / (n - 1) as f64;
+            let (st, ct) = if k == 0 {
+                (0.0, 1.0)
+            } else if k == n - 1 {
+                (0.0, -1.0)
+            } else {
+                (t.sin(), t.cos())
+            };
+            [rho[k] * st * pixel_size_um, rho[k] * ct * pixel_size_um]
+        })
+        .collect())
 }

@@ -134,3 +134,48 @@ fn bad_images_get_clear_errors() {
     let e = measure_image(&fake, 1.0).unwrap_err().to_string();
     assert!(e.starts_with("cannot decode image `"), "{e}");
 }
+
+#[test]
+fn contour_of_a_flat_indented_cell() {
+    use oocyte_geom::measure::{ContourOptions, ProfileSide, extract_contour};
+    use oocyte_geom::radial_profile;
+    let px = 0.68;
+    // Free cell first: centre and radius.
+    let free = Scene::realistic();
+    let m = measure_gray(&free.render(), px, &MeasureOptions::default()).unwrap();
+    // The same cell flattened by a punch 15 px deep.
+    let depth = 15.0;
+    let s = Scene {
+        flat_indent_px: Some(depth),
+        ..Scene::realistic()
+    };
+    let img = s.render();
+    for side in [ProfileSide::Right, ProfileSide::Mean] {
+        let o = ContourOptions {
+            side,
+            ..ContourOptions::default()
+        };
+        let poly = extract_contour(&img, m.center_px, m.outer_radius_px, px, &o).unwrap();
+        assert_eq!(poly.len(), 181);
+        assert_eq!(poly[0][0], 0.0);
+        let p = radial_profile(&poly, [0.0, 0.0], 181, std::f64::consts::PI).unwrap();
+        let top = s.r_out - depth;
+        let corner = (top / s.r_out).acos();
+        let mut worst: f64 = 0.0;
+        for (t, r) in p.theta_rad.iter().zip(&p.radius_um) {
+            if (t - corner).abs() < 4f64.to_radians() {
+                continue; // the blurred corner of the cut
+            }
+            let exact = if *t < corner { top / t.cos() } else { s.r_out };
+            worst = worst.max((r / px - exact).abs());
+        }
+        eprintln!("{side:?}: worst contour error {worst:.3} px");
+        assert!(worst < 1.0, "{side:?}: contour off by {worst} px");
+    }
+    // A wrong hint is reported, not guessed.
+    let e = extract_contour(&img, m.center_px, 20.0, px, &ContourOptions::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("the outline was found on only"),
+        "{e}"
+    );
+}
