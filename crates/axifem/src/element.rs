@@ -213,7 +213,7 @@ fn jacobian_derivatives(f: &Matrix3<f64>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
     for (a, &(i, jj)) in IDX.iter().enumerate() {
         dj[a] = j * finv[(jj, i)];
         for (b, &(m, nn)) in IDX.iter().enumerate() {
-            d2j[a][b] = j * (finv[(nn, m)] * finv[(jj, i)] - finv[(jj, m)] * finv[(i, nn)]);
+            d2j[a][b] = j * (finv[(nn, m)] * finv[(jj, i)] - finv[(jj, m)] * finv[(nn, i)]);
         }
     }
     (j, dj, d2j)

@@ -992,6 +992,8 @@ impl Simulation {
             u0.copy_from_slice(&self.u);
             let r0 = rmax;
             let constrained_step = pmax > disp_tol;
+            // slope of the energy along du: s(alpha) = du . R(u0 + alpha du)
+            let s0: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
             let mut alpha = 1.0;
             let mut backtracks = 0;
             loop {
@@ -1000,22 +1002,28 @@ impl Simulation {
                 }
                 match self.assemble(t, dt, true) {
                     Ok((r, f, p)) => {
+                        let s1: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
                         let accept = !o.line_search
                             || constrained_step
-                            || r <= (1.0 - 1e-4 * alpha) * r0
                             || r <= self.force_tolerance(f)
-                            || backtracks >= o.max_backtracks;
+                            || backtracks >= o.max_backtracks
+                            || (s1.abs() <= 0.8 * s0.abs() && r < 1e3 * r0)
+                            || r <= 0.5 * r0;
                         if accept {
                             rmax = r;
                             fscale = f;
                             pmax = p;
                             break;
                         }
+                        // secant on the slope (s changes sign at the energy minimum along du)
+                        let next = if s0 != s1 { alpha * s0 / (s0 - s1) } else { 0.5 * alpha };
+                        alpha = if next.is_finite() { next.clamp(0.1 * alpha, 0.9 * alpha) } else { 0.5 * alpha };
                     }
-                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. } | Error::Material { .. }) if backtracks < o.max_backtracks => {}
+                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. } | Error::Material { .. }) if backtracks < o.max_backtracks => {
+                        alpha *= 0.5;
+                    }
                     Err(e) => return Err(e),
                 }
-                alpha *= 0.5;
                 backtracks += 1;
             }
             self.stats.newton_iterations += 1;
@@ -1045,8 +1053,8 @@ impl Simulation {
         self.step_traced(t_new, hook, &mut trace)
     }
 
-    /// As [`Simulation::step`], also returning in `trace` the residual norms (nN) of the
-    /// last Newton solve, one per iteration (for convergence studies).
+    /// As [`Simulation::step`], also returning in `trace` the residual norms (nN, max over
+    /// free dofs) of the step's first Newton solve, one per iteration (convergence studies).
     pub fn step_traced(&mut self, t_new: f64, hook: &mut dyn ActiveSet, trace: &mut Vec<f64>) -> Result<StepReport> {
         let dt = t_new - self.time;
         if !(dt > 0.0) || !t_new.is_finite() {
@@ -1076,7 +1084,9 @@ impl Simulation {
         let fo = self.options.formulation;
         let (mut iterations, mut uzawa, mut passes, mut max_solve) = (0, 0, 0, 0);
         loop {
-            let it = self.newton(t_new, dt, trace)?;
+            let mut scratch = Vec::new();
+            let tr = if uzawa == 0 && passes == 0 { &mut *trace } else { &mut scratch };
+            let it = self.newton(t_new, dt, tr)?;
             iterations += it;
             max_solve = max_solve.max(it);
             if !self.lambda.is_empty() {

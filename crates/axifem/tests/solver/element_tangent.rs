@@ -1,0 +1,78 @@
+//! Element tangent = Jacobian of the element residual (central finite differences), for
+//! displacement, mixed and augmented-Lagrangian elements, elastic and viscoelastic (TNT
+//! dynamic network, dt > 0) laws, on a distorted element touching the axis.
+
+use axifem::element::{ElementGeometry, ElementInput, ElementOutput, NDOF, Volumetric, evaluate};
+use axifem::material::Constitutive;
+use tnt_constitutive::{Kinetics, Material, Network, Volumetric as Vol};
+
+fn element_nodes() -> [[f64; 2]; 9] {
+    let mut x = [[0.0, 0.0], [1.0, 0.1], [1.1, 1.2], [0.0, 1.0], [0.5, 0.0], [1.08, 0.62], [0.55, 1.13], [0.0, 0.5], [0.52, 0.57]];
+    x[8][0] += 0.03;
+    x
+}
+
+fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64) -> f64 {
+    let g = ElementGeometry::new(&element_nodes()).unwrap();
+    let mut u = [0.0; NDOF];
+    for (i, v) in u.iter_mut().enumerate() {
+        *v = 0.04 * ((i as f64) * 1.37).sin();
+    }
+    for a in [0, 3, 7] {
+        u[2 * a] = 0.0; // axis nodes
+    }
+    let u_n: [f64; NDOF] = std::array::from_fn(|i| 0.5 * u[i]);
+    let ns = material.state_len();
+    let mut state_n = vec![0.0; 9 * ns];
+    for k in 0..9 {
+        material.init_state(&mut state_n[k * ns..(k + 1) * ns]);
+    }
+    let mut st = state_n.clone();
+    let eval = |u: &[f64; NDOF], st: &mut [f64], out: &mut ElementOutput, tangent: bool| {
+        let input = ElementInput { geometry: &g, material, volumetric, u, u_n: &u_n, dt, state_n: &state_n, tangent };
+        evaluate(&input, st, out).unwrap();
+    };
+    let mut out = ElementOutput::default();
+    eval(&u, &mut st, &mut out, true);
+    let k = out.matrix;
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    let scale = k.amax();
+    for j in 0..NDOF {
+        let (mut up, mut um) = (u, u);
+        up[j] += h;
+        um[j] -= h;
+        let (mut op, mut om) = (ElementOutput::default(), ElementOutput::default());
+        eval(&up, &mut st, &mut op, false);
+        eval(&um, &mut st, &mut om, false);
+        for i in 0..NDOF {
+            let fd = (op.residual[i] - om.residual[i]) / (2.0 * h);
+            worst = worst.max((fd - k[(i, j)]).abs() / scale);
+        }
+    }
+    worst
+}
+
+#[test]
+fn element_tangent_matches_finite_differences() {
+    let zona = Material::try_new(
+        Vol::quadratic(30.0),
+        vec![Network::Static { shear_modulus: 1.3 }, Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 0.112 } }],
+    )
+    .unwrap();
+    let cytoplasm = Material::try_new(Vol::Incompressible, vec![Network::Dynamic { shear_modulus: 0.1, kinetics: Kinetics::Constant { detachment_rate: 1.0 } }]).unwrap();
+    let zona_static = Material::neo_hookean(1.3, 30.0).unwrap();
+    let cases: [(&str, &dyn Constitutive, Volumetric, f64); 6] = [
+        ("mixed, neo-Hookean (axifem)", &axifem::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(30.0) }, Volumetric::Mixed, 0.0),
+        ("mixed, neo-Hookean (tnt)", &zona_static, Volumetric::Mixed, 0.0),
+        ("displacement, zona, dt = 0.5", &zona, Volumetric::Displacement, 0.5),
+        ("mixed, zona, dt = 0.5", &zona, Volumetric::Mixed, 0.5),
+        ("augmented, cytoplasm, dt = 0.3", &cytoplasm, Volumetric::Augmented { penalty: 100.0, lambda: [0.2, -0.1, 0.05] }, 0.3),
+        ("mixed, neo-Hookean", &axifem::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(1e3) }, Volumetric::Mixed, 0.0),
+    ];
+    for (name, m, v, dt) in cases {
+        let err = check(m, v, dt);
+        println!("{name}: max |K - FD| / max |K| = {err:.2e}");
+        assert!(err < 1e-7, "{name}: {err}");
+    }
+}

@@ -1,0 +1,9 @@
+//! Solver-level tests: element consistency, Newton convergence, what a scene allocates,
+//! rotated nodal constraints.
+#[path = "../common/mod.rs"]
+mod common;
+
+mod element_tangent;
+mod newton_convergence;
+mod scene_allocation;
+mod rotated_constraint;
