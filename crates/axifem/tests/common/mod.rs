@@ -45,3 +45,10 @@ pub fn radial_mean(sim: &Simulation, set: &str) -> f64 {
     }
     s / ids.len() as f64
 }
+
+/// Adds one node set per node (`"n<i>"`) so that per-node prescribed values can be given.
+pub fn per_node_sets(mesh: &mut Mesh, nodes: &[usize]) {
+    for &i in nodes {
+        mesh.node_sets.insert(format!("n{i}"), vec![i]);
+    }
+}

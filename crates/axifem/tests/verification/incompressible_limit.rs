@@ -1,0 +1,50 @@
+//! Incompressible limit on a compression problem: a bonded cylinder (radius 1 um, height
+//! 1 um, 4 x 4 Q9) compressed by 5 % between rigid bonded plates, neo-Hookean G = 1 kPa.
+//! The mixed u-p element with bulk/shear from 1e1 to 1e6 approaches the exact
+//! incompressible (augmented-Lagrangian) force like G/K, and is within 0.5 % of it from
+//! bulk/shear = 1e3 on (at 1e1 and 1e2 the bonded disc is physically softer: nu = 0.45,
+//! 0.495); the displacement-only Q9 element locks (over-stiff by tens of percent
+//! at bulk/shear = 1e4, and growing with it).
+
+use axifem::{Component, Condition, ElementChoice, History, Mesh, Outputs, Simulation, SolverOptions};
+
+use crate::common::neo_hookean;
+
+fn force(bulk: Option<f64>, choice: ElementChoice) -> f64 {
+    let mesh = Mesh::rectangle(0.0, 1.0, 0.0, 1.0, 4, 4).unwrap();
+    let conditions = [
+        Condition::Fixed { node_set: "bottom".into(), component: Component::R },
+        Condition::Fixed { node_set: "bottom".into(), component: Component::Z },
+        Condition::Fixed { node_set: "top".into(), component: Component::R },
+        Condition::Prescribed { node_set: "top".into(), component: Component::Z, displacement: History::ramp_hold(-0.05, 1.0).unwrap() },
+    ];
+    let mut options = SolverOptions::default();
+    options.formulation.choice = choice;
+    let mut sim = Simulation::try_new(mesh, &[("body", neo_hookean(1.0, bulk))], &conditions, options).unwrap();
+    let out = sim.run(&Outputs { sample_times: vec![1.0], reaction_sets: vec!["top".into()], ..Default::default() }).unwrap();
+    -out.samples[0].reactions[0][1]
+}
+
+#[test]
+fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock() {
+    let exact = force(None, ElementChoice::Auto);
+    println!("exact incompressible (augmented Lagrangian): F = {exact:.8} nN");
+    let mut prev = f64::INFINITY;
+    for e in 1..=6 {
+        let k = 10f64.powi(e);
+        let f = force(Some(k), ElementChoice::Mixed);
+        let d = (f - exact).abs() / exact;
+        let fd = force(Some(k), ElementChoice::Displacement);
+        let dd = (fd - exact) / exact;
+        println!("K/G = 1e{e}: mixed F = {f:.8} (rel. diff {d:.2e}), displacement-only F = {fd:.8} (rel. diff {dd:+.2e})");
+        assert!(d < prev, "mixed difference must decrease with K/G");
+        prev = d;
+        if e >= 3 {
+            assert!(d < 5e-3, "K/G = 1e{e}: {d}");
+        }
+        if e >= 4 {
+            assert!(d < 1e-3 * 10f64.powi(3 - e) * 5.0, "K/G = 1e{e}: {d} not ~ G/K");
+            assert!(dd > 0.1, "displacement elements should lock at K/G = 1e{e}: {dd}");
+        }
+    }
+}
