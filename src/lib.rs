@@ -4,6 +4,7 @@
 //! the `oocyte` command-line tool.
 //!
 //! - [`constitutive`]: the Transient Network Theory material law and the material-point driver.
+//! - [`calib`]: the stable API: scenes, simulations, calibrations.
 //! - [`files`]: reading inputs with one-line errors and writing outputs atomically.
 //!
 //! Units everywhere: length um, time s, stress kPa, force nN, rates 1/s.
@@ -17,6 +18,6 @@
 //! # Ok::<(), oocyte::constitutive::TntError>(())
 //! ```
 
+pub use calib;
+pub use calib::files;
 pub use tnt_constitutive as constitutive;
-
-pub mod files;

@@ -1,0 +1,51 @@
+//! The crate's error type.
+
+use thiserror::Error;
+
+use crate::files::FileError;
+
+/// Everything that can go wrong in `calib`. Each message is one line that names the key
+/// (`section.key`) and says what a valid value is.
+#[derive(Debug, Error)]
+pub enum Error {
+    /// Reading, parsing or writing a file.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A scene value is out of range or inconsistent with another.
+    #[error("{key} = {value}: {requirement}")]
+    Invalid {
+        /// `section.key`, e.g. `protocol.depth_um`.
+        key: String,
+        /// The value given, as written.
+        value: String,
+        /// What a valid value is.
+        requirement: String,
+    },
+    /// A `[[material]]` table is invalid.
+    #[error("material for region \"{region}\": {source}")]
+    Material {
+        /// Its region.
+        region: String,
+        /// The material error (names the key inside the table).
+        source: tnt_constitutive::TntError,
+    },
+    /// Geometry or mesh options are invalid, or a mesh cannot be built or read.
+    #[error("{context}: {source}")]
+    Geometry {
+        /// Which section, e.g. `mesh` or `geometry.mesh_file`.
+        context: String,
+        /// The geometry error.
+        source: oocyte_geom::GeomError,
+    },
+}
+
+/// `Result` with this crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+pub(crate) fn invalid(key: &str, value: impl ToString, requirement: impl Into<String>) -> Error {
+    Error::Invalid {
+        key: key.to_string(),
+        value: value.to_string(),
+        requirement: requirement.into(),
+    }
+}

@@ -1,0 +1,508 @@
+//! The scene file (`oocyte simulate SCENE --out DIR`), as a typed, validated value.
+//!
+//! A scene declares what exists (DESIGN.md, "Scene file"); the solver builds only what it
+//! declares. Every section is checked by [`Scene::validate`]; errors name `section.key`.
+//!
+//! ```
+//! use calib::scene::{IndenterSpec, Scene};
+//! let scene = Scene::default_oocyte(IndenterSpec::Flat);
+//! scene.validate()?;
+//! let text = scene.to_toml()?;
+//! let back = Scene::from_toml_str(&text, "scene.toml".as_ref())?;
+//! assert_eq!(back, scene);
+//! # Ok::<(), calib::Error>(())
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use oocyte_geom::MeshSpec;
+use serde::{Deserialize, Serialize};
+use tnt_constitutive::spec::{MaterialSpec, NetworkSpec, VolumetricSpec};
+
+use crate::error::{Error, Result, invalid};
+use crate::files::{parse_toml, read_toml};
+
+/// Radius of the paper's "sharp" indenter tip, um.
+pub const SHARP_TIP_RADIUS_UM: f64 = 5.0;
+
+/// A whole scene file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// `[geometry]`: the cell.
+    pub geometry: GeometrySpec,
+    /// `[mesh]`: a preset or explicit sizes (default: the `balanced` preset).
+    #[serde(default)]
+    pub mesh: MeshSpec,
+    /// `[[material]]`: one table per region.
+    #[serde(rename = "material")]
+    pub materials: Vec<MaterialSpec>,
+    /// `[indenter]`: the rigid indenter moving along -z onto the top pole.
+    pub indenter: IndenterSpec,
+    /// `[support]`: how the far side of the cell is held.
+    pub support: SupportSpec,
+    /// `[protocol]`: ramp to a depth, then hold.
+    pub protocol: ProtocolSpec,
+    /// `[output]`: extra outputs (contours, VTK); none by default.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// `[solver]`: numerical choices.
+    #[serde(default)]
+    pub solver: SolverSpec,
+}
+
+/// `[geometry]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum GeometrySpec {
+    /// Zona pellucida shell (region `zona`) around a cytoplasm core (region `cytoplasm`).
+    Oocyte {
+        /// Outer radius R, um.
+        radius_um: f64,
+        /// Zona thickness h, um, `0 < h < R`.
+        zona_thickness_um: f64,
+    },
+    /// One body (region `body`).
+    Sphere {
+        /// Radius R, um.
+        radius_um: f64,
+    },
+    /// A Gmsh 2D mesh (`.msh` 4.1 ASCII, 9-node quads); physical groups name the regions.
+    Mesh {
+        /// Path of the mesh file, relative to the scene file's directory.
+        mesh_file: PathBuf,
+        /// Outer radius used to scale mesh presets and as the contour reference, um.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        radius_um: Option<f64>,
+    },
+}
+
+/// `[indenter]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum IndenterSpec {
+    /// A rigid flat plane.
+    Flat,
+    /// A rigid sphere; the paper's "sharp" tip has radius 5 um (the default).
+    Sphere {
+        /// Radius, um (default 5).
+        #[serde(default = "sharp_radius")]
+        radius_um: f64,
+    },
+}
+
+fn sharp_radius() -> f64 {
+    SHARP_TIP_RADIUS_UM
+}
+
+/// `[support]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SupportSpec {
+    /// Holding pipette: the outer surface within `inner_radius_um` of the axis at the far
+    /// pole is clamped.
+    Pipette {
+        /// Pipette inner radius, um (default 20).
+        #[serde(default = "pipette_radius")]
+        inner_radius_um: f64,
+    },
+    /// A rigid frictionless plate touching the far pole.
+    Plate,
+    /// The plane z = 0 is a symmetry plane; the upper half is modelled (two-plate
+    /// compression when the indenter is flat).
+    Symmetry,
+}
+
+fn pipette_radius() -> f64 {
+    20.0
+}
+
+/// `[protocol]`: the indenter travels `depth_um` beyond first contact at `rate_um_per_s`,
+/// then holds for `hold_s`; samples every `sample_dt_s` from first contact.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProtocolSpec {
+    /// Indentation depth beyond first contact, um.
+    pub depth_um: f64,
+    /// Indenter speed during the ramp, um/s.
+    pub rate_um_per_s: f64,
+    /// Hold at full depth, s (default 0).
+    #[serde(default)]
+    pub hold_s: f64,
+    /// Sample interval, s (default 0.5).
+    #[serde(default = "half_second")]
+    pub sample_dt_s: f64,
+}
+
+fn half_second() -> f64 {
+    0.5
+}
+
+impl ProtocolSpec {
+    /// Duration of the ramp, s.
+    pub fn ramp_s(&self) -> f64 {
+        self.depth_um / self.rate_um_per_s
+    }
+
+    /// Total duration (ramp + hold), s.
+    pub fn duration_s(&self) -> f64 {
+        self.ramp_s() + self.hold_s
+    }
+
+    /// Number of samples: t = 0 and every multiple of `sample_dt_s` up to the end.
+    pub fn sample_count(&self) -> usize {
+        (self.duration_s() / self.sample_dt_s * (1.0 + 1e-12) + 1e-9).floor() as usize + 1
+    }
+
+    /// Indenter travel beyond first contact at time `t` (s), um.
+    pub fn depth_at(&self, t: f64) -> f64 {
+        (self.rate_um_per_s * t.max(0.0)).min(self.depth_um)
+    }
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Times (s) at which deformed contours (`outer`, `interface`) are written.
+    pub contours_at_s: Vec<f64>,
+    /// Write `*.vtu` fields for ParaView.
+    pub vtk: bool,
+}
+
+/// Contact enforcement (`solver.contact`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactMethod {
+    /// Exact Lagrange multipliers with an active set.
+    #[default]
+    Lagrange,
+    /// Augmented Lagrangian (Uzawa) iterations.
+    Augmented,
+    /// Penalty.
+    Penalty,
+}
+
+/// `[solver]`.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverSpec {
+    /// Contact method (default `lagrange`).
+    pub contact: ContactMethod,
+}
+
+fn check(key: &str, value: f64, ok: bool, requirement: &str) -> Result<()> {
+    if value.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(invalid(key, value, requirement))
+    }
+}
+
+impl Scene {
+    /// Reads and validates a scene file. A relative `geometry.mesh_file` is resolved
+    /// against the scene file's directory.
+    pub fn from_file(path: &Path) -> Result<Scene> {
+        let mut scene: Scene = read_toml(path)?;
+        if let GeometrySpec::Mesh { mesh_file, .. } = &mut scene.geometry
+            && mesh_file.is_relative()
+            && let Some(dir) = path.parent()
+        {
+            *mesh_file = dir.join(&*mesh_file);
+        }
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Parses and validates scene text; `path` names the file in error messages.
+    pub fn from_toml_str(text: &str, path: &Path) -> Result<Scene> {
+        let scene: Scene = parse_toml(text, path)?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// The scene as TOML text.
+    pub fn to_toml(&self) -> Result<String> {
+        toml::to_string(self).map_err(|e| invalid("scene", "(serialization)", e.to_string()))
+    }
+
+    /// The default oocyte of DESIGN.md: R = 75 um, zona 15 um (Table 2: g_zs = 1.3 kPa,
+    /// g_zd = 0.51 kPa, k_z = 1/8.9 1/s, bulk modulus 50 kPa), a soft viscous incompressible
+    /// cytoplasm (g_c = 0.1 kPa, k_c = 1 1/s), a 20 um pipette, 10 um at 1 um/s, 50 s hold,
+    /// samples every 0.5 s, `balanced` mesh, exact contact.
+    pub fn default_oocyte(indenter: IndenterSpec) -> Scene {
+        Scene {
+            geometry: GeometrySpec::Oocyte {
+                radius_um: 75.0,
+                zona_thickness_um: 15.0,
+            },
+            mesh: MeshSpec {
+                preset: Some("balanced".into()),
+                ..MeshSpec::default()
+            },
+            materials: vec![
+                MaterialSpec {
+                    region: Some("zona".into()),
+                    volumetric: VolumetricSpec::Compressible {
+                        bulk_kpa: 50.0,
+                        energy: Default::default(),
+                    },
+                    networks: vec![
+                        NetworkSpec::Static { shear_kpa: 1.3 },
+                        NetworkSpec::Dynamic {
+                            shear_kpa: 0.51,
+                            rate_per_s: 1.0 / 8.9,
+                            kinetics: None,
+                        },
+                    ],
+                },
+                MaterialSpec {
+                    region: Some("cytoplasm".into()),
+                    volumetric: VolumetricSpec::Incompressible,
+                    networks: vec![NetworkSpec::Dynamic {
+                        shear_kpa: 0.1,
+                        rate_per_s: 1.0,
+                        kinetics: None,
+                    }],
+                },
+            ],
+            indenter,
+            support: SupportSpec::Pipette {
+                inner_radius_um: 20.0,
+            },
+            protocol: ProtocolSpec {
+                depth_um: 10.0,
+                rate_um_per_s: 1.0,
+                hold_s: 50.0,
+                sample_dt_s: 0.5,
+            },
+            output: OutputSpec::default(),
+            solver: SolverSpec::default(),
+        }
+    }
+
+    /// Outer radius R (um), if the geometry declares one.
+    pub fn radius_um(&self) -> Option<f64> {
+        match self.geometry {
+            GeometrySpec::Oocyte { radius_um, .. } | GeometrySpec::Sphere { radius_um } => {
+                Some(radius_um)
+            }
+            GeometrySpec::Mesh { radius_um, .. } => radius_um,
+        }
+    }
+
+    /// The regions the geometry has, for generated geometries (`None` for a mesh file,
+    /// whose regions are known once it is read).
+    pub fn expected_regions(&self) -> Option<Vec<&'static str>> {
+        match self.geometry {
+            GeometrySpec::Oocyte { .. } => Some(vec!["zona", "cytoplasm"]),
+            GeometrySpec::Sphere { .. } => Some(vec!["body"]),
+            GeometrySpec::Mesh { .. } => None,
+        }
+    }
+
+    /// Checks every section. Errors name `section.key` and the value.
+    pub fn validate(&self) -> Result<()> {
+        // [geometry]
+        match &self.geometry {
+            GeometrySpec::Oocyte {
+                radius_um,
+                zona_thickness_um,
+            } => {
+                check(
+                    "geometry.radius_um",
+                    *radius_um,
+                    *radius_um > 0.0,
+                    "must be positive (um)",
+                )?;
+                check(
+                    "geometry.zona_thickness_um",
+                    *zona_thickness_um,
+                    *zona_thickness_um > 0.0 && zona_thickness_um < radius_um,
+                    &format!(
+                        "must be positive and smaller than geometry.radius_um = {radius_um} (um)"
+                    ),
+                )?;
+            }
+            GeometrySpec::Sphere { radius_um } => {
+                check(
+                    "geometry.radius_um",
+                    *radius_um,
+                    *radius_um > 0.0,
+                    "must be positive (um)",
+                )?;
+            }
+            GeometrySpec::Mesh {
+                mesh_file,
+                radius_um,
+            } => {
+                if let Some(r) = radius_um {
+                    check("geometry.radius_um", *r, *r > 0.0, "must be positive (um)")?;
+                }
+                if !mesh_file.is_file() {
+                    return Err(invalid(
+                        "geometry.mesh_file",
+                        mesh_file.display(),
+                        "no such file (a relative path is taken from the scene file's directory)",
+                    ));
+                }
+            }
+        }
+        let radius = self.radius_um();
+        // [mesh]
+        self.mesh
+            .resolve(radius.unwrap_or(75.0))
+            .map_err(|source| Error::Geometry {
+                context: "mesh".into(),
+                source,
+            })?;
+        // [[material]]
+        self.validate_materials()?;
+        // [indenter]
+        if let IndenterSpec::Sphere { radius_um } = self.indenter {
+            check(
+                "indenter.radius_um",
+                radius_um,
+                radius_um > 0.0,
+                "must be positive (um)",
+            )?;
+        }
+        // [support]
+        if let SupportSpec::Pipette { inner_radius_um } = self.support {
+            let ok = inner_radius_um > 0.0 && radius.is_none_or(|r| inner_radius_um < r);
+            check(
+                "support.inner_radius_um",
+                inner_radius_um,
+                ok,
+                "must be positive and smaller than the cell radius (um)",
+            )?;
+        }
+        // [protocol]
+        let p = &self.protocol;
+        let max_depth = match (self.support, radius) {
+            (SupportSpec::Symmetry, Some(r)) => Some(r),
+            (_, Some(r)) => Some(2.0 * r),
+            (_, None) => None,
+        };
+        check(
+            "protocol.depth_um",
+            p.depth_um,
+            p.depth_um > 0.0 && max_depth.is_none_or(|d| p.depth_um < d),
+            &match max_depth {
+                Some(d) => {
+                    format!("must be positive and below {d} um (the cell's extent along the axis)")
+                }
+                None => "must be positive (um)".into(),
+            },
+        )?;
+        check(
+            "protocol.rate_um_per_s",
+            p.rate_um_per_s,
+            p.rate_um_per_s > 0.0,
+            "must be positive (um/s)",
+        )?;
+        check(
+            "protocol.hold_s",
+            p.hold_s,
+            p.hold_s >= 0.0,
+            "must be non-negative (s)",
+        )?;
+        check(
+            "protocol.sample_dt_s",
+            p.sample_dt_s,
+            p.sample_dt_s > 0.0,
+            "must be positive (s)",
+        )?;
+        if p.duration_s() / p.sample_dt_s > 1e6 {
+            return Err(invalid(
+                "protocol.sample_dt_s",
+                p.sample_dt_s,
+                "gives more than 1e6 samples; choose a larger interval",
+            ));
+        }
+        // [output]
+        for (i, &t) in self.output.contours_at_s.iter().enumerate() {
+            check(
+                &format!("output.contours_at_s[{i}]"),
+                t,
+                (0.0..=p.duration_s() * (1.0 + 1e-12)).contains(&t),
+                &format!("must be within the protocol, 0 to {} s", p.duration_s()),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn validate_materials(&self) -> Result<()> {
+        if self.materials.is_empty() {
+            return Err(invalid(
+                "material",
+                "[]",
+                "give one [[material]] table per region",
+            ));
+        }
+        let expected = self.expected_regions();
+        let mut seen: Vec<&str> = Vec::new();
+        for (i, m) in self.materials.iter().enumerate() {
+            let region = m.region.as_deref().ok_or_else(|| {
+                invalid(
+                    &format!("material[{i}].region"),
+                    "(missing)",
+                    match &expected {
+                        Some(names) => format!("name the region: one of {names:?}"),
+                        None => "name the region (a physical group of the mesh)".into(),
+                    },
+                )
+            })?;
+            if let Some(names) = &expected
+                && !names.contains(&region)
+            {
+                return Err(invalid(
+                    &format!("material[{i}].region"),
+                    format!("\"{region}\""),
+                    format!("this geometry has the regions {names:?}"),
+                ));
+            }
+            if seen.contains(&region) {
+                return Err(invalid(
+                    &format!("material[{i}].region"),
+                    format!("\"{region}\""),
+                    "a region may have only one [[material]] table",
+                ));
+            }
+            seen.push(region);
+            m.to_material().map_err(|source| Error::Material {
+                region: region.to_string(),
+                source,
+            })?;
+        }
+        if let Some(names) = &expected
+            && let Some(missing) = names.iter().find(|n| !seen.contains(n))
+        {
+            return Err(invalid(
+                "material",
+                format!("regions {seen:?}"),
+                format!("region \"{missing}\" has no [[material]] table"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The material of a region, validated.
+    pub fn material(&self, region: &str) -> Result<tnt_constitutive::Material> {
+        let spec = self
+            .materials
+            .iter()
+            .find(|m| m.region.as_deref() == Some(region))
+            .ok_or_else(|| {
+                invalid(
+                    "material",
+                    format!("\"{region}\""),
+                    "no [[material]] table for this region",
+                )
+            })?;
+        spec.to_material().map_err(|source| Error::Material {
+            region: region.to_string(),
+            source,
+        })
+    }
+}

@@ -1,0 +1,204 @@
+//! Scene files: the shipped examples validate, the default oocyte matches DESIGN.md, and
+//! every invalid section gives a one-line error naming the key.
+
+use std::path::Path;
+
+use calib::scene::{GeometrySpec, IndenterSpec, Scene, SupportSpec};
+
+fn scenes_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenes")
+}
+
+#[test]
+fn shipped_scenes_validate() {
+    for name in [
+        "oocyte_flat",
+        "oocyte_sharp",
+        "sphere_plates",
+        "section61_sphere",
+    ] {
+        let path = scenes_dir().join(format!("{name}.toml"));
+        let scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let back = Scene::from_toml_str(&scene.to_toml().unwrap(), &path).unwrap();
+        assert_eq!(back, scene, "{name}: TOML round trip");
+    }
+}
+
+/// The shipped flat scene is DESIGN.md's default oocyte (plus a contour at 10 s), and its
+/// protocol has 121 samples (0 to 60 s every 0.5 s).
+#[test]
+fn default_oocyte_is_the_shipped_flat_scene() {
+    let mut shipped = Scene::from_file(&scenes_dir().join("oocyte_flat.toml")).unwrap();
+    assert_eq!(shipped.output.contours_at_s, vec![10.0]);
+    shipped.output.contours_at_s.clear();
+    let mut default = Scene::default_oocyte(IndenterSpec::Flat);
+    // the file writes the rate rounded, 0.112 1/s for 1/8.9
+    if let tnt_constitutive::spec::NetworkSpec::Dynamic { rate_per_s, .. } =
+        &mut default.materials[0].networks[1]
+    {
+        assert!((*rate_per_s - 0.112).abs() < 4e-4);
+        *rate_per_s = 0.112;
+    }
+    assert_eq!(shipped, default);
+    assert_eq!(default.protocol.sample_count(), 121);
+    assert_eq!(default.protocol.ramp_s(), 10.0);
+    assert_eq!(default.protocol.depth_at(4.5), 4.5);
+    assert_eq!(default.protocol.depth_at(30.0), 10.0);
+    let sharp = Scene::from_file(&scenes_dir().join("oocyte_sharp.toml")).unwrap();
+    assert_eq!(sharp.indenter, IndenterSpec::Sphere { radius_um: 5.0 });
+    assert!(
+        matches!(sharp.support, SupportSpec::Pipette { inner_radius_um } if inner_radius_um == 20.0)
+    );
+    assert!(matches!(sharp.geometry, GeometrySpec::Oocyte { .. }));
+    let zona = default.material("zona").unwrap();
+    assert!((zona.instantaneous_shear_modulus() - 1.81).abs() < 1e-12);
+    assert!(default.material("cytoplasm").unwrap().is_incompressible());
+}
+
+#[test]
+fn invalid_scenes_say_what_to_fix() {
+    let base = std::fs::read_to_string(scenes_dir().join("oocyte_flat.toml")).unwrap();
+    let cases: &[(&str, &str, &str)] = &[
+        (
+            "zona_thickness_um = 15.0",
+            "zona_thickness_um = 80.0",
+            "geometry.zona_thickness_um = 80: must be positive and smaller than geometry.radius_um = 75",
+        ),
+        (
+            "radius_um = 75.0",
+            "radius_um = -75.0",
+            "geometry.radius_um = -75: must be positive",
+        ),
+        (
+            "shear_kpa = 1.3",
+            "shear_kpa = -1.3",
+            "material for region \"zona\": networks[0].shear_kpa = -1.3",
+        ),
+        (
+            "rate_per_s = 0.112",
+            "rate_per_s = nan",
+            "networks[1].rate_per_s = NaN",
+        ),
+        (
+            "region = \"cytoplasm\"",
+            "region = \"zona\"",
+            "a region may have only one [[material]] table",
+        ),
+        (
+            "region = \"cytoplasm\"",
+            "region = \"nucleus\"",
+            "material[1].region = \"nucleus\": this geometry has the regions [\"zona\", \"cytoplasm\"]",
+        ),
+        (
+            "kind = \"flat\"",
+            "kind = \"cone\"",
+            "unknown variant `cone`",
+        ),
+        (
+            "inner_radius_um = 20.0",
+            "inner_radius_um = 90.0",
+            "support.inner_radius_um = 90",
+        ),
+        (
+            "depth_um = 10.0",
+            "depth_um = 200.0",
+            "protocol.depth_um = 200: must be positive and below 150 um",
+        ),
+        (
+            "depth_um = 10.0",
+            "depth_um = nan",
+            "protocol.depth_um = NaN",
+        ),
+        (
+            "rate_um_per_s = 1.0",
+            "rate_um_per_s = 0.0",
+            "protocol.rate_um_per_s = 0: must be positive",
+        ),
+        ("hold_s = 50.0", "hold_s = -1.0", "protocol.hold_s = -1"),
+        (
+            "sample_dt_s = 0.5",
+            "sample_dt_s = 0.5\nspeed = 3",
+            "unknown field `speed`",
+        ),
+        (
+            "contours_at_s = [10.0]",
+            "contours_at_s = [70.0]",
+            "output.contours_at_s[0] = 70: must be within the protocol, 0 to 60 s",
+        ),
+        (
+            "preset = \"balanced\"",
+            "preset = \"ultra\"",
+            "mesh: unknown mesh preset `ultra`",
+        ),
+        (
+            "contact = \"lagrange\"",
+            "contact = \"magic\"",
+            "unknown variant `magic`",
+        ),
+        (
+            "kind = \"oocyte\"",
+            "kind = \"mesh\"\nmesh_file = \"missing.msh\"",
+            "unknown field `zona_thickness_um`",
+        ),
+    ];
+    for (from, to, expected) in cases {
+        assert!(base.contains(from), "fixture lacks {from}");
+        let text = base.replacen(from, to, 1);
+        let err = Scene::from_toml_str(&text, Path::new("scene.toml"))
+            .expect_err(to)
+            .to_string();
+        assert!(
+            err.contains(expected),
+            "`{to}`: expected `{expected}` in `{err}`"
+        );
+        assert_eq!(err.lines().count(), 1, "one line: {err}");
+    }
+    // a missing region table
+    let no_cyto = base
+        .split("[[material]]\nregion = \"cytoplasm\"")
+        .next()
+        .unwrap()
+        .to_string()
+        + &base[base.find("[indenter]").unwrap()..];
+    let err = Scene::from_toml_str(&no_cyto, Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("region \"cytoplasm\" has no [[material]] table"),
+        "{err}"
+    );
+    // a mesh file that does not exist
+    let mesh = base.replacen(
+        "kind = \"oocyte\"\nradius_um = 75.0\nzona_thickness_um = 15.0",
+        "kind = \"mesh\"\nmesh_file = \"missing.msh\"",
+        1,
+    );
+    let err = Scene::from_toml_str(&mesh, Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("geometry.mesh_file = missing.msh: no such file"),
+        "{err}"
+    );
+    // a sphere indenter with a zero radius; symmetry support limits the depth to R
+    let sharp = base.replacen("kind = \"flat\"", "kind = \"sphere\"\nradius_um = 0.0", 1);
+    let err = Scene::from_toml_str(&sharp, Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("indenter.radius_um = 0"), "{err}");
+    let sym = base
+        .replacen(
+            "kind = \"pipette\"\ninner_radius_um = 20.0",
+            "kind = \"symmetry\"",
+            1,
+        )
+        .replacen("depth_um = 10.0", "depth_um = 80.0", 1)
+        .replacen("contours_at_s = [10.0]", "contours_at_s = []", 1);
+    let err = Scene::from_toml_str(&sym, Path::new("s.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("protocol.depth_um = 80: must be positive and below 75 um"),
+        "{err}"
+    );
+}
