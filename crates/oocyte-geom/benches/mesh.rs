@@ -20,7 +20,11 @@ fn bench(c: &mut Criterion) {
     ];
     for (name, body) in bodies {
         for section in [Section::Half, Section::Quarter] {
-            for preset in [MeshPreset::Fast, MeshPreset::Balanced, MeshPreset::Reference] {
+            for preset in [
+                MeshPreset::Fast,
+                MeshPreset::Balanced,
+                MeshPreset::Reference,
+            ] {
                 let o = preset.options();
                 let Ok(m) = generate(&body, section, &o) else {
                     continue;
@@ -39,9 +43,15 @@ fn bench(c: &mut Criterion) {
     }
     group.finish();
     // Validation cost (the solver may call it once per mesh).
-    let m = generate(&bodies[0].1, Section::Half, &MeshPreset::Reference.options());
+    let m = generate(
+        &bodies[0].1,
+        Section::Half,
+        &MeshPreset::Reference.options(),
+    );
     if let Ok(m) = m {
-        c.bench_function("validate/oocyte/Half/Reference", |b| b.iter(|| m.validate().is_ok()));
+        c.bench_function("validate/oocyte/Half/Reference", |b| {
+            b.iter(|| m.validate().is_ok())
+        });
     }
 }
 

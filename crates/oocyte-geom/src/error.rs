@@ -81,7 +81,7 @@ pub enum GeomError {
     /// A Gmsh file is malformed.
     #[error("gmsh file `{path}`, line {line}: {reason}")]
     GmshParse {
-        /// The file (or "<memory>").
+        /// The file (or `<memory>`).
         path: PathBuf,
         /// 1-based line number.
         line: usize,
@@ -91,7 +91,7 @@ pub enum GeomError {
     /// A Gmsh file is well formed but holds something this reader does not support.
     #[error("gmsh file `{path}`: {reason}")]
     GmshUnsupported {
-        /// The file (or "<memory>").
+        /// The file (or `<memory>`).
         path: PathBuf,
         /// What is unsupported and what to do instead.
         reason: String,
