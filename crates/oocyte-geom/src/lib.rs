@@ -10,6 +10,9 @@ pub mod measure;
 pub mod mesh;
 pub mod vtk;
 
+/// The `image` crate this crate's image API uses (`measure_gray` takes its buffers).
+pub use image;
+
 pub use contour::{ContourKind, RadialProfile, arc_length_resample, radial_profile};
 pub use error::{GeomError, Result};
 pub use generate::{

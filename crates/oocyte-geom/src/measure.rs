@@ -77,6 +77,13 @@ pub struct Measurement {
     pub image_size_px: [u32; 2],
 }
 
+impl Measurement {
+    /// The measurement as pretty-printed JSON (the `oocyte measure` output).
+    pub fn to_json_pretty(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+}
+
 /// Tuning of [`measure_gray`]. Defaults suit a cell filling a good part of the frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
