@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod measure;
 mod point;
 
 /// Mechanical profiling of cells by indentation (units: um, s, kPa, nN).
@@ -26,6 +27,16 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Measure a free oocyte in a bright-field image (Canny edges, robust circle fits):
+    /// prints JSON with outer_radius_um, inner_radius_um, zona_thickness_um, center_px
+    /// ([x, y], x right, y down, pixel centres at integers) and rms_residual_px.
+    Measure {
+        /// Grayscale image, 8- or 16-bit PNG or TIFF.
+        image: PathBuf,
+        /// Pixel size, um per pixel.
+        #[arg(long, allow_negative_numbers = true)]
+        pixel_size_um: f64,
+    },
 }
 
 /// An error of a command, printed on one line.
@@ -33,6 +44,11 @@ enum Command {
 enum CliError {
     #[error(transparent)]
     File(#[from] oocyte::files::FileError),
+    #[error("{file}: {source}")]
+    Measure {
+        file: PathBuf,
+        source: oocyte_geom::GeomError,
+    },
     #[error("{file}: {source}")]
     Material {
         file: PathBuf,
@@ -44,6 +60,10 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Point { file, out } => point::run(&file, &out),
+        Command::Measure {
+            image,
+            pixel_size_um,
+        } => measure::run(&image, pixel_size_um),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

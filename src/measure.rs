@@ -1,0 +1,15 @@
+//! `oocyte measure IMAGE --pixel-size-um P`.
+
+use std::path::Path;
+
+use crate::CliError;
+
+pub fn run(image: &Path, pixel_size_um: f64) -> Result<(), CliError> {
+    let m =
+        oocyte_geom::measure_image(image, pixel_size_um).map_err(|source| CliError::Measure {
+            file: image.to_path_buf(),
+            source,
+        })?;
+    println!("{}", m.to_json_pretty());
+    Ok(())
+}
