@@ -50,6 +50,26 @@ fn noise_gradient_pipette_polar_body_and_debris() {
 }
 
 #[test]
+fn pipette_at_the_far_pole_and_inverted_contrast() {
+    // Holding pipette below the cell, as for the indentation set-up.
+    let s = Scene {
+        pipette_at_bottom: true,
+        ..Scene::realistic()
+    };
+    let m = measure_gray(&s.render(), 0.68, &MeasureOptions::default()).unwrap();
+    check(&s, &m);
+    // A bright zona on a dark background (dark-field-like contrast).
+    let s = Scene {
+        background: 0.2,
+        zona: 0.75,
+        cytoplasm: 0.45,
+        ..Scene::realistic()
+    };
+    let m = measure_gray(&s.render(), 0.68, &MeasureOptions::default()).unwrap();
+    check(&s, &m);
+}
+
+#[test]
 fn off_centre_cell_with_thin_zona() {
     let s = Scene {
         size: [400, 300],

@@ -48,6 +48,8 @@ pub struct Scene {
     /// Optical blur (Gaussian sigma, px).
     pub blur: f32,
     pub pipette: bool,
+    /// Put the pipette below the cell (at the far pole) instead of on the left.
+    pub pipette_at_bottom: bool,
     pub polar_body: bool,
     pub debris: bool,
     /// Optional indentation: the outer boundary is cut flat at `z = r_out - depth` above the
@@ -71,6 +73,7 @@ impl Default for Scene {
             noise: 0.0,
             blur: 1.2,
             pipette: false,
+            pipette_at_bottom: false,
             polar_body: false,
             debris: false,
             flat_indent_px: None,
@@ -119,11 +122,16 @@ impl Scene {
             [self.center[0] + d * a.cos(), self.center[1] - d * a.sin()]
         };
         let shade = |x: f64, y: f64| -> f64 {
-            if self.pipette
-                && x < self.center[0] - self.r_out + 8.0
-                && (y - self.center[1]).abs() < 30.0
-            {
-                return 0.3;
+            if self.pipette {
+                let (along, across) = if self.pipette_at_bottom {
+                    (self.center[1] + self.r_out - 8.0 - y, x - self.center[0])
+                } else {
+                    (x - (self.center[0] - self.r_out + 8.0), y - self.center[1])
+                };
+                let inside = along < 0.0;
+                if inside && across.abs() < 30.0 {
+                    return 0.3;
+                }
             }
             if self.polar_body && (x - pb[0]).hypot(y - pb[1]) < 8.0 {
                 return 0.7;
