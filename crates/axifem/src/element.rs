@@ -189,6 +189,7 @@ pub fn deformation_gradient(q: &QuadPoint, u: &[f64; NDOF]) -> Matrix3<f64> {
     f
 }
 
+#[allow(dead_code)]
 #[inline]
 fn b_matrix(q: &QuadPoint) -> SMatrix<f64, 5, NDOF> {
     let mut b = SMatrix::<f64, 5, NDOF>::zeros();
@@ -269,6 +270,7 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
     let mut pq = [0.0; 9];
     let mut d2jq = [[[0.0; 5]; 5]; 9];
+    let mut djq = [[0.0; 5]; 9];
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
     let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
     if mixed {
@@ -277,15 +279,17 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
         for (k, q) in geometry.qp.iter().enumerate() {
             let (j, dj, d2j) = jacobian_derivatives(&f_q[k]);
             d2jq[k] = d2j;
+            djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
             mm += psi * psi.transpose() * q.weight;
             g += psi * (j * q.weight);
-            let b = b_matrix(q);
-            let djv = SVector::<f64, 5>::from(dj);
-            let row = (b.transpose() * djv).transpose() * q.weight;
-            for c in 0..3 {
-                for d in 0..NDOF {
-                    gmat[(c, d)] += q.psi[c] * row[d];
+            for a in 0..9 {
+                let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n[a] / q.radius);
+                let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
+                let vz = q.weight * (dj[2] * dr + dj[3] * dz);
+                for c in 0..3 {
+                    gmat[(c, 2 * a)] += q.psi[c] * vr;
+                    gmat[(c, 2 * a + 1)] += q.psi[c] * vz;
                 }
             }
         }
@@ -320,20 +324,41 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
             pq[k] = q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2];
         }
     }
-    // Pass 3: integrate.
+    // Pass 3: integrate, exploiting the sparsity of B (r-dof: rows 0, 1, 4; z-dof: rows 2, 3).
     for (k, q) in geometry.qp.iter().enumerate() {
-        let b = b_matrix(q);
-        let mut pk = SVector::<f64, 5>::from(p5[k]);
-        let mut ak = SMatrix::<f64, 5, 5>::from_fn(|i, j| a5[k][i][j]);
+        let mut pk = p5[k];
+        let mut ak = a5[k];
         if mixed {
-            let (_, dj, _) = jacobian_derivatives(&f_q[k]);
-            pk += SVector::<f64, 5>::from(dj) * pq[k];
-            ak += SMatrix::<f64, 5, 5>::from_fn(|i, j| d2jq[k][i][j]) * pq[k];
+            for i in 0..5 {
+                pk[i] += djq[k][i] * pq[k];
+                for j in 0..5 {
+                    ak[i][j] += d2jq[k][i][j] * pq[k];
+                }
+            }
         }
-        out.residual += b.transpose() * pk * q.weight;
+        let w = q.weight;
+        let mut cols = [[0.0; 3]; 9]; // B entries per node: [dN/dR, dN/dZ, N/R]
+        for a in 0..9 {
+            cols[a] = [q.dn[a][0], q.dn[a][1], q.n[a] / q.radius];
+            let c = cols[a];
+            out.residual[2 * a] += w * (c[0] * pk[0] + c[1] * pk[1] + c[2] * pk[4]);
+            out.residual[2 * a + 1] += w * (c[0] * pk[2] + c[1] * pk[3]);
+        }
         if input.tangent {
-            let ab = ak * b * q.weight;
-            out.matrix += b.transpose() * ab;
+            // AB (5 x 18), scaled by w
+            let mut ab = [[0.0; NDOF]; 5];
+            for (b, c) in cols.iter().enumerate() {
+                for i in 0..5 {
+                    ab[i][2 * b] = w * (ak[i][0] * c[0] + ak[i][1] * c[1] + ak[i][4] * c[2]);
+                    ab[i][2 * b + 1] = w * (ak[i][2] * c[0] + ak[i][3] * c[1]);
+                }
+            }
+            for (a, c) in cols.iter().enumerate() {
+                for j in 0..NDOF {
+                    out.matrix[(2 * a, j)] += c[0] * ab[0][j] + c[1] * ab[1][j] + c[2] * ab[4][j];
+                    out.matrix[(2 * a + 1, j)] += c[0] * ab[2][j] + c[1] * ab[3][j];
+                }
+            }
         }
     }
     if mixed && input.tangent {

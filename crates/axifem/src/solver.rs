@@ -232,6 +232,7 @@ pub struct Simulation {
     // multipliers of incompressible elements
     lambda_index: Vec<usize>,
     lambda_n: Vec<[f64; 3]>,
+    lambda_prev: Vec<[f64; 3]>,
     lambda: Vec<[f64; 3]>,
     // kinematics
     time: f64,
@@ -458,6 +459,7 @@ impl Simulation {
             state_new,
             lambda_index,
             lambda_n: vec![[0.0; 3]; n_lambda],
+            lambda_prev: vec![[0.0; 3]; n_lambda],
             lambda: vec![[0.0; 3]; n_lambda],
             time: 0.0,
             dt_prev: 0.0,
@@ -581,6 +583,28 @@ impl Simulation {
             out.push(res);
         }
         out
+    }
+
+    /// Assembles the internal force and the constrained tangent at the last converged state
+    /// with the constraints of time `t` and step `dt` (s); returns the max free residual (nN).
+    /// For benchmarks and diagnostics; `step` does this internally.
+    pub fn assemble_tangent(&mut self, t: f64, dt: f64) -> Result<f64> {
+        self.set_constraints(t)?;
+        self.u.copy_from_slice(&self.u_n);
+        Ok(self.assemble(t, dt, true)?.0)
+    }
+
+    /// Numeric Cholesky factorization of the last assembled tangent (symbolic analysis on
+    /// the first call). For benchmarks and diagnostics.
+    pub fn factorize_tangent(&mut self) -> Result<()> {
+        if self.cholesky.is_none() {
+            self.cholesky = Some(Cholesky::analyse(&self.pattern)?);
+            self.stats.symbolic_factorizations += 1;
+        }
+        match self.cholesky.as_mut() {
+            Some(c) => c.factorize(&self.pattern, &self.values),
+            None => Err(Error::Factorization { reason: "no symbolic factorization".into() }),
+        }
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
@@ -1076,6 +1100,14 @@ impl Simulation {
             }
         }
         self.lambda.copy_from_slice(&self.lambda_n);
+        if self.options.steps.extrapolate && self.dt_prev > 0.0 {
+            let s = dt / self.dt_prev;
+            for ((l, a), b) in self.lambda.iter_mut().zip(&self.lambda_n).zip(&self.lambda_prev) {
+                for c in 0..3 {
+                    l[c] += s * (a[c] - b[c]);
+                }
+            }
+        }
         {
             let view = StateView { time: t_new, reference: &self.mesh.nodes, displacement: &self.u, residual: &self.residual, converged: false };
             hook.update(&view, &mut self.extra);
@@ -1129,6 +1161,7 @@ impl Simulation {
         std::mem::swap(&mut self.u_prev, &mut self.u_n);
         self.u_n.copy_from_slice(&self.u);
         std::mem::swap(&mut self.state_n, &mut self.state_new);
+        std::mem::swap(&mut self.lambda_prev, &mut self.lambda_n);
         self.lambda_n.copy_from_slice(&self.lambda);
         self.dt_prev = dt;
         self.time = t_new;
