@@ -6,39 +6,91 @@
 
 use std::sync::Arc;
 
-use axifem::{Component, Condition, History, Mesh, Parallelism, Simulation, SolverOptions, material::Constitutive};
+use axifem::{
+    Component, Condition, History, Mesh, Parallelism, Simulation, SolverOptions,
+    material::Constitutive,
+};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use oocyte_geom::{MeshPreset, Section};
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric};
 
 fn scene(preset: MeshPreset, parallelism: Parallelism, inert: bool) -> Simulation {
-    let mesh: Mesh = oocyte_geom::oocyte(75.0, 15.0, Section::Half, &preset.options()).expect("mesh").into();
-    let mut zona_networks = vec![Network::Static { shear_modulus: 1.3 }, Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 1.0 / 8.9 } }];
+    let mesh: Mesh = oocyte_geom::oocyte(75.0, 15.0, Section::Half, &preset.options())
+        .expect("mesh")
+        .into();
+    let mut zona_networks = vec![
+        Network::Static { shear_modulus: 1.3 },
+        Network::Dynamic {
+            shear_modulus: 0.51,
+            kinetics: Kinetics::Constant {
+                detachment_rate: 1.0 / 8.9,
+            },
+        },
+    ];
     if inert {
-        zona_networks.push(Network::Dynamic { shear_modulus: 0.1, kinetics: Kinetics::Constant { detachment_rate: 0.0 } });
+        zona_networks.push(Network::Dynamic {
+            shear_modulus: 0.1,
+            kinetics: Kinetics::Constant {
+                detachment_rate: 0.0,
+            },
+        });
     }
-    let zona: Arc<dyn Constitutive> = Arc::new(Material::try_new(Volumetric::quadratic(50.0), zona_networks).expect("zona"));
-    let cytoplasm: Arc<dyn Constitutive> =
-        Arc::new(Material::try_new(Volumetric::Incompressible, vec![Network::Dynamic { shear_modulus: 0.1, kinetics: Kinetics::Constant { detachment_rate: 1.0 } }]).expect("cytoplasm"));
+    let zona: Arc<dyn Constitutive> =
+        Arc::new(Material::try_new(Volumetric::quadratic(50.0), zona_networks).expect("zona"));
+    let cytoplasm: Arc<dyn Constitutive> = Arc::new(
+        Material::try_new(
+            Volumetric::Incompressible,
+            vec![Network::Dynamic {
+                shear_modulus: 0.1,
+                kinetics: Kinetics::Constant {
+                    detachment_rate: 1.0,
+                },
+            }],
+        )
+        .expect("cytoplasm"),
+    );
     let mut conditions = Condition::pipette().to_vec();
-    conditions.push(Condition::Prescribed { node_set: "top_cap".into(), component: Component::Z, displacement: History::ramp_hold(-10.0, 10.0).expect("history") });
-    let options = SolverOptions { parallelism, ..Default::default() };
-    Simulation::try_new(mesh, &[("zona", zona), ("cytoplasm", cytoplasm)], &conditions, options).expect("simulation")
+    conditions.push(Condition::Prescribed {
+        node_set: "top_cap".into(),
+        component: Component::Z,
+        displacement: History::ramp_hold(-10.0, 10.0).expect("history"),
+    });
+    let options = SolverOptions {
+        parallelism,
+        ..Default::default()
+    };
+    Simulation::try_new(
+        mesh,
+        &[("zona", zona), ("cytoplasm", cytoplasm)],
+        &conditions,
+        options,
+    )
+    .expect("simulation")
 }
 
 fn bench(c: &mut Criterion) {
     for preset in [MeshPreset::Fast, MeshPreset::Balanced] {
-        for (label, par) in [("1 thread", Parallelism::Serial), ("2 threads", Parallelism::Rayon { threads: 2 })] {
+        for (label, par) in [
+            ("1 thread", Parallelism::Serial),
+            ("2 threads", Parallelism::Rayon { threads: 2 }),
+        ] {
             let mut sim = scene(preset, par, false);
             let (n_el, dofs) = (sim.stats().elements, sim.stats().dofs);
-            println!("{preset:?}: {n_el} elements, {dofs} dofs, {} nonzeros", sim.stats().nonzeros);
+            println!(
+                "{preset:?}: {n_el} elements, {dofs} dofs, {} nonzeros",
+                sim.stats().nonzeros
+            );
             let mut g = c.benchmark_group(format!("assembly/{preset:?}/{label}"));
             g.throughput(Throughput::Elements(n_el as u64));
-            g.bench_function("residual+tangent", |b| b.iter(|| sim.assemble_tangent(0.5, 0.5).expect("assembly")));
+            g.bench_function("residual+tangent", |b| {
+                b.iter(|| sim.assemble_tangent(0.5, 0.5).expect("assembly"))
+            });
             g.finish();
             if par == Parallelism::Serial {
                 let mut g = c.benchmark_group(format!("factorization/{preset:?}"));
-                g.bench_function("cholesky numeric", |b| b.iter(|| sim.factorize_tangent().expect("factorization")));
+                g.bench_function("cholesky numeric", |b| {
+                    b.iter(|| sim.factorize_tangent().expect("factorization"))
+                });
                 g.finish();
             }
         }
@@ -46,7 +98,9 @@ fn bench(c: &mut Criterion) {
         let mut sim = scene(preset, Parallelism::Serial, true);
         let mut g = c.benchmark_group(format!("assembly/{preset:?}/1 thread, inert extra network"));
         g.throughput(Throughput::Elements(sim.stats().elements as u64));
-        g.bench_function("residual+tangent", |b| b.iter(|| sim.assemble_tangent(0.5, 0.5).expect("assembly")));
+        g.bench_function("residual+tangent", |b| {
+            b.iter(|| sim.assemble_tangent(0.5, 0.5).expect("assembly"))
+        });
         g.finish();
     }
 }

@@ -32,7 +32,9 @@ impl History {
     /// From (time s, value) points with strictly increasing, finite times.
     pub fn try_new(points: &[(f64, f64)]) -> Result<History> {
         if points.is_empty() {
-            return Err(Error::InvalidHistory { reason: "no points".into() });
+            return Err(Error::InvalidHistory {
+                reason: "no points".into(),
+            });
         }
         for w in points.windows(2) {
             if !(w[1].0 > w[0].0) {
@@ -42,14 +44,22 @@ impl History {
             }
         }
         if points.iter().any(|p| !p.0.is_finite() || !p.1.is_finite()) {
-            return Err(Error::InvalidHistory { reason: "non-finite point".into() });
+            return Err(Error::InvalidHistory {
+                reason: "non-finite point".into(),
+            });
         }
-        Ok(History { times: points.iter().map(|p| p.0).collect(), values: points.iter().map(|p| p.1).collect() })
+        Ok(History {
+            times: points.iter().map(|p| p.0).collect(),
+            values: points.iter().map(|p| p.1).collect(),
+        })
     }
 
     /// Constant value for all times.
     pub fn constant(value: f64) -> History {
-        History { times: vec![0.0], values: vec![value] }
+        History {
+            times: vec![0.0],
+            values: vec![value],
+        }
     }
 
     /// Linear ramp from 0 at t = 0 to `value` at `t_ramp`, then held.
@@ -110,13 +120,22 @@ pub enum Condition {
 impl Condition {
     /// Symmetry plane z = 0 (node set `"equator"`): u_z = 0.
     pub fn symmetry_plane() -> Condition {
-        Condition::Fixed { node_set: "equator".into(), component: Component::Z }
+        Condition::Fixed {
+            node_set: "equator".into(),
+            component: Component::Z,
+        }
     }
     /// Pipette: clamped far-pole cap (node set `"far_cap"`), both components.
     pub fn pipette() -> [Condition; 2] {
         [
-            Condition::Fixed { node_set: "far_cap".into(), component: Component::R },
-            Condition::Fixed { node_set: "far_cap".into(), component: Component::Z },
+            Condition::Fixed {
+                node_set: "far_cap".into(),
+                component: Component::R,
+            },
+            Condition::Fixed {
+                node_set: "far_cap".into(),
+                component: Component::Z,
+            },
         ]
     }
 }
@@ -147,6 +166,9 @@ mod tests {
         assert_eq!(h.at(2.5), 4.0);
         assert_eq!(h.at(9.0), 4.0);
         let e = History::try_new(&[(1.0, 0.0), (1.0, 1.0)]).unwrap_err();
-        assert_eq!(e.to_string(), "invalid history: times must increase strictly (1 then 1)");
+        assert_eq!(
+            e.to_string(),
+            "invalid history: times must increase strictly (1 then 1)"
+        );
     }
 }

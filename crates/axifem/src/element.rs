@@ -53,7 +53,13 @@ impl ElementGeometry {
             }
         }
         let h = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
-        let mut qp = [QuadPoint { n: [0.0; 9], dn: [[0.0; 2]; 9], radius: 0.0, weight: 0.0, psi: [0.0; 3] }; 9];
+        let mut qp = [QuadPoint {
+            n: [0.0; 9],
+            dn: [[0.0; 2]; 9],
+            radius: 0.0,
+            weight: 0.0,
+            psi: [0.0; 3],
+        }; 9];
         let mut k = 0;
         for &(eta, we) in &GAUSS3 {
             for &(xi, wx) in &GAUSS3 {
@@ -72,7 +78,10 @@ impl ElementGeometry {
                     return None;
                 }
                 // inverse: dxi_d / dX_c
-                let inv = [[jac[1][1] / det, -jac[0][1] / det], [-jac[1][0] / det, jac[0][0] / det]];
+                let inv = [
+                    [jac[1][1] / det, -jac[0][1] / det],
+                    [-jac[1][0] / det, jac[0][0] / det],
+                ];
                 let mut dn = [[0.0; 2]; 9];
                 for a in 0..9 {
                     for c in 0..2 {
@@ -227,7 +236,11 @@ fn solve3(m: &nalgebra::Matrix3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::V
 
 /// Evaluates one element: internal force, tangent and (mixed) element pressure data.
 /// `state_new` receives the updated internal state (9 x `state_len`).
-pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut ElementOutput) -> Result<(), ElementFailure> {
+pub fn evaluate(
+    input: &ElementInput<'_>,
+    state_new: &mut [f64],
+    out: &mut ElementOutput,
+) -> Result<(), ElementFailure> {
     let ns = input.material.state_len();
     let geometry = input.geometry;
     out.residual.fill(0.0);
@@ -247,11 +260,16 @@ pub fn evaluate(input: &ElementInput<'_>, state_new: &mut [f64], out: &mut Eleme
         let f = deformation_gradient(q, input.u);
         let det = f.determinant();
         if !(det > 0.0) || !(f[(2, 2)] > 0.0) {
-            return Err(ElementFailure::Inverted { jacobian: det.min(f[(2, 2)]) });
+            return Err(ElementFailure::Inverted {
+                jacobian: det.min(f[(2, 2)]),
+            });
         }
         let f_n = deformation_gradient(q, input.u_n);
         let (sn, snew) = if ns > 0 {
-            (&input.state_n[k * ns..(k + 1) * ns], &mut state_new[k * ns..(k + 1) * ns])
+            (
+                &input.state_n[k * ns..(k + 1) * ns],
+                &mut state_new[k * ns..(k + 1) * ns],
+            )
         } else {
             (&input.state_n[..0], &mut state_new[..0])
         };

@@ -80,7 +80,9 @@ pub enum Error {
         reason: String,
     },
     /// Newton did not converge within the iteration limit.
-    #[error("Newton did not converge at t = {time} s in {iterations} iterations (residual {residual:e} nN)")]
+    #[error(
+        "Newton did not converge at t = {time} s in {iterations} iterations (residual {residual:e} nN)"
+    )]
     NewtonDiverged {
         /// Target time of the step (s).
         time: f64,
@@ -90,7 +92,9 @@ pub enum Error {
         residual: f64,
     },
     /// The augmented-Lagrangian (Uzawa) updates did not reach the incompressibility tolerance.
-    #[error("incompressibility not reached at t = {time} s after {updates} multiplier updates (|J - 1| = {violation:e})")]
+    #[error(
+        "incompressibility not reached at t = {time} s after {updates} multiplier updates (|J - 1| = {violation:e})"
+    )]
     ConstraintNotConverged {
         /// Target time of the step (s).
         time: f64,

@@ -1,6 +1,10 @@
 #![doc = include_str!("../README.md")]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
+// `!(x > 0.0)` is deliberate throughout: it rejects NaN as well as non-positive values.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Element kernels index several fixed-size arrays with the same node/dof index.
+#![allow(clippy::needless_range_loop)]
 
 pub mod bc;
 pub mod element;
@@ -18,6 +22,6 @@ pub use material::{Constitutive, NeoHookean, StressTangent};
 pub use mesh::{BoundaryEdge, Mesh};
 pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
 pub use solver::{
-    ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, Outputs, Parallelism, RegionFormulation,
-    Simulation, SolverOptions, StateView, StepOptions, StepReport,
+    ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, Outputs, Parallelism,
+    RegionFormulation, Simulation, SolverOptions, StateView, StepOptions, StepReport,
 };

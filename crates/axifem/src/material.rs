@@ -73,7 +73,8 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         let mut s0 = vec![0.0; n];
         self.init_state(&mut s0);
         let mut s1 = s0.clone();
-        self.update_networks(&eye, &eye, 0.0, &s0, &mut s1).map_or(f64::NAN, |r| r.tangent[(3, 1)])
+        self.update_networks(&eye, &eye, 0.0, &s0, &mut s1)
+            .map_or(f64::NAN, |r| r.tangent[(3, 1)])
     }
 }
 
@@ -103,8 +104,11 @@ impl NeoHookean {
             for m in 0..3 {
                 for nn in 0..3 {
                     let dij = if i == jj { 1.0 } else { 0.0 };
-                    let db = (if i == m { f[(jj, nn)] } else { 0.0 }) + (if jj == m { f[(i, nn)] } else { 0.0 });
-                    let val = c * (-5.0 / 3.0 * finv[(nn, m)] * dev[(i, jj)] + db - 2.0 / 3.0 * f[(m, nn)] * dij);
+                    let db = (if i == m { f[(jj, nn)] } else { 0.0 })
+                        + (if jj == m { f[(i, nn)] } else { 0.0 });
+                    let val = c
+                        * (-5.0 / 3.0 * finv[(nn, m)] * dev[(i, jj)] + db
+                            - 2.0 / 3.0 * f[(m, nn)] * dij);
                     tangent[(v, m * 3 + nn)] = val;
                 }
             }
@@ -146,7 +150,14 @@ impl Constitutive for NeoHookean {
     fn dmean_stress_dj(&self, _j: f64) -> f64 {
         self.bulk_modulus.unwrap_or(0.0)
     }
-    fn update(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+    fn update(
+        &self,
+        _f_n: &Matrix3<f64>,
+        f: &Matrix3<f64>,
+        _dt: f64,
+        _s: &[f64],
+        _s1: &mut [f64],
+    ) -> Result<StressTangent, MaterialFailure> {
         let mut out = self.network(f);
         if let Some(k) = self.bulk_modulus {
             let j = f.determinant();
@@ -162,7 +173,14 @@ impl Constitutive for NeoHookean {
         }
         Ok(out)
     }
-    fn update_networks(&self, _f_n: &Matrix3<f64>, f: &Matrix3<f64>, _dt: f64, _s: &[f64], _s1: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+    fn update_networks(
+        &self,
+        _f_n: &Matrix3<f64>,
+        f: &Matrix3<f64>,
+        _dt: f64,
+        _s: &[f64],
+        _s1: &mut [f64],
+    ) -> Result<StressTangent, MaterialFailure> {
         Ok(self.network(f))
     }
 }
@@ -215,15 +233,39 @@ impl Constitutive for tnt_constitutive::Material {
     fn dmean_stress_dj(&self, j: f64) -> f64 {
         self.volumetric().dmean_stress_dj(j)
     }
-    fn update(&self, f_n: &Matrix3<f64>, f_new: &Matrix3<f64>, dt: f64, state_n: &[f64], state_new: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+    fn update(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<StressTangent, MaterialFailure> {
         tnt_constitutive::Material::update(self, f_n, f_new, dt, state_n, state_new)
-            .map(|r| StressTangent { stress: r.stress, tangent: r.tangent })
-            .map_err(|e| MaterialFailure { reason: e.to_string() })
+            .map(|r| StressTangent {
+                stress: r.stress,
+                tangent: r.tangent,
+            })
+            .map_err(|e| MaterialFailure {
+                reason: e.to_string(),
+            })
     }
-    fn update_networks(&self, f_n: &Matrix3<f64>, f_new: &Matrix3<f64>, dt: f64, state_n: &[f64], state_new: &mut [f64]) -> Result<StressTangent, MaterialFailure> {
+    fn update_networks(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<StressTangent, MaterialFailure> {
         tnt_constitutive::Material::update_networks(self, f_n, f_new, dt, state_n, state_new)
-            .map(|r| StressTangent { stress: r.stress, tangent: r.tangent })
-            .map_err(|e| MaterialFailure { reason: e.to_string() })
+            .map(|r| StressTangent {
+                stress: r.stress,
+                tangent: r.tangent,
+            })
+            .map_err(|e| MaterialFailure {
+                reason: e.to_string(),
+            })
     }
     fn has_symmetric_tangent(&self) -> bool {
         tnt_constitutive::Material::has_symmetric_tangent(self)
@@ -239,7 +281,10 @@ mod tests {
 
     #[test]
     fn neo_hookean_tangent_matches_finite_differences() {
-        let mat = NeoHookean { shear_modulus: 1.3, bulk_modulus: Some(7.0) };
+        let mat = NeoHookean {
+            shear_modulus: 1.3,
+            bulk_modulus: Some(7.0),
+        };
         let f = Matrix3::new(1.1, 0.2, 0.0, -0.1, 0.9, 0.0, 0.0, 0.0, 1.05);
         let r = mat.update(&f, &f, 0.0, &[], &mut []).unwrap();
         let h = 1e-7;
@@ -252,7 +297,11 @@ mod tests {
             let sm = mat.update(&fm, &fm, 0.0, &[], &mut []).unwrap().stress;
             for (v, &(i, j)) in VOIGT.iter().enumerate() {
                 let fd = (sp[(i, j)] - sm[(i, j)]) / (2.0 * h);
-                assert!((fd - r.tangent[(v, col)]).abs() < 1e-6, "v {v} col {col}: {fd} vs {}", r.tangent[(v, col)]);
+                assert!(
+                    (fd - r.tangent[(v, col)]).abs() < 1e-6,
+                    "v {v} col {col}: {fd} vs {}",
+                    r.tangent[(v, col)]
+                );
             }
         }
         assert!((mat.initial_shear_modulus() - 1.3).abs() < 1e-12);

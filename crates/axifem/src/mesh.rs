@@ -41,7 +41,11 @@ pub struct Mesh {
 
 impl From<oocyte_geom::BoundaryEdge> for BoundaryEdge {
     fn from(e: oocyte_geom::BoundaryEdge) -> Self {
-        BoundaryEdge { element: e.element, side: e.side, nodes: e.nodes }
+        BoundaryEdge {
+            element: e.element,
+            side: e.side,
+            nodes: e.nodes,
+        }
     }
 }
 
@@ -54,7 +58,11 @@ impl From<oocyte_geom::Mesh> for Mesh {
             element_regions: m.element_regions,
             regions: m.regions,
             node_sets: m.node_sets,
-            edge_sets: m.edge_sets.into_iter().map(|(k, v)| (k, v.into_iter().map(BoundaryEdge::from).collect())).collect(),
+            edge_sets: m
+                .edge_sets
+                .into_iter()
+                .map(|(k, v)| (k, v.into_iter().map(BoundaryEdge::from).collect()))
+                .collect(),
         }
     }
 }
@@ -65,7 +73,9 @@ impl Mesh {
     pub fn validate(&self) -> Result<()> {
         let n = self.nodes.len();
         if self.elements.is_empty() {
-            return Err(Error::InvalidMesh { reason: "no elements".into() });
+            return Err(Error::InvalidMesh {
+                reason: "no elements".into(),
+            });
         }
         if self.element_regions.len() != self.elements.len() {
             return Err(Error::InvalidMesh {
@@ -127,7 +137,10 @@ impl Mesh {
             for edge in set {
                 if edge.element >= self.elements.len() || edge.side > 3 {
                     return Err(Error::InvalidMesh {
-                        reason: format!("edge set `{name}` references element {} side {}", edge.element, edge.side),
+                        reason: format!(
+                            "edge set `{name}` references element {} side {}",
+                            edge.element, edge.side
+                        ),
                     });
                 }
             }
@@ -153,7 +166,9 @@ impl Mesh {
         let edges = self
             .edge_sets
             .get(edge_set)
-            .ok_or_else(|| Error::UnknownEdgeSet { name: edge_set.to_string() })?;
+            .ok_or_else(|| Error::UnknownEdgeSet {
+                name: edge_set.to_string(),
+            })?;
         let mut out: Vec<usize> = Vec::with_capacity(2 * edges.len() + 1);
         for edge in edges {
             let [a, m, b] = edge.nodes;
@@ -173,9 +188,16 @@ impl Mesh {
     /// left and right by increasing z.
     pub fn rectangle(r0: f64, r1: f64, z0: f64, z1: f64, nr: usize, nz: usize) -> Result<Mesh> {
         if !(r0 >= 0.0 && r1 > r0 && z1 > z0 && nr > 0 && nz > 0) {
-            return Err(Error::InvalidMesh { reason: "rectangle needs 0 <= r0 < r1, z0 < z1, nr, nz >= 1".into() });
+            return Err(Error::InvalidMesh {
+                reason: "rectangle needs 0 <= r0 < r1, z0 < z1, nr, nz >= 1".into(),
+            });
         }
-        structured(nr, nz, |s, t| [r0 + (r1 - r0) * s, z0 + (z1 - z0) * t], r0 == 0.0)
+        structured(
+            nr,
+            nz,
+            |s, t| [r0 + (r1 - r0) * s, z0 + (z1 - z0) * t],
+            r0 == 0.0,
+        )
     }
 
     /// Structured mesh of a thick spherical shell a <= rho <= b, polar angle phi (from the +z
@@ -183,17 +205,34 @@ impl Mesh {
     /// `n_theta` elements along phi and `n_radial` through the thickness, region `"body"`.
     /// Node sets: `"axis"`, `"inner"`, `"outer"`, `"equator"` (quarter only); edge sets
     /// `"inner"`, `"outer"` (ordered from the top pole) and `"equator"`.
-    pub fn spherical_shell(a: f64, b: f64, n_radial: usize, n_theta: usize, half: bool) -> Result<Mesh> {
+    pub fn spherical_shell(
+        a: f64,
+        b: f64,
+        n_radial: usize,
+        n_theta: usize,
+        half: bool,
+    ) -> Result<Mesh> {
         if !(a > 0.0 && b > a && n_radial > 0 && n_theta > 0) {
-            return Err(Error::InvalidMesh { reason: "shell needs 0 < a < b and n_radial, n_theta >= 1".into() });
+            return Err(Error::InvalidMesh {
+                reason: "shell needs 0 < a < b and n_radial, n_theta >= 1".into(),
+            });
         }
-        let phi_max = if half { std::f64::consts::PI } else { std::f64::consts::FRAC_PI_2 };
+        let phi_max = if half {
+            std::f64::consts::PI
+        } else {
+            std::f64::consts::FRAC_PI_2
+        };
         // s along phi (0 at the top pole), t along rho (0 at the inner surface).
-        let mut mesh = structured(n_theta, n_radial, |s, t| {
-            let phi = phi_max * s;
-            let rho = a + (b - a) * t;
-            [rho * phi.sin(), rho * phi.cos()]
-        }, false)?;
+        let mut mesh = structured(
+            n_theta,
+            n_radial,
+            |s, t| {
+                let phi = phi_max * s;
+                let rho = a + (b - a) * t;
+                [rho * phi.sin(), rho * phi.cos()]
+            },
+            false,
+        )?;
         let rename = |m: &mut Mesh, from: &str, to: &str| {
             if let Some(v) = m.node_sets.remove(from) {
                 m.node_sets.insert(to.to_string(), v);
@@ -231,7 +270,12 @@ impl Mesh {
 }
 
 /// Structured Q9 grid of the unit square mapped by `map(s, t)`; s counter-clockwise first axis.
-fn structured(ns: usize, nt: usize, map: impl Fn(f64, f64) -> [f64; 2], axis_left: bool) -> Result<Mesh> {
+fn structured(
+    ns: usize,
+    nt: usize,
+    map: impl Fn(f64, f64) -> [f64; 2],
+    axis_left: bool,
+) -> Result<Mesh> {
     let (ms, mt) = (2 * ns + 1, 2 * nt + 1);
     let id = |i: usize, j: usize| j * ms + i;
     let mut nodes = Vec::with_capacity(ms * mt);
@@ -258,10 +302,22 @@ fn structured(ns: usize, nt: usize, map: impl Fn(f64, f64) -> [f64; 2], axis_lef
         }
     }
     let mut node_sets = BTreeMap::new();
-    node_sets.insert("bottom".to_string(), (0..ms).map(|i| id(i, 0)).collect::<Vec<_>>());
-    node_sets.insert("top".to_string(), (0..ms).map(|i| id(i, mt - 1)).collect::<Vec<_>>());
-    node_sets.insert("left".to_string(), (0..mt).map(|j| id(0, j)).collect::<Vec<_>>());
-    node_sets.insert("right".to_string(), (0..mt).map(|j| id(ms - 1, j)).collect::<Vec<_>>());
+    node_sets.insert(
+        "bottom".to_string(),
+        (0..ms).map(|i| id(i, 0)).collect::<Vec<_>>(),
+    );
+    node_sets.insert(
+        "top".to_string(),
+        (0..ms).map(|i| id(i, mt - 1)).collect::<Vec<_>>(),
+    );
+    node_sets.insert(
+        "left".to_string(),
+        (0..mt).map(|j| id(0, j)).collect::<Vec<_>>(),
+    );
+    node_sets.insert(
+        "right".to_string(),
+        (0..mt).map(|j| id(ms - 1, j)).collect::<Vec<_>>(),
+    );
     if axis_left {
         let axis = node_sets["left"].clone();
         node_sets.insert("axis".to_string(), axis);
@@ -271,13 +327,41 @@ fn structured(ns: usize, nt: usize, map: impl Fn(f64, f64) -> [f64; 2], axis_lef
     let side_edge = |e: usize, side: u8, reverse: bool| {
         let c = elements[e];
         let s = SIDE_NODES[side as usize];
-        let nodes = if reverse { [c[s[2]], c[s[1]], c[s[0]]] } else { [c[s[0]], c[s[1]], c[s[2]]] };
-        BoundaryEdge { element: e, side, nodes }
+        let nodes = if reverse {
+            [c[s[2]], c[s[1]], c[s[0]]]
+        } else {
+            [c[s[0]], c[s[1]], c[s[2]]]
+        };
+        BoundaryEdge {
+            element: e,
+            side,
+            nodes,
+        }
     };
-    edge_sets.insert("bottom".to_string(), (0..ns).map(|i| side_edge(el(i, 0), 0, false)).collect::<Vec<_>>());
-    edge_sets.insert("top".to_string(), (0..ns).map(|i| side_edge(el(i, nt - 1), 2, true)).collect::<Vec<_>>());
-    edge_sets.insert("right".to_string(), (0..nt).map(|j| side_edge(el(ns - 1, j), 1, false)).collect::<Vec<_>>());
-    edge_sets.insert("left".to_string(), (0..nt).map(|j| side_edge(el(0, j), 3, true)).collect::<Vec<_>>());
+    edge_sets.insert(
+        "bottom".to_string(),
+        (0..ns)
+            .map(|i| side_edge(el(i, 0), 0, false))
+            .collect::<Vec<_>>(),
+    );
+    edge_sets.insert(
+        "top".to_string(),
+        (0..ns)
+            .map(|i| side_edge(el(i, nt - 1), 2, true))
+            .collect::<Vec<_>>(),
+    );
+    edge_sets.insert(
+        "right".to_string(),
+        (0..nt)
+            .map(|j| side_edge(el(ns - 1, j), 1, false))
+            .collect::<Vec<_>>(),
+    );
+    edge_sets.insert(
+        "left".to_string(),
+        (0..nt)
+            .map(|j| side_edge(el(0, j), 3, true))
+            .collect::<Vec<_>>(),
+    );
     let mesh = Mesh {
         nodes,
         element_regions: vec![0; elements.len()],

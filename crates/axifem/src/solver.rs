@@ -7,7 +7,9 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use crate::bc::{Condition, History, NodalConstraint};
-use crate::element::{self, ElementGeometry, ElementInput, ElementMatrix, ElementOutput, NDOF, Volumetric};
+use crate::element::{
+    self, ElementGeometry, ElementInput, ElementMatrix, ElementOutput, NDOF, Volumetric,
+};
 use crate::error::{Error, Result};
 use crate::material::Constitutive;
 use crate::mesh::Mesh;
@@ -44,7 +46,9 @@ pub enum ElementChoice {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FormulationOptions {
     /// Compressible regions with bulk/shear at or above this get mixed elements
-    /// (default 10, i.e. Poisson ratio >= 0.45; see the README for the justification).
+    /// (default 2, i.e. Poisson ratio >= 0.29: below it displacement Q9 elements agree with
+    /// the mixed ones within 0.3 % on the bonded-compression test; at 3 they are 0.6 % and at
+    /// 10 already 2.8 % too stiff; see the README).
     pub mixed_threshold: f64,
     /// Override of the automatic choice.
     pub choice: ElementChoice,
@@ -61,7 +65,7 @@ pub struct FormulationOptions {
 impl Default for FormulationOptions {
     fn default() -> Self {
         FormulationOptions {
-            mixed_threshold: 10.0,
+            mixed_threshold: 2.0,
             choice: ElementChoice::Auto,
             penalty_factor: 1e3,
             constraint_tolerance: 1e-10,
@@ -117,7 +121,14 @@ pub struct StepOptions {
 
 impl Default for StepOptions {
     fn default() -> Self {
-        StepOptions { dt_initial: 0.1, dt_min: 1e-8, dt_max: 1.0, growth: 1.5, easy_iterations: 5, extrapolate: true }
+        StepOptions {
+            dt_initial: 0.1,
+            dt_min: 1e-8,
+            dt_max: 1.0,
+            growth: 1.5,
+            easy_iterations: 5,
+            extrapolate: true,
+        }
     }
 }
 
@@ -288,13 +299,15 @@ impl Simulation {
         mesh.validate()?;
         check_options(&options)?;
         let known = mesh.regions.join(", ");
-        let mut region_material: Vec<Option<Arc<dyn Constitutive>>> = vec![None; mesh.regions.len()];
+        let mut region_material: Vec<Option<Arc<dyn Constitutive>>> =
+            vec![None; mesh.regions.len()];
         for (name, m) in materials {
-            let idx = mesh
-                .regions
-                .iter()
-                .position(|r| r == name)
-                .ok_or_else(|| Error::UnknownRegion { region: name.to_string(), known: known.clone() })?;
+            let idx = mesh.regions.iter().position(|r| r == name).ok_or_else(|| {
+                Error::UnknownRegion {
+                    region: name.to_string(),
+                    known: known.clone(),
+                }
+            })?;
             region_material[idx] = Some(m.clone());
         }
         let mut mats = Vec::with_capacity(mesh.regions.len());
@@ -304,9 +317,14 @@ impl Simulation {
                 None => {
                     // a region without elements may stay empty
                     if mesh.element_regions.contains(&i) {
-                        return Err(Error::MissingMaterial { region: mesh.regions[i].clone() });
+                        return Err(Error::MissingMaterial {
+                            region: mesh.regions[i].clone(),
+                        });
                     }
-                    mats.push(Arc::new(crate::material::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(1.0) }));
+                    mats.push(Arc::new(crate::material::NeoHookean {
+                        shear_modulus: 1.0,
+                        bulk_modulus: Some(1.0),
+                    }));
                 }
             }
         }
@@ -316,11 +334,17 @@ impl Simulation {
         for m in &mats {
             let g = m.initial_shear_modulus();
             if !(g > 0.0) || !g.is_finite() {
-                return Err(Error::InvalidParameter { name: "shear_modulus", value: g, reason: "instantaneous shear modulus must be > 0" });
+                return Err(Error::InvalidParameter {
+                    name: "shear_modulus",
+                    value: g,
+                    reason: "instantaneous shear modulus must be > 0",
+                });
             }
             g_ref = g_ref.max(g);
             let f = if m.is_incompressible() {
-                RegionFormulation::Incompressible { penalty: fo.penalty_factor * g }
+                RegionFormulation::Incompressible {
+                    penalty: fo.penalty_factor * g,
+                }
             } else {
                 let k = m.bulk_modulus().unwrap_or(0.0);
                 match fo.choice {
@@ -336,7 +360,9 @@ impl Simulation {
         for (e, conn) in mesh.elements.iter().enumerate() {
             let x: [[f64; 2]; 9] = std::array::from_fn(|a| mesh.nodes[conn[a]]);
             geometry.push(ElementGeometry::new(&x).ok_or_else(|| Error::InvalidMesh {
-                reason: format!("element {e} has a non-positive Jacobian or a Gauss point at r <= 0"),
+                reason: format!(
+                    "element {e} has a non-positive Jacobian or a Gauss point at r <= 0"
+                ),
             })?);
         }
         // internal state and multipliers: only where declared
@@ -393,8 +419,21 @@ impl Simulation {
         }
         for c in conditions {
             match c {
-                Condition::Fixed { node_set, component } | Condition::Prescribed { node_set, component, .. } => {
-                    let set = mesh.node_sets.get(node_set).ok_or_else(|| Error::UnknownNodeSet { name: node_set.clone() })?;
+                Condition::Fixed {
+                    node_set,
+                    component,
+                }
+                | Condition::Prescribed {
+                    node_set,
+                    component,
+                    ..
+                } => {
+                    let set =
+                        mesh.node_sets
+                            .get(node_set)
+                            .ok_or_else(|| Error::UnknownNodeSet {
+                                name: node_set.clone(),
+                            })?;
                     let h = if let Condition::Prescribed { displacement, .. } = c {
                         histories.push(displacement.clone());
                         Some(histories.len() - 1)
@@ -406,7 +445,12 @@ impl Simulation {
                     }
                 }
                 Condition::Pressure { edge_set, pressure } => {
-                    let set = mesh.edge_sets.get(edge_set).ok_or_else(|| Error::UnknownEdgeSet { name: edge_set.clone() })?;
+                    let set =
+                        mesh.edge_sets
+                            .get(edge_set)
+                            .ok_or_else(|| Error::UnknownEdgeSet {
+                                name: edge_set.clone(),
+                            })?;
                     pressures.push(PressureLoad {
                         edges: set.iter().map(|e| (e.element, e.side as usize)).collect(),
                         history: pressure.clone(),
@@ -427,7 +471,15 @@ impl Simulation {
                 rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
                     .build()
-                    .map_err(|e| Error::InvalidParameter { name: "threads", value: threads as f64, reason: if e.to_string().is_empty() { "thread pool" } else { "thread pool could not be built" } })?,
+                    .map_err(|e| Error::InvalidParameter {
+                        name: "threads",
+                        value: threads as f64,
+                        reason: if e.to_string().is_empty() {
+                            "thread pool"
+                        } else {
+                            "thread pool could not be built"
+                        },
+                    })?,
             ),
             _ => None,
         };
@@ -513,12 +565,25 @@ impl Simulation {
     }
     /// Deformed nodal coordinates (r, z), um.
     pub fn deformed_nodes(&self) -> Vec<[f64; 2]> {
-        self.mesh.nodes.iter().enumerate().map(|(i, p)| [p[0] + self.u_n[2 * i], p[1] + self.u_n[2 * i + 1]]).collect()
+        self.mesh
+            .nodes
+            .iter()
+            .enumerate()
+            .map(|(i, p)| [p[0] + self.u_n[2 * i], p[1] + self.u_n[2 * i + 1]])
+            .collect()
     }
     /// Deformed coordinates of an edge set's nodes, ordered along the set (um).
     pub fn deformed_surface(&self, edge_set: &str) -> Result<Vec<[f64; 2]>> {
         let ids = self.mesh.ordered_edge_nodes(edge_set)?;
-        Ok(ids.iter().map(|&i| [self.mesh.nodes[i][0] + self.u_n[2 * i], self.mesh.nodes[i][1] + self.u_n[2 * i + 1]]).collect())
+        Ok(ids
+            .iter()
+            .map(|&i| {
+                [
+                    self.mesh.nodes[i][0] + self.u_n[2 * i],
+                    self.mesh.nodes[i][1] + self.u_n[2 * i + 1],
+                ]
+            })
+            .collect())
     }
     /// Internal minus external nodal force at the last converged state, global frame (nN):
     /// at constrained dofs this is the force the constraint applies to the body.
@@ -528,7 +593,13 @@ impl Simulation {
     /// Total reaction (r, z) in nN on a node set: the force the constraints apply to the
     /// body there, with the 2 pi r weighting (an indenter pushing down gives a negative z).
     pub fn reaction(&self, node_set: &str) -> Result<[f64; 2]> {
-        let set = self.mesh.node_sets.get(node_set).ok_or_else(|| Error::UnknownNodeSet { name: node_set.to_string() })?;
+        let set = self
+            .mesh
+            .node_sets
+            .get(node_set)
+            .ok_or_else(|| Error::UnknownNodeSet {
+                name: node_set.to_string(),
+            })?;
         let mut f = [0.0; 2];
         for &i in set {
             f[0] += self.residual[2 * i];
@@ -573,12 +644,26 @@ impl Simulation {
             for (k, q) in self.geometry[e].qp.iter().enumerate() {
                 let f = element::deformation_gradient(q, &u);
                 // the converged state already holds the stress at t_n: evaluate with dt = 0
-                let s0 = &self.state_n[self.state_offset[e] + k * ns..self.state_offset[e] + (k + 1) * ns];
+                let s0 = &self.state_n
+                    [self.state_offset[e] + k * ns..self.state_offset[e] + (k + 1) * ns];
                 let mut s1 = s0.to_vec();
-                let r = if mixed { m.update_networks(&f, &f, 0.0, s0, &mut s1) } else { m.update(&f, &f, 0.0, s0, &mut s1) };
+                let r = if mixed {
+                    m.update_networks(&f, &f, 0.0, s0, &mut s1)
+                } else {
+                    m.update(&f, &f, 0.0, s0, &mut s1)
+                };
                 let Ok(r) = r else { continue };
-                let pm = if mixed { q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2] } else { 0.0 };
-                res[k] = [r.stress[(0, 0)] + pm, r.stress[(1, 1)] + pm, r.stress[(2, 2)] + pm, r.stress[(0, 1)]];
+                let pm = if mixed {
+                    q.psi[0] * p[0] + q.psi[1] * p[1] + q.psi[2] * p[2]
+                } else {
+                    0.0
+                };
+                res[k] = [
+                    r.stress[(0, 0)] + pm,
+                    r.stress[(1, 1)] + pm,
+                    r.stress[(2, 2)] + pm,
+                    r.stress[(0, 1)],
+                ];
             }
             out.push(res);
         }
@@ -603,7 +688,9 @@ impl Simulation {
         }
         match self.cholesky.as_mut() {
             Some(c) => c.factorize(&self.pattern, &self.values),
-            None => Err(Error::Factorization { reason: "no symbolic factorization".into() }),
+            None => Err(Error::Factorization {
+                reason: "no symbolic factorization".into(),
+            }),
         }
     }
 
@@ -618,7 +705,11 @@ impl Simulation {
             let n = c.normal;
             let len = (n[0] * n[0] + n[1] * n[1]).sqrt();
             if c.node >= self.mesh.nodes.len() || !(len > 0.0) {
-                return Err(Error::InvalidParameter { name: "nodal_constraint", value: c.node as f64, reason: "node out of range or zero normal" });
+                return Err(Error::InvalidParameter {
+                    name: "nodal_constraint",
+                    value: c.node as f64,
+                    reason: "node out of range or zero normal",
+                });
             }
             let n = [n[0] / len, n[1] / len];
             let (dr, dz) = (2 * c.node, 2 * c.node + 1);
@@ -657,7 +748,11 @@ impl Simulation {
             None => u[dof],
             Some(n) => {
                 let (ur, uz) = (u[2 * node], u[2 * node + 1]);
-                if dof % 2 == 0 { n[0] * ur + n[1] * uz } else { n[1] * ur - n[0] * uz }
+                if dof.is_multiple_of(2) {
+                    n[0] * ur + n[1] * uz
+                } else {
+                    n[1] * ur - n[0] * uz
+                }
             }
         }
     }
@@ -679,7 +774,13 @@ impl Simulation {
         // pending increments of constrained local dofs
         let pending = std::mem::take(&mut self.target);
         let pend: Vec<f64> = (0..pending.len())
-            .map(|d| if self.fixed[d] { pending[d] - self.local_value(&self.u, d) } else { 0.0 })
+            .map(|d| {
+                if self.fixed[d] {
+                    pending[d] - self.local_value(&self.u, d)
+                } else {
+                    0.0
+                }
+            })
             .collect();
         match self.options.parallelism {
             Parallelism::Serial => {
@@ -719,7 +820,9 @@ impl Simulation {
                         outs.par_iter_mut()
                             .zip(slices.into_par_iter())
                             .enumerate()
-                            .try_for_each(|(e, (out, st))| this.eval_element(e, dt, tangent, pr, out, st))
+                            .try_for_each(|(e, (out, st))| {
+                                this.eval_element(e, dt, tangent, pr, out, st)
+                            })
                     };
                     match &self.pool {
                         Some(pool) => pool.install(work),
@@ -751,7 +854,9 @@ impl Simulation {
                 None => (rr, rz),
                 Some(n) => (n[0] * rr + n[1] * rz, n[1] * rr - n[0] * rz),
             };
-            fscale = fscale.max(self.external[dr].abs()).max(self.external[dz].abs());
+            fscale = fscale
+                .max(self.external[dr].abs())
+                .max(self.external[dz].abs());
             for (d, l) in [(dr, lr), (dz, lz)] {
                 if self.fixed[d] {
                     fscale = fscale.max(l.abs());
@@ -762,7 +867,11 @@ impl Simulation {
             }
             if tangent {
                 for (d, l) in [(dr, lr), (dz, lz)] {
-                    coupling[d] = if self.fixed[d] { pend[d] } else { -l + coupling[d] };
+                    coupling[d] = if self.fixed[d] {
+                        pend[d]
+                    } else {
+                        -l + coupling[d]
+                    };
                 }
             }
         }
@@ -812,7 +921,10 @@ impl Simulation {
         let volumetric = match self.formulations[reg] {
             RegionFormulation::Displacement => Volumetric::Displacement,
             RegionFormulation::Mixed => Volumetric::Mixed,
-            RegionFormulation::Incompressible { penalty } => Volumetric::Augmented { penalty, lambda: self.lambda[self.lambda_index[e]] },
+            RegionFormulation::Incompressible { penalty } => Volumetric::Augmented {
+                penalty,
+                lambda: self.lambda[self.lambda_index[e]],
+            },
         };
         let (s0, s1) = (self.state_offset[e], self.state_offset[e + 1]);
         let input = ElementInput {
@@ -826,8 +938,14 @@ impl Simulation {
             tangent,
         };
         element::evaluate(&input, state_new, out).map_err(|f| match f {
-            element::ElementFailure::Inverted { jacobian } => Error::ElementInverted { element: e, jacobian },
-            element::ElementFailure::Material(m) => Error::Material { element: e, reason: m.reason },
+            element::ElementFailure::Inverted { jacobian } => Error::ElementInverted {
+                element: e,
+                jacobian,
+            },
+            element::ElementFailure::Material(m) => Error::Material {
+                element: e,
+                reason: m.reason,
+            },
         })?;
         // pressure loads on this element's sides
         for &(l, side) in &self.element_loads[e] {
@@ -839,7 +957,14 @@ impl Simulation {
         Ok(())
     }
 
-    fn scatter(&mut self, e: usize, out: &mut ElementOutput, tangent: bool, pend: &[f64], coupling: &mut [f64]) {
+    fn scatter(
+        &mut self,
+        e: usize,
+        out: &mut ElementOutput,
+        tangent: bool,
+        pend: &[f64],
+        coupling: &mut [f64],
+    ) {
         let conn = self.mesh.elements[e];
         self.element_mean_stress[e] = out.mean_stress;
         self.element_dilatation[e] = out.dilatation;
@@ -886,7 +1011,11 @@ impl Simulation {
             let fi = fixed[g[i]];
             for j in 0..=i {
                 if !fi && !fixed[g[j]] {
-                    let v = if i == j { km[(i, i)] } else { 0.5 * (km[(i, j)] + km[(j, i)]) };
+                    let v = if i == j {
+                        km[(i, i)]
+                    } else {
+                        0.5 * (km[(i, j)] + km[(j, i)])
+                    };
                     self.values[slots[k] as usize] += v;
                 }
                 k += 1;
@@ -900,11 +1029,22 @@ impl Simulation {
 /// counter-clockwise side), and the symmetric tangent of the enclosed-volume potential
 /// W = -p pi int r^2 z' dxi (exact when the loaded chain ends on the axis or on nodes with
 /// prescribed u_z; see the README).
-fn pressure_side(nodes: &[[f64; 2]], conn: &[usize; 9], u: &[f64; NDOF], side: usize, p: f64, out: &mut ElementOutput, tangent: bool) {
+fn pressure_side(
+    nodes: &[[f64; 2]],
+    conn: &[usize; 9],
+    u: &[f64; NDOF],
+    side: usize,
+    p: f64,
+    out: &mut ElementOutput,
+    tangent: bool,
+) {
     let loc = SIDE_NODES[side];
     let x: [[f64; 2]; 3] = std::array::from_fn(|k| {
         let a = loc[k];
-        [nodes[conn[a]][0] + u[2 * a], nodes[conn[a]][1] + u[2 * a + 1]]
+        [
+            nodes[conn[a]][0] + u[2 * a],
+            nodes[conn[a]][1] + u[2 * a + 1],
+        ]
     });
     let two_pi = 2.0 * std::f64::consts::PI;
     for &(s, w) in &GAUSS3 {
@@ -938,18 +1078,62 @@ fn pressure_side(nodes: &[[f64; 2]], conn: &[usize; 9], u: &[f64; NDOF], side: u
 
 fn check_options(o: &SolverOptions) -> Result<()> {
     let checks: [(&'static str, f64, bool, &'static str); 8] = [
-        ("mixed_threshold", o.formulation.mixed_threshold, o.formulation.mixed_threshold > 0.0, "must be > 0"),
-        ("penalty_factor", o.formulation.penalty_factor, o.formulation.penalty_factor > 0.0, "must be > 0"),
-        ("constraint_tolerance", o.formulation.constraint_tolerance, o.formulation.constraint_tolerance > 0.0, "must be > 0"),
-        ("relative_tolerance", o.newton.relative_tolerance, o.newton.relative_tolerance > 0.0, "must be > 0"),
-        ("dt_initial", o.steps.dt_initial, o.steps.dt_initial > 0.0, "must be > 0"),
-        ("dt_min", o.steps.dt_min, o.steps.dt_min > 0.0 && o.steps.dt_min <= o.steps.dt_initial, "must be in (0, dt_initial]"),
-        ("dt_max", o.steps.dt_max, o.steps.dt_max >= o.steps.dt_initial, "must be >= dt_initial"),
-        ("growth", o.steps.growth, o.steps.growth >= 1.0, "must be >= 1"),
+        (
+            "mixed_threshold",
+            o.formulation.mixed_threshold,
+            o.formulation.mixed_threshold > 0.0,
+            "must be > 0",
+        ),
+        (
+            "penalty_factor",
+            o.formulation.penalty_factor,
+            o.formulation.penalty_factor > 0.0,
+            "must be > 0",
+        ),
+        (
+            "constraint_tolerance",
+            o.formulation.constraint_tolerance,
+            o.formulation.constraint_tolerance > 0.0,
+            "must be > 0",
+        ),
+        (
+            "relative_tolerance",
+            o.newton.relative_tolerance,
+            o.newton.relative_tolerance > 0.0,
+            "must be > 0",
+        ),
+        (
+            "dt_initial",
+            o.steps.dt_initial,
+            o.steps.dt_initial > 0.0,
+            "must be > 0",
+        ),
+        (
+            "dt_min",
+            o.steps.dt_min,
+            o.steps.dt_min > 0.0 && o.steps.dt_min <= o.steps.dt_initial,
+            "must be in (0, dt_initial]",
+        ),
+        (
+            "dt_max",
+            o.steps.dt_max,
+            o.steps.dt_max >= o.steps.dt_initial,
+            "must be >= dt_initial",
+        ),
+        (
+            "growth",
+            o.steps.growth,
+            o.steps.growth >= 1.0,
+            "must be >= 1",
+        ),
     ];
     for (name, value, ok, reason) in checks {
         if !ok || !value.is_finite() {
-            return Err(Error::InvalidParameter { name, value, reason });
+            return Err(Error::InvalidParameter {
+                name,
+                value,
+                reason,
+            });
         }
     }
     Ok(())
@@ -958,11 +1142,16 @@ fn check_options(o: &SolverOptions) -> Result<()> {
 impl Simulation {
     fn force_tolerance(&self, fscale: f64) -> f64 {
         let o = self.options.newton;
-        (o.relative_tolerance * fscale).max(o.absolute_tolerance * self.g_ref * self.length * self.length)
+        (o.relative_tolerance * fscale)
+            .max(o.absolute_tolerance * self.g_ref * self.length * self.length)
     }
 
     fn pending(&self, d: usize) -> f64 {
-        if self.fixed[d] { self.target[d] - self.local_value(&self.u, d) } else { 0.0 }
+        if self.fixed[d] {
+            self.target[d] - self.local_value(&self.u, d)
+        } else {
+            0.0
+        }
     }
 
     /// Newton solve at time `t` (step `dt`) from the current `u`, constraints set.
@@ -987,7 +1176,9 @@ impl Simulation {
                 self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
             }
             let Some(chol) = self.cholesky.as_mut() else {
-                return Err(Error::Factorization { reason: "no symbolic factorization".into() });
+                return Err(Error::Factorization {
+                    reason: "no symbolic factorization".into(),
+                });
             };
             let clock = Instant::now();
             chol.factorize(&self.pattern, &self.values)?;
@@ -1010,7 +1201,9 @@ impl Simulation {
                 }
             }
             if du.iter().any(|x| !x.is_finite()) {
-                return Err(Error::NonFinite { what: "Newton increment" });
+                return Err(Error::NonFinite {
+                    what: "Newton increment",
+                });
             }
             let dnorm = du.iter().fold(0.0f64, |m, x| m.max(x.abs()));
             u0.copy_from_slice(&self.u);
@@ -1040,10 +1233,22 @@ impl Simulation {
                             break;
                         }
                         // secant on the slope (s changes sign at the energy minimum along du)
-                        let next = if s0 != s1 { alpha * s0 / (s0 - s1) } else { 0.5 * alpha };
-                        alpha = if next.is_finite() { next.clamp(0.1 * alpha, 0.9 * alpha) } else { 0.5 * alpha };
+                        let next = if s0 != s1 {
+                            alpha * s0 / (s0 - s1)
+                        } else {
+                            0.5 * alpha
+                        };
+                        alpha = if next.is_finite() {
+                            next.clamp(0.1 * alpha, 0.9 * alpha)
+                        } else {
+                            0.5 * alpha
+                        };
                     }
-                    Err(Error::ElementInverted { .. } | Error::NonFinite { .. } | Error::Material { .. }) if backtracks < o.max_backtracks => {
+                    Err(
+                        Error::ElementInverted { .. }
+                        | Error::NonFinite { .. }
+                        | Error::Material { .. },
+                    ) if backtracks < o.max_backtracks => {
                         alpha *= 0.5;
                     }
                     Err(e) => return Err(e),
@@ -1054,14 +1259,22 @@ impl Simulation {
             self.stats.line_search_backtracks += backtracks;
             trace.push(rmax);
             // round-off floor: the increment no longer moves anything
-            if alpha == 1.0 && dnorm <= 1e-14 * self.length && pmax <= disp_tol && rmax <= 1e3 * self.force_tolerance(fscale) {
+            if alpha == 1.0
+                && dnorm <= 1e-14 * self.length
+                && pmax <= disp_tol
+                && rmax <= 1e3 * self.force_tolerance(fscale)
+            {
                 return Ok(it + 1);
             }
         }
         if pmax <= disp_tol && rmax <= self.force_tolerance(fscale) {
             return Ok(o.max_iterations);
         }
-        Err(Error::NewtonDiverged { time: t, iterations: o.max_iterations, residual: rmax })
+        Err(Error::NewtonDiverged {
+            time: t,
+            iterations: o.max_iterations,
+            residual: rmax,
+        })
     }
 
     fn restore(&mut self) {
@@ -1079,10 +1292,19 @@ impl Simulation {
 
     /// As [`Simulation::step`], also returning in `trace` the residual norms (nN, max over
     /// free dofs) of the step's first Newton solve, one per iteration (convergence studies).
-    pub fn step_traced(&mut self, t_new: f64, hook: &mut dyn ActiveSet, trace: &mut Vec<f64>) -> Result<StepReport> {
+    pub fn step_traced(
+        &mut self,
+        t_new: f64,
+        hook: &mut dyn ActiveSet,
+        trace: &mut Vec<f64>,
+    ) -> Result<StepReport> {
         let dt = t_new - self.time;
         if !(dt > 0.0) || !t_new.is_finite() {
-            return Err(Error::InvalidParameter { name: "t_new", value: t_new, reason: "must be finite and after the current time" });
+            return Err(Error::InvalidParameter {
+                name: "t_new",
+                value: t_new,
+                reason: "must be finite and after the current time",
+            });
         }
         let r = self.step_inner(t_new, dt, hook, trace);
         if r.is_err() {
@@ -1091,7 +1313,13 @@ impl Simulation {
         r
     }
 
-    fn step_inner(&mut self, t_new: f64, dt: f64, hook: &mut dyn ActiveSet, trace: &mut Vec<f64>) -> Result<StepReport> {
+    fn step_inner(
+        &mut self,
+        t_new: f64,
+        dt: f64,
+        hook: &mut dyn ActiveSet,
+        trace: &mut Vec<f64>,
+    ) -> Result<StepReport> {
         self.u.copy_from_slice(&self.u_n);
         if self.options.steps.extrapolate && self.dt_prev > 0.0 {
             let s = dt / self.dt_prev;
@@ -1102,14 +1330,25 @@ impl Simulation {
         self.lambda.copy_from_slice(&self.lambda_n);
         if self.options.steps.extrapolate && self.dt_prev > 0.0 {
             let s = dt / self.dt_prev;
-            for ((l, a), b) in self.lambda.iter_mut().zip(&self.lambda_n).zip(&self.lambda_prev) {
+            for ((l, a), b) in self
+                .lambda
+                .iter_mut()
+                .zip(&self.lambda_n)
+                .zip(&self.lambda_prev)
+            {
                 for c in 0..3 {
                     l[c] += s * (a[c] - b[c]);
                 }
             }
         }
         {
-            let view = StateView { time: t_new, reference: &self.mesh.nodes, displacement: &self.u, residual: &self.residual, converged: false };
+            let view = StateView {
+                time: t_new,
+                reference: &self.mesh.nodes,
+                displacement: &self.u,
+                residual: &self.residual,
+                converged: false,
+            };
             hook.update(&view, &mut self.extra);
         }
         self.set_constraints(t_new)?;
@@ -1117,7 +1356,11 @@ impl Simulation {
         let (mut iterations, mut uzawa, mut passes, mut max_solve) = (0, 0, 0, 0);
         loop {
             let mut scratch = Vec::new();
-            let tr = if uzawa == 0 && passes == 0 { &mut *trace } else { &mut scratch };
+            let tr = if uzawa == 0 && passes == 0 {
+                &mut *trace
+            } else {
+                &mut scratch
+            };
             let it = self.newton(t_new, dt, tr)?;
             iterations += it;
             max_solve = max_solve.max(it);
@@ -1125,12 +1368,18 @@ impl Simulation {
                 let mut viol: f64 = 0.0;
                 for (e, &li) in self.lambda_index.iter().enumerate() {
                     if li != usize::MAX {
-                        viol = self.element_dilatation[e].iter().fold(viol, |m, x| m.max(x.abs()));
+                        viol = self.element_dilatation[e]
+                            .iter()
+                            .fold(viol, |m, x| m.max(x.abs()));
                     }
                 }
                 if viol > fo.constraint_tolerance {
                     if uzawa >= fo.max_uzawa {
-                        return Err(Error::ConstraintNotConverged { time: t_new, updates: uzawa, violation: viol });
+                        return Err(Error::ConstraintNotConverged {
+                            time: t_new,
+                            updates: uzawa,
+                            violation: viol,
+                        });
                     }
                     for (e, &li) in self.lambda_index.iter().enumerate() {
                         if li != usize::MAX {
@@ -1143,14 +1392,23 @@ impl Simulation {
                 }
             }
             let changed = {
-                let view = StateView { time: t_new, reference: &self.mesh.nodes, displacement: &self.u, residual: &self.residual, converged: true };
+                let view = StateView {
+                    time: t_new,
+                    reference: &self.mesh.nodes,
+                    displacement: &self.u,
+                    residual: &self.residual,
+                    converged: true,
+                };
                 hook.update(&view, &mut self.extra)
             };
             if changed {
                 passes += 1;
                 self.stats.active_set_passes += 1;
                 if passes > 100 {
-                    return Err(Error::ActiveSetNotConverged { time: t_new, passes });
+                    return Err(Error::ActiveSetNotConverged {
+                        time: t_new,
+                        passes,
+                    });
                 }
                 self.set_constraints(t_new)?;
                 continue;
@@ -1167,7 +1425,11 @@ impl Simulation {
         self.time = t_new;
         self.stats.steps += 1;
         self.stats.free_dofs = self.fixed.iter().filter(|f| !**f).count();
-        Ok(StepReport { iterations, max_solve_iterations: max_solve, uzawa })
+        Ok(StepReport {
+            iterations,
+            max_solve_iterations: max_solve,
+            uzawa,
+        })
     }
 
     /// Runs the protocol to the last sample time with adaptive steps (cut-back by 4 on
@@ -1182,13 +1444,21 @@ impl Simulation {
         let wall = Instant::now();
         for w in outputs.sample_times.windows(2) {
             if !(w[1] > w[0]) {
-                return Err(Error::InvalidParameter { name: "sample_times", value: w[1], reason: "must increase strictly" });
+                return Err(Error::InvalidParameter {
+                    name: "sample_times",
+                    value: w[1],
+                    reason: "must increase strictly",
+                });
             }
         }
-        if let Some(&t0) = outputs.sample_times.first() {
-            if !(t0 >= self.time) || !t0.is_finite() {
-                return Err(Error::InvalidParameter { name: "sample_times", value: t0, reason: "must be finite and not before the current time" });
-            }
+        if let Some(&t0) = outputs.sample_times.first()
+            && (!(t0 >= self.time) || !t0.is_finite())
+        {
+            return Err(Error::InvalidParameter {
+                name: "sample_times",
+                value: t0,
+                reason: "must be finite and not before the current time",
+            });
         }
         for name in &outputs.reaction_sets {
             if !self.mesh.node_sets.contains_key(name) {
@@ -1201,8 +1471,14 @@ impl Simulation {
             }
         }
         let t_end = outputs.sample_times.last().copied().unwrap_or(self.time);
-        let mut breaks: Vec<(f64, bool)> = outputs.sample_times.iter().map(|&t| (t, true)).collect();
-        for h in self.histories.iter().map(|h| h.breakpoints()).chain(self.pressures.iter().map(|p| p.history.breakpoints())) {
+        let mut breaks: Vec<(f64, bool)> =
+            outputs.sample_times.iter().map(|&t| (t, true)).collect();
+        for h in self
+            .histories
+            .iter()
+            .map(|h| h.breakpoints())
+            .chain(self.pressures.iter().map(|p| p.history.breakpoints()))
+        {
             for &t in h {
                 if t > self.time && t < t_end && !outputs.sample_times.contains(&t) {
                     breaks.push((t, false));
@@ -1213,7 +1489,10 @@ impl Simulation {
         breaks.dedup_by(|a, b| a.0 == b.0);
         let so = self.options.steps;
         let mut dt = so.dt_initial;
-        let mut out = RunOutput { reaction_sets: outputs.reaction_sets.clone(), ..Default::default() };
+        let mut out = RunOutput {
+            reaction_sets: outputs.reaction_sets.clone(),
+            ..Default::default()
+        };
         let mut last_error = String::new();
         for &(tb, is_sample) in &breaks {
             while self.time < tb {
@@ -1233,7 +1512,11 @@ impl Simulation {
                         last_error = e.to_string();
                         dt = 0.25 * (t_try - self.time);
                         if dt < so.dt_min {
-                            return Err(Error::StepFailed { time: self.time, dt, reason: last_error });
+                            return Err(Error::StepFailed {
+                                time: self.time,
+                                dt,
+                                reason: last_error,
+                            });
                         }
                     }
                 }
@@ -1243,10 +1526,17 @@ impl Simulation {
                 for name in &outputs.reaction_sets {
                     reactions.push(self.reaction(name)?);
                 }
-                out.samples.push(Sample { time: tb, reactions });
-                if outputs.surface_times.iter().any(|&s| s == tb) {
+                out.samples.push(Sample {
+                    time: tb,
+                    reactions,
+                });
+                if outputs.surface_times.contains(&tb) {
                     for name in &outputs.surfaces {
-                        out.surfaces.push(SurfaceSnapshot { time: tb, edge_set: name.clone(), points: self.deformed_surface(name)? });
+                        out.surfaces.push(SurfaceSnapshot {
+                            time: tb,
+                            edge_set: name.clone(),
+                            points: self.deformed_surface(name)?,
+                        });
                     }
                 }
             }

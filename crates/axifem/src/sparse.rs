@@ -60,7 +60,9 @@ impl Pattern {
             col_ptr.push(row_idx.len());
         }
         if row_idx.len() >= u32::MAX as usize {
-            return Err(Error::InvalidMesh { reason: "too many nonzeros for the slot map".into() });
+            return Err(Error::InvalidMesh {
+                reason: "too many nonzeros for the slot map".into(),
+            });
         }
         let slot = |row: usize, col: usize| -> usize {
             let (r, c) = if row >= col { (row, col) } else { (col, row) };
@@ -83,7 +85,12 @@ impl Pattern {
         }
         let diag_slot = (0..n).map(|d| slot(d, d)).collect();
         let symbolic = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        Ok(Pattern { n, symbolic, element_slots, diag_slot })
+        Ok(Pattern {
+            n,
+            symbolic,
+            element_slots,
+            diag_slot,
+        })
     }
 
     /// Number of stored nonzeros (lower triangle).
@@ -102,7 +109,10 @@ pub struct Cholesky {
 
 impl std::fmt::Debug for Cholesky {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Cholesky").field("factor_len", &self.l_values.len()).field("factored", &self.factored).finish()
+        f.debug_struct("Cholesky")
+            .field("factor_len", &self.l_values.len())
+            .field("factored", &self.factored)
+            .finish()
     }
 }
 
@@ -118,13 +128,20 @@ impl Cholesky {
                 ..Default::default()
             },
         )
-        .map_err(|e| Error::Factorization { reason: format!("{e:?}") })?;
+        .map_err(|e| Error::Factorization {
+            reason: format!("{e:?}"),
+        })?;
         let req = faer::dyn_stack::StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<f64>(1, Par::Seq),
         ]);
         let l_values = vec![0.0; symbolic.len_val()];
-        Ok(Cholesky { symbolic, l_values, buffer: MemBuffer::new(req), factored: false })
+        Ok(Cholesky {
+            symbolic,
+            l_values,
+            buffer: MemBuffer::new(req),
+            factored: false,
+        })
     }
 
     /// Numeric factorization of the matrix with the pattern's structure and `values`.
@@ -151,11 +168,18 @@ impl Cholesky {
     /// Solves in place with the last factorization.
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<()> {
         if !self.factored {
-            return Err(Error::Factorization { reason: "solve before a successful factorization".into() });
+            return Err(Error::Factorization {
+                reason: "solve before a successful factorization".into(),
+            });
         }
         let llt = faer::sparse::linalg::cholesky::LltRef::new(&self.symbolic, &self.l_values);
         let mat = faer::ColMut::from_slice_mut(rhs).as_mat_mut();
-        llt.solve_in_place_with_conj(faer::Conj::No, mat, Par::Seq, MemStack::new(&mut self.buffer));
+        llt.solve_in_place_with_conj(
+            faer::Conj::No,
+            mat,
+            Par::Seq,
+            MemStack::new(&mut self.buffer),
+        );
         Ok(())
     }
 

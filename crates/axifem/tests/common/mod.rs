@@ -3,11 +3,16 @@
 
 use std::sync::Arc;
 
-use axifem::{Condition, Constitutive, History, Mesh, NeoHookean, Outputs, Simulation, SolverOptions};
+use axifem::{
+    Condition, Constitutive, History, Mesh, NeoHookean, Outputs, Simulation, SolverOptions,
+};
 
 /// Neo-Hookean material as a shared trait object.
 pub fn neo_hookean(shear: f64, bulk: Option<f64>) -> Arc<dyn Constitutive> {
-    Arc::new(NeoHookean { shear_modulus: shear, bulk_modulus: bulk })
+    Arc::new(NeoHookean {
+        shear_modulus: shear,
+        bulk_modulus: bulk,
+    })
 }
 
 /// Quarter thick sphere A..B under internal pressure `p` ramped over 1 s; returns the
@@ -24,10 +29,18 @@ pub fn pressurised_sphere(
     let mesh = Mesh::spherical_shell(a, b, n_radial, n_theta, false).expect("mesh");
     let conditions = [
         Condition::symmetry_plane(),
-        Condition::Pressure { edge_set: "inner".into(), pressure: History::ramp_hold(p, 1.0).expect("history") },
+        Condition::Pressure {
+            edge_set: "inner".into(),
+            pressure: History::ramp_hold(p, 1.0).expect("history"),
+        },
     ];
-    let mut sim = Simulation::try_new(mesh, &[("body", material)], &conditions, options).expect("simulation");
-    sim.run(&Outputs { sample_times: vec![1.0], ..Default::default() }).expect("run");
+    let mut sim =
+        Simulation::try_new(mesh, &[("body", material)], &conditions, options).expect("simulation");
+    sim.run(&Outputs {
+        sample_times: vec![1.0],
+        ..Default::default()
+    })
+    .expect("run");
     let (ui, uo) = (radial_mean(&sim, "inner"), radial_mean(&sim, "outer"));
     (sim, ui, uo)
 }

@@ -7,7 +7,17 @@ use axifem::material::Constitutive;
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric as Vol};
 
 fn element_nodes() -> [[f64; 2]; 9] {
-    let mut x = [[0.0, 0.0], [1.0, 0.1], [1.1, 1.2], [0.0, 1.0], [0.5, 0.0], [1.08, 0.62], [0.55, 1.13], [0.0, 0.5], [0.52, 0.57]];
+    let mut x = [
+        [0.0, 0.0],
+        [1.0, 0.1],
+        [1.1, 1.2],
+        [0.0, 1.0],
+        [0.5, 0.0],
+        [1.08, 0.62],
+        [0.55, 1.13],
+        [0.0, 0.5],
+        [0.52, 0.57],
+    ];
     x[8][0] += 0.03;
     x
 }
@@ -29,7 +39,16 @@ fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64) -> f64 {
     }
     let mut st = state_n.clone();
     let eval = |u: &[f64; NDOF], st: &mut [f64], out: &mut ElementOutput, tangent: bool| {
-        let input = ElementInput { geometry: &g, material, volumetric, u, u_n: &u_n, dt, state_n: &state_n, tangent };
+        let input = ElementInput {
+            geometry: &g,
+            material,
+            volumetric,
+            u,
+            u_n: &u_n,
+            dt,
+            state_n: &state_n,
+            tangent,
+        };
         evaluate(&input, st, out).unwrap();
     };
     let mut out = ElementOutput::default();
@@ -57,18 +76,69 @@ fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64) -> f64 {
 fn element_tangent_matches_finite_differences() {
     let zona = Material::try_new(
         Vol::quadratic(30.0),
-        vec![Network::Static { shear_modulus: 1.3 }, Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 0.112 } }],
+        vec![
+            Network::Static { shear_modulus: 1.3 },
+            Network::Dynamic {
+                shear_modulus: 0.51,
+                kinetics: Kinetics::Constant {
+                    detachment_rate: 0.112,
+                },
+            },
+        ],
     )
     .unwrap();
-    let cytoplasm = Material::try_new(Vol::Incompressible, vec![Network::Dynamic { shear_modulus: 0.1, kinetics: Kinetics::Constant { detachment_rate: 1.0 } }]).unwrap();
+    let cytoplasm = Material::try_new(
+        Vol::Incompressible,
+        vec![Network::Dynamic {
+            shear_modulus: 0.1,
+            kinetics: Kinetics::Constant {
+                detachment_rate: 1.0,
+            },
+        }],
+    )
+    .unwrap();
     let zona_static = Material::neo_hookean(1.3, 30.0).unwrap();
     let cases: [(&str, &dyn Constitutive, Volumetric, f64); 6] = [
-        ("mixed, neo-Hookean (axifem)", &axifem::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(30.0) }, Volumetric::Mixed, 0.0),
-        ("mixed, neo-Hookean (tnt)", &zona_static, Volumetric::Mixed, 0.0),
-        ("displacement, zona, dt = 0.5", &zona, Volumetric::Displacement, 0.5),
+        (
+            "mixed, neo-Hookean (axifem)",
+            &axifem::NeoHookean {
+                shear_modulus: 1.0,
+                bulk_modulus: Some(30.0),
+            },
+            Volumetric::Mixed,
+            0.0,
+        ),
+        (
+            "mixed, neo-Hookean (tnt)",
+            &zona_static,
+            Volumetric::Mixed,
+            0.0,
+        ),
+        (
+            "displacement, zona, dt = 0.5",
+            &zona,
+            Volumetric::Displacement,
+            0.5,
+        ),
         ("mixed, zona, dt = 0.5", &zona, Volumetric::Mixed, 0.5),
-        ("augmented, cytoplasm, dt = 0.3", &cytoplasm, Volumetric::Augmented { penalty: 100.0, lambda: [0.2, -0.1, 0.05] }, 0.3),
-        ("mixed, neo-Hookean", &axifem::NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(1e3) }, Volumetric::Mixed, 0.0),
+        (
+            "augmented, cytoplasm, dt = 0.3",
+            &cytoplasm,
+            Volumetric::Augmented {
+                penalty: 100.0,
+                lambda: [0.2, -0.1, 0.05],
+            },
+            0.3,
+        ),
+        (
+            "mixed, neo-Hookean",
+            &axifem::NeoHookean {
+                shear_modulus: 1.0,
+                bulk_modulus: Some(1e3),
+            },
+            Volumetric::Mixed,
+            0.0,
+        ),
     ];
     for (name, m, v, dt) in cases {
         let err = check(m, v, dt);

@@ -5,5 +5,5 @@ mod common;
 
 mod element_tangent;
 mod newton_convergence;
-mod scene_allocation;
 mod rotated_constraint;
+mod scene_allocation;

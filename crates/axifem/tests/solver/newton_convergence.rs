@@ -1,5 +1,5 @@
 //! Quadratic convergence of Newton on a finite-strain problem: the thick sphere inflated to
-//! an inner stretch of about 1.2 (p = 0.45 G) in a single step (compressible neo-Hookean, displacement
+//! an inner stretch of about 1.2 (p = 0.45 G) in a single step (compressible neo-Hookean K/G = 5, mixed
 //! elements; and the exact incompressible formulation at p = 0.05 G, first Uzawa pass; larger single steps
 //! of the penalised first pass need the stepper's cut-backs, see the README).
 
@@ -8,8 +8,20 @@ use tnt_constitutive::{Material, Network, Volumetric};
 
 fn trace(material: Material, p: f64) -> Vec<f64> {
     let mesh = Mesh::spherical_shell(1.0, 2.0, 4, 8, false).unwrap();
-    let conditions = [Condition::symmetry_plane(), Condition::Pressure { edge_set: "inner".into(), pressure: History::ramp_hold(p, 1.0).unwrap() }];
-    let mut sim = Simulation::try_new(mesh, &[("body", std::sync::Arc::new(material))], &conditions, SolverOptions::default()).unwrap();
+    let conditions = [
+        Condition::symmetry_plane(),
+        Condition::Pressure {
+            edge_set: "inner".into(),
+            pressure: History::ramp_hold(p, 1.0).unwrap(),
+        },
+    ];
+    let mut sim = Simulation::try_new(
+        mesh,
+        &[("body", std::sync::Arc::new(material))],
+        &conditions,
+        SolverOptions::default(),
+    )
+    .unwrap();
     let mut tr = Vec::new();
     if let Err(e) = sim.step_traced(1.0, &mut NoActiveSet, &mut tr) {
         panic!("{e}: trace {tr:?}");
@@ -20,7 +32,10 @@ fn trace(material: Material, p: f64) -> Vec<f64> {
 fn assert_quadratic(name: &str, tr: &[f64]) {
     let r0 = tr[0];
     let e: Vec<f64> = tr.iter().map(|r| r / r0).collect();
-    println!("{name}: relative residuals {:?}", e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>());
+    println!(
+        "{name}: relative residuals {:?}",
+        e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
+    );
     let mut checked = 0;
     for k in 1..e.len() - 1 {
         let ratio = e[k + 1] / (e[k] * e[k]);
@@ -38,8 +53,15 @@ fn assert_quadratic(name: &str, tr: &[f64]) {
 #[test]
 fn newton_converges_quadratically_at_finite_strain() {
     let tr = trace(Material::neo_hookean(1.0, 5.0).unwrap(), 0.45);
-    assert_quadratic("compressible neo-Hookean, K/G = 5", &tr);
-    let inc = Material::try_new(Volumetric::Incompressible, vec![Network::Static { shear_modulus: 1.0 }]).unwrap();
+    assert_quadratic("compressible neo-Hookean, K/G = 5 (mixed u-p)", &tr);
+    let inc = Material::try_new(
+        Volumetric::Incompressible,
+        vec![Network::Static { shear_modulus: 1.0 }],
+    )
+    .unwrap();
     let tr = trace(inc, 0.05);
-    assert_quadratic("incompressible (augmented Lagrangian, first Uzawa pass)", &tr);
+    assert_quadratic(
+        "incompressible (augmented Lagrangian, first Uzawa pass)",
+        &tr,
+    );
 }

@@ -6,23 +6,66 @@
 //! 0.495); the displacement-only Q9 element locks (over-stiff by tens of percent
 //! at bulk/shear = 1e4, and growing with it).
 
-use axifem::{Component, Condition, ElementChoice, History, Mesh, Outputs, Simulation, SolverOptions};
+use axifem::{
+    Component, Condition, ElementChoice, History, Mesh, Outputs, Simulation, SolverOptions,
+};
 
 use crate::common::neo_hookean;
 
 fn force(bulk: Option<f64>, choice: ElementChoice) -> f64 {
     let mesh = Mesh::rectangle(0.0, 1.0, 0.0, 1.0, 4, 4).unwrap();
     let conditions = [
-        Condition::Fixed { node_set: "bottom".into(), component: Component::R },
-        Condition::Fixed { node_set: "bottom".into(), component: Component::Z },
-        Condition::Fixed { node_set: "top".into(), component: Component::R },
-        Condition::Prescribed { node_set: "top".into(), component: Component::Z, displacement: History::ramp_hold(-0.05, 1.0).unwrap() },
+        Condition::Fixed {
+            node_set: "bottom".into(),
+            component: Component::R,
+        },
+        Condition::Fixed {
+            node_set: "bottom".into(),
+            component: Component::Z,
+        },
+        Condition::Fixed {
+            node_set: "top".into(),
+            component: Component::R,
+        },
+        Condition::Prescribed {
+            node_set: "top".into(),
+            component: Component::Z,
+            displacement: History::ramp_hold(-0.05, 1.0).unwrap(),
+        },
     ];
     let mut options = SolverOptions::default();
     options.formulation.choice = choice;
-    let mut sim = Simulation::try_new(mesh, &[("body", neo_hookean(1.0, bulk))], &conditions, options).unwrap();
-    let out = sim.run(&Outputs { sample_times: vec![1.0], reaction_sets: vec!["top".into()], ..Default::default() }).unwrap();
+    let mut sim = Simulation::try_new(
+        mesh,
+        &[("body", neo_hookean(1.0, bulk))],
+        &conditions,
+        options,
+    )
+    .unwrap();
+    let out = sim
+        .run(&Outputs {
+            sample_times: vec![1.0],
+            reaction_sets: vec!["top".into()],
+            ..Default::default()
+        })
+        .unwrap();
     -out.samples[0].reactions[0][1]
+}
+
+/// Justifies `FormulationOptions::mixed_threshold`: below it, displacement elements agree
+/// with the (locking-free) mixed ones within 0.5 % even on this coarse, singular problem.
+#[test]
+fn displacement_elements_are_accurate_below_the_mixed_threshold() {
+    let threshold = axifem::FormulationOptions::default().mixed_threshold;
+    for ratio in [0.5, 1.0, 2.0, 3.0, 5.0, 10.0] {
+        let fm = force(Some(ratio), ElementChoice::Mixed);
+        let fd = force(Some(ratio), ElementChoice::Displacement);
+        let d = (fd - fm) / fm;
+        println!("K/G = {ratio}: displacement-only vs mixed: {d:+.3e}");
+        if ratio < threshold {
+            assert!(d.abs() < 5e-3, "K/G = {ratio}: {d}");
+        }
+    }
 }
 
 #[test]
@@ -36,15 +79,23 @@ fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock(
         let d = (f - exact).abs() / exact;
         let fd = force(Some(k), ElementChoice::Displacement);
         let dd = (fd - exact) / exact;
-        println!("K/G = 1e{e}: mixed F = {f:.8} (rel. diff {d:.2e}), displacement-only F = {fd:.8} (rel. diff {dd:+.2e})");
+        println!(
+            "K/G = 1e{e}: mixed F = {f:.8} (rel. diff {d:.2e}), displacement-only F = {fd:.8} (rel. diff {dd:+.2e})"
+        );
         assert!(d < prev, "mixed difference must decrease with K/G");
         prev = d;
         if e >= 3 {
             assert!(d < 5e-3, "K/G = 1e{e}: {d}");
         }
         if e >= 4 {
-            assert!(d < 1e-3 * 10f64.powi(3 - e) * 5.0, "K/G = 1e{e}: {d} not ~ G/K");
-            assert!(dd > 0.1, "displacement elements should lock at K/G = 1e{e}: {dd}");
+            assert!(
+                d < 1e-3 * 10f64.powi(3 - e) * 5.0,
+                "K/G = 1e{e}: {d} not ~ G/K"
+            );
+            assert!(
+                dd > 0.1,
+                "displacement elements should lock at K/G = 1e{e}: {dd}"
+            );
         }
     }
 }

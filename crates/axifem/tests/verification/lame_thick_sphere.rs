@@ -16,11 +16,22 @@ fn lame(a: f64, b: f64, g: f64, k: f64, p: f64, r: f64) -> f64 {
 #[test]
 fn lame_small_load_compressible_and_nearly_incompressible() {
     let (a, b, g, p) = (1.0, 2.0, 1.0, 1e-5);
-    for k in [3.0, 1e3] {
-        let (sim, ui, uo) = pressurised_sphere(a, b, 4, 8, neo_hookean(g, Some(k)), p, SolverOptions::default());
+    for k in [1.5, 1e3] {
+        let (sim, ui, uo) = pressurised_sphere(
+            a,
+            b,
+            4,
+            8,
+            neo_hookean(g, Some(k)),
+            p,
+            SolverOptions::default(),
+        );
         let (ei, eo) = (lame(a, b, g, k, p, a), lame(a, b, g, k, p, b));
         let (ri, ro) = ((ui - ei).abs() / ei, (uo - eo).abs() / eo);
-        println!("K/G = {k}: formulation {:?}, u(A) = {ui:.6e} (Lame {ei:.6e}, rel {ri:.2e}), u(B) = {uo:.6e} (Lame {eo:.6e}, rel {ro:.2e})", sim.region_formulations()[0]);
+        println!(
+            "K/G = {k}: formulation {:?}, u(A) = {ui:.6e} (Lame {ei:.6e}, rel {ri:.2e}), u(B) = {uo:.6e} (Lame {eo:.6e}, rel {ro:.2e})",
+            sim.region_formulations()[0]
+        );
         assert!(ri < 1e-3 && ro < 1e-3);
     }
 }

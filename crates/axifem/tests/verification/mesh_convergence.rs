@@ -13,17 +13,35 @@ use axifem::{Component, Condition, History, Mesh, NeoHookean, Outputs, Simulatio
 fn force(n: usize, p: f64) -> f64 {
     let mesh = Mesh::rectangle(1.0, 2.0, 0.0, 0.5, n, 1).unwrap();
     let conditions = [
-        Condition::Fixed { node_set: "bottom".into(), component: Component::Z },
-        Condition::Fixed { node_set: "top".into(), component: Component::Z },
-        Condition::Pressure { edge_set: "left".into(), pressure: History::ramp_hold(p, 1.0).unwrap() },
+        Condition::Fixed {
+            node_set: "bottom".into(),
+            component: Component::Z,
+        },
+        Condition::Fixed {
+            node_set: "top".into(),
+            component: Component::Z,
+        },
+        Condition::Pressure {
+            edge_set: "left".into(),
+            pressure: History::ramp_hold(p, 1.0).unwrap(),
+        },
     ];
-    let body = Arc::new(NeoHookean { shear_modulus: 1.0, bulk_modulus: Some(3.0) });
+    let body = Arc::new(NeoHookean {
+        shear_modulus: 1.0,
+        bulk_modulus: Some(3.0),
+    });
     // converge Newton to round-off: the force differences between meshes are ~1e-9 relative
     let mut options = SolverOptions::default();
     options.newton.relative_tolerance = 1e-12;
     options.newton.absolute_tolerance = 1e-18;
     let mut sim = Simulation::try_new(mesh, &[("body", body)], &conditions, options).unwrap();
-    let out = sim.run(&Outputs { sample_times: vec![1.0], reaction_sets: vec!["top".into()], ..Default::default() }).unwrap();
+    let out = sim
+        .run(&Outputs {
+            sample_times: vec![1.0],
+            reaction_sets: vec!["top".into()],
+            ..Default::default()
+        })
+        .unwrap();
     out.samples[0].reactions[0][1]
 }
 
@@ -35,7 +53,10 @@ fn reaction_force_converges_with_the_expected_order() {
     let sizes = [1, 2, 4, 8];
     let f: Vec<f64> = sizes.iter().map(|&n| force(n, p)).collect();
     for (n, x) in sizes.iter().zip(&f) {
-        println!("{n} element(s) through the wall: plate reaction F_z = {x:.12e} nN (Lame {exact:.12e}, rel {:.2e})", (x.abs() - exact).abs() / exact);
+        println!(
+            "{n} element(s) through the wall: plate reaction F_z = {x:.12e} nN (Lame {exact:.12e}, rel {:.2e})",
+            (x.abs() - exact).abs() / exact
+        );
     }
     let q1 = ((f[0] - f[1]).abs() / (f[1] - f[2]).abs()).log2();
     let q2 = ((f[1] - f[2]).abs() / (f[2] - f[3]).abs()).log2();

@@ -16,25 +16,57 @@ fn pressure_of_stretch(a: f64, b: f64, g: f64, la: f64) -> f64 {
 #[test]
 fn incompressible_inflation_matches_closed_form() {
     let (a, b, g, p) = (1.0, 2.0, 1.0, 0.6);
-    let (sim, ui, _) = pressurised_sphere(a, b, 4, 8, neo_hookean(g, None), p, SolverOptions::default());
+    let (sim, ui, _) = pressurised_sphere(
+        a,
+        b,
+        4,
+        8,
+        neo_hookean(g, None),
+        p,
+        SolverOptions::default(),
+    );
     let la = 1.0 + ui / a;
     let pc = pressure_of_stretch(a, b, g, la);
     let st = sim.stats();
     println!(
         "incompressible: l_a = {la:.6}, p(l_a) closed form = {pc:.6} vs applied {p} (rel {:.2e}); steps {}, Newton {}, Uzawa {}, pressure unknowns {}",
-        (pc - p).abs() / p, st.steps, st.newton_iterations, st.uzawa_updates, st.pressure_unknowns
+        (pc - p).abs() / p,
+        st.steps,
+        st.newton_iterations,
+        st.uzawa_updates,
+        st.pressure_unknowns
     );
     assert!((pc - p).abs() / p < 2e-3);
     assert!(la > 1.25);
-    let viol = sim.element_dilatation().iter().flatten().fold(0.0f64, |m, x| m.max(x.abs()));
+    let viol = sim
+        .element_dilatation()
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
     assert!(viol < 1e-10, "constraint {viol}");
 }
 
 #[test]
 fn nearly_incompressible_mixed_inflation_close_to_incompressible() {
     let (a, b, g, p) = (1.0, 2.0, 1.0, 0.6);
-    let (_, ui, _) = pressurised_sphere(a, b, 4, 8, neo_hookean(g, None), p, SolverOptions::default());
-    let (_, uk, _) = pressurised_sphere(a, b, 4, 8, neo_hookean(g, Some(1e4 * g)), p, SolverOptions::default());
+    let (_, ui, _) = pressurised_sphere(
+        a,
+        b,
+        4,
+        8,
+        neo_hookean(g, None),
+        p,
+        SolverOptions::default(),
+    );
+    let (_, uk, _) = pressurised_sphere(
+        a,
+        b,
+        4,
+        8,
+        neo_hookean(g, Some(1e4 * g)),
+        p,
+        SolverOptions::default(),
+    );
     println!("u(A): incompressible {ui:.6}, K/G = 1e4 mixed {uk:.6}");
     assert!((ui - uk).abs() / ui < 1e-3);
 }

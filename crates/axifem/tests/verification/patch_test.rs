@@ -5,14 +5,19 @@
 
 use std::collections::BTreeMap;
 
-use axifem::{Component, Condition, History, Mesh, NeoHookean, Outputs, Simulation, SolverOptions, material::Constitutive};
+use axifem::{
+    Component, Condition, History, Mesh, NeoHookean, Outputs, Simulation, SolverOptions,
+    material::Constitutive,
+};
 use nalgebra::Matrix3;
 
 fn patch(formulation: axifem::ElementChoice) {
     let mut mesh = Mesh::rectangle(0.5, 2.0, -1.0, 1.0, 3, 3).unwrap();
     // distort interior nodes
-    let boundary: std::collections::BTreeSet<usize> =
-        ["left", "right", "top", "bottom"].iter().flat_map(|s| mesh.node_sets[*s].clone()).collect();
+    let boundary: std::collections::BTreeSet<usize> = ["left", "right", "top", "bottom"]
+        .iter()
+        .flat_map(|s| mesh.node_sets[*s].clone())
+        .collect();
     for i in 0..mesh.nodes.len() {
         if !boundary.contains(&i) {
             let k = i as f64;
@@ -27,29 +32,58 @@ fn patch(formulation: axifem::ElementChoice) {
         let name = format!("n{i}");
         sets.insert(name.clone(), vec![i]);
         let x = mesh.nodes[i];
-        conditions.push(Condition::Prescribed { node_set: name.clone(), component: Component::R, displacement: History::ramp_hold(a * x[0], 1.0).unwrap() });
-        conditions.push(Condition::Prescribed { node_set: name, component: Component::Z, displacement: History::ramp_hold(c * x[1], 1.0).unwrap() });
+        conditions.push(Condition::Prescribed {
+            node_set: name.clone(),
+            component: Component::R,
+            displacement: History::ramp_hold(a * x[0], 1.0).unwrap(),
+        });
+        conditions.push(Condition::Prescribed {
+            node_set: name,
+            component: Component::Z,
+            displacement: History::ramp_hold(c * x[1], 1.0).unwrap(),
+        });
     }
     mesh.node_sets.extend(sets);
-    let mat = NeoHookean { shear_modulus: 1.3, bulk_modulus: Some(20.0) };
+    let mat = NeoHookean {
+        shear_modulus: 1.3,
+        bulk_modulus: Some(20.0),
+    };
     let mut options = SolverOptions::default();
     options.formulation.choice = formulation;
-    let mut sim = Simulation::try_new(mesh, &[("body", std::sync::Arc::new(mat))], &conditions, options).unwrap();
-    sim.run(&Outputs { sample_times: vec![1.0], ..Default::default() }).unwrap();
+    let mut sim = Simulation::try_new(
+        mesh,
+        &[("body", std::sync::Arc::new(mat))],
+        &conditions,
+        options,
+    )
+    .unwrap();
+    sim.run(&Outputs {
+        sample_times: vec![1.0],
+        ..Default::default()
+    })
+    .unwrap();
     let u = sim.displacement();
     let mut err: f64 = 0.0;
     for (i, x) in sim.mesh().nodes.iter().enumerate() {
-        err = err.max((u[2 * i] - a * x[0]).abs()).max((u[2 * i + 1] - c * x[1]).abs());
+        err = err
+            .max((u[2 * i] - a * x[0]).abs())
+            .max((u[2 * i + 1] - c * x[1]).abs());
     }
     let f = Matrix3::new(1.0 + a, 0.0, 0.0, 0.0, 1.0 + c, 0.0, 0.0, 0.0, 1.0 + a);
     let s = mat.update(&f, &f, 0.0, &[], &mut []).unwrap().stress;
     let mut serr: f64 = 0.0;
     for qp in sim.gauss_point_stress() {
         for st in qp {
-            serr = serr.max((st[0] - s[(0, 0)]).abs()).max((st[1] - s[(1, 1)]).abs()).max((st[2] - s[(2, 2)]).abs()).max(st[3].abs());
+            serr = serr
+                .max((st[0] - s[(0, 0)]).abs())
+                .max((st[1] - s[(1, 1)]).abs())
+                .max((st[2] - s[(2, 2)]).abs())
+                .max(st[3].abs());
         }
     }
-    println!("patch {formulation:?}: max displacement error {err:e} um, max stress error {serr:e} kPa");
+    println!(
+        "patch {formulation:?}: max displacement error {err:e} um, max stress error {serr:e} kPa"
+    );
     assert!(err < 1e-12, "displacement error {err}");
     assert!(serr < 1e-10, "stress error {serr}");
 }

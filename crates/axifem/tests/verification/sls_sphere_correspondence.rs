@@ -19,15 +19,28 @@ fn sls_sphere_ramp_hold_matches_correspondence_solution() {
     let (a, b, gs, gd, k, p0, tr) = (1.0, 2.0, 1.0, 1.0, 1.0, 1e-3, 1.0);
     let material = Material::try_new(
         Volumetric::Incompressible,
-        vec![Network::Static { shear_modulus: gs }, Network::Dynamic { shear_modulus: gd, kinetics: Kinetics::Constant { detachment_rate: k } }],
+        vec![
+            Network::Static { shear_modulus: gs },
+            Network::Dynamic {
+                shear_modulus: gd,
+                kinetics: Kinetics::Constant { detachment_rate: k },
+            },
+        ],
     )
     .unwrap();
     let mesh = Mesh::spherical_shell(a, b, 4, 8, false).unwrap();
-    let conditions = [Condition::symmetry_plane(), Condition::Pressure { edge_set: "inner".into(), pressure: History::ramp_hold(p0, tr).unwrap() }];
+    let conditions = [
+        Condition::symmetry_plane(),
+        Condition::Pressure {
+            edge_set: "inner".into(),
+            pressure: History::ramp_hold(p0, tr).unwrap(),
+        },
+    ];
     let mut options = SolverOptions::default();
     options.steps.dt_max = 0.02;
     options.steps.dt_initial = 0.02;
-    let mut sim = Simulation::try_new(mesh, &[("body", Arc::new(material))], &conditions, options).unwrap();
+    let mut sim =
+        Simulation::try_new(mesh, &[("body", Arc::new(material))], &conditions, options).unwrap();
     let tau = (gs + gd) / (gs * k);
     let c = 1.0 / gs - 1.0 / (gs + gd);
     let anti = |x: f64| x / gs + c * tau * (-x / tau).exp();
@@ -35,15 +48,24 @@ fn sls_sphere_ramp_hold_matches_correspondence_solution() {
     let mut worst: f64 = 0.0;
     for i in 1..=12 {
         let t = 0.5 * i as f64;
-        sim.run(&Outputs { sample_times: vec![t], ..Default::default() }).unwrap();
+        sim.run(&Outputs {
+            sample_times: vec![t],
+            ..Default::default()
+        })
+        .unwrap();
         let m = t.min(tr);
         let exact = geom * p0 / tr * (anti(t) - anti(t - m));
         let fe = radial_mean(&sim, "inner");
         let rel = (fe - exact).abs() / exact;
         worst = worst.max(rel);
-        println!("t = {t:.1} s: u(A) FE = {fe:.6e} um, correspondence = {exact:.6e} um (rel {rel:.2e})");
+        println!(
+            "t = {t:.1} s: u(A) FE = {fe:.6e} um, correspondence = {exact:.6e} um (rel {rel:.2e})"
+        );
     }
     let st = sim.stats();
-    println!("steps {}, Newton {}, Uzawa {}, cut-backs {}", st.steps, st.newton_iterations, st.uzawa_updates, st.cutbacks);
+    println!(
+        "steps {}, Newton {}, Uzawa {}, cut-backs {}",
+        st.steps, st.newton_iterations, st.uzawa_updates, st.cutbacks
+    );
     assert!(worst < 3e-3, "{worst}");
 }
