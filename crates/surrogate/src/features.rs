@@ -70,10 +70,126 @@ pub struct Normalisation {
     pub transform: ForceTransform,
     /// Force scale per history (median |F| over the training data), nN. Shape (n_histories,).
     pub force_scale_nn: Vec<f64>,
-    /// Per-feature mean after the transform. Shape (n_features,).
+    /// Whether consecutive differences of the transformed histories are appended.
+    #[serde(default)]
+    pub differences: bool,
+    /// Per-feature mean after the transform. Shape (n_outputs,): histories, contours, then
+    /// differences.
     pub mean: Vec<f64>,
-    /// Per-feature standard deviation (1 where a feature is constant). Shape (n_features,).
+    /// Per-feature standard deviation (1 where a feature is constant). Shape as `mean`.
     pub std: Vec<f64>,
+    /// Optional PCA whitening after standardisation: the network then reads
+    /// (n_components,) inputs `y_i = (v_i . z) / sqrt(lambda_i)`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub whitening: Option<Whitening>,
+}
+
+/// PCA whitening of the standardised features, fitted on the training split.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Whitening {
+    /// Principal directions divided by sqrt(eigenvalue), largest variance first.
+    /// Shape (n_components, n_features).
+    pub components: Vec<Vec<f64>>,
+    /// Eigenvalues of the kept directions (variance along each). Shape (n_components,).
+    pub eigenvalues: Vec<f64>,
+}
+
+/// Eigen-decomposition of a symmetric matrix (cyclic Jacobi). Returns (eigenvalues,
+/// eigenvectors as rows), sorted by decreasing eigenvalue. `a` is (n, n), row-major.
+pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let n = a.len();
+    let mut v = vec![vec![0.0; n]; n];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for _sweep in 0..100 {
+        let off: f64 = (0..n)
+            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+            .map(|(i, j)| a[i][j] * a[i][j])
+            .sum();
+        let diag: f64 = (0..n).map(|i| a[i][i] * a[i][i]).sum();
+        if off <= 1e-30 * diag.max(1e-300) {
+            break;
+        }
+        for p in 0..n {
+            for q in p + 1..n {
+                if a[p][q].abs() < 1e-300 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+                let t = if theta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (t * t + 1.0).sqrt();
+                let s = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                for row in v.iter_mut() {
+                    let (vp, vq) = (row[p], row[q]);
+                    row[p] = c * vp - s * vq;
+                    row[q] = s * vp + c * vq;
+                }
+            }
+        }
+    }
+    let mut idx: Vec<usize> = (0..n).collect();
+    idx.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let vals = idx.iter().map(|&i| a[i][i]).collect();
+    let vecs = idx.iter().map(|&i| (0..n).map(|k| v[k][i]).collect()).collect();
+    (vals, vecs)
+}
+
+impl Whitening {
+    /// Fit on standardised rows (n_samples, n_features): keep at most `max_components`
+    /// directions with eigenvalue above `rel_floor` times the largest.
+    pub fn fit(rows: &[Vec<f64>], max_components: usize, rel_floor: f64) -> Self {
+        let nf = rows.first().map_or(0, |r| r.len());
+        let n = rows.len().max(1) as f64;
+        let mut cov = vec![vec![0.0; nf]; nf];
+        for r in rows {
+            for i in 0..nf {
+                for j in i..nf {
+                    cov[i][j] += r[i] * r[j] / n;
+                }
+            }
+        }
+        for i in 0..nf {
+            for j in 0..i {
+                cov[i][j] = cov[j][i];
+            }
+        }
+        let (vals, vecs) = symmetric_eigen(cov);
+        let top = vals.first().copied().unwrap_or(1.0).max(1e-300);
+        let mut components = Vec::new();
+        let mut eigenvalues = Vec::new();
+        for (l, v) in vals.iter().zip(vecs) {
+            if components.len() >= max_components || *l <= rel_floor * top {
+                break;
+            }
+            let s = 1.0 / l.sqrt();
+            components.push(v.iter().map(|x| x * s).collect());
+            eigenvalues.push(*l);
+        }
+        Whitening {
+            components,
+            eigenvalues,
+        }
+    }
+
+    /// Project one standardised vector: (n_features,) -> (n_components,).
+    pub fn project(&self, z: &[f64]) -> Vec<f64> {
+        self.components
+            .iter()
+            .map(|c| c.iter().zip(z).map(|(a, b)| a * b).sum())
+            .collect()
+    }
 }
 
 /// Linear interpolation of `h` at `n` equally spaced times in [t0, t1] (constant outside the
@@ -178,14 +294,16 @@ fn apply_transform(spec: &InputSpec, transform: ForceTransform, scale: &[f64], x
 impl Normalisation {
     /// Fit on raw training features (rows of [`raw_features`]). With `standardise_histories`
     /// false, history features keep mean 0 and std 1 (only the transform); contour features
-    /// are always standardised.
+    /// are always standardised. With `differences`, the consecutive differences of each
+    /// transformed history are appended (standardised like the histories): the shape of
+    /// the relaxation, which the levels carry only as tiny differences of large numbers.
     pub fn fit(
         spec: &InputSpec,
         rows: &[Vec<f64>],
         transform: ForceTransform,
         standardise_histories: bool,
+        differences: bool,
     ) -> Self {
-        let nf = spec.n_features();
         let mut force_scale_nn = Vec::new();
         let mut k = 0;
         for hi in &spec.histories {
@@ -203,44 +321,85 @@ impl Normalisation {
             force_scale_nn.push(median);
             k += hi.n_points;
         }
+        let mut norm = Normalisation {
+            transform,
+            force_scale_nn,
+            differences,
+            mean: Vec::new(),
+            std: Vec::new(),
+            whitening: None,
+        };
+        let transformed: Vec<Vec<f64>> = rows.iter().map(|r| norm.transformed(spec, r)).collect();
+        let nf = transformed.first().map_or(0, |r| r.len());
         let n_hist: usize = spec.histories.iter().map(|h| h.n_points).sum();
-        let transformed: Vec<Vec<f64>> = rows
-            .iter()
-            .map(|r| {
-                let mut r = r.clone();
-                apply_transform(spec, transform, &force_scale_nn, &mut r);
-                r
-            })
-            .collect();
+        let n_contour: usize = spec.contours.iter().map(|c| c.len).sum();
         let n = transformed.len().max(1) as f64;
-        let mut mean = vec![0.0; nf];
-        let mut std = vec![1.0; nf];
+        norm.mean = vec![0.0; nf];
+        norm.std = vec![1.0; nf];
         for j in 0..nf {
-            if j < n_hist && !standardise_histories {
+            let is_contour = j >= n_hist && j < n_hist + n_contour;
+            if !is_contour && !standardise_histories {
                 continue;
             }
             let m = transformed.iter().map(|r| r[j]).sum::<f64>() / n;
             let v = transformed.iter().map(|r| (r[j] - m).powi(2)).sum::<f64>() / n;
-            mean[j] = m;
-            std[j] = if v.sqrt() > 1e-12 * (1.0 + m.abs()) {
+            norm.mean[j] = m;
+            norm.std[j] = if v.sqrt() > 1e-12 * (1.0 + m.abs()) {
                 v.sqrt()
             } else {
                 1.0
             };
         }
-        Normalisation {
-            transform,
-            force_scale_nn,
-            mean,
-            std,
+        norm
+    }
+
+    /// Raw features -> transformed histories, contours, then differences (if enabled).
+    fn transformed(&self, spec: &InputSpec, raw: &[f64]) -> Vec<f64> {
+        let mut x = raw.to_vec();
+        apply_transform(spec, self.transform, &self.force_scale_nn, &mut x);
+        if self.differences {
+            let mut k = 0;
+            for hi in &spec.histories {
+                for i in 1..hi.n_points {
+                    x.push(x[k + i] - x[k + i - 1]);
+                }
+                k += hi.n_points;
+            }
+        }
+        x
+    }
+
+    /// Number of network inputs.
+    pub fn n_outputs(&self, spec: &InputSpec) -> usize {
+        match &self.whitening {
+            Some(w) => w.components.len(),
+            None => {
+                let diffs: usize = if self.differences {
+                    spec.histories.iter().map(|h| h.n_points - 1).sum()
+                } else {
+                    0
+                };
+                spec.n_features() + diffs
+            }
         }
     }
 
-    /// Transform and standardise one raw feature vector in place.
-    pub fn apply(&self, spec: &InputSpec, x: &mut [f64]) {
-        apply_transform(spec, self.transform, &self.force_scale_nn, x);
+    /// Transform and standardise one raw feature vector (no whitening).
+    pub fn standardised(&self, spec: &InputSpec, raw: &[f64]) -> Vec<f64> {
+        let mut x = self.transformed(spec, raw);
         for ((v, m), s) in x.iter_mut().zip(&self.mean).zip(&self.std) {
             *v = (*v - m) / s;
+        }
+        x
+    }
+
+    /// Transform, standardise (and whiten, if fitted) one raw feature vector.
+    /// Shape (n_features,) -> (n_outputs,).
+    pub fn apply_vec(&self, spec: &InputSpec, raw: Vec<f64>) -> Vec<f64> {
+        let x = self.standardised(spec, &raw);
+        match &self.whitening {
+            Some(w) => w.project(&x),
+            None => x,
         }
     }
 }
@@ -249,6 +408,36 @@ impl Normalisation {
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
+
+    #[test]
+    fn jacobi_eigen_and_whitening_give_unit_covariance() {
+        let a = vec![vec![4.0, 1.0, 0.5], vec![1.0, 3.0, 0.2], vec![0.5, 0.2, 1.0]];
+        let (vals, vecs) = symmetric_eigen(a.clone());
+        for (l, v) in vals.iter().zip(&vecs) {
+            for i in 0..3 {
+                let av: f64 = (0..3).map(|k| a[i][k] * v[k]).sum();
+                assert_relative_eq!(av, l * v[i], epsilon = 1e-12);
+            }
+        }
+        assert!(vals[0] >= vals[1] && vals[1] >= vals[2]);
+        let mut rng = crate::rng::Rng::new(3);
+        let rows: Vec<Vec<f64>> = (0..2000)
+            .map(|_| {
+                let (u, w) = (rng.normal(), rng.normal());
+                vec![u, 0.5 * u + 0.01 * w, -u]
+            })
+            .collect();
+        // Rank 2 (u and w): the null direction is dropped.
+        let wh = Whitening::fit(&rows, 10, 1e-12);
+        assert_eq!(wh.components.len(), 2);
+        let y: Vec<Vec<f64>> = rows.iter().map(|r| wh.project(r)).collect();
+        for i in 0..2 {
+            for j in 0..2 {
+                let c: f64 = y.iter().map(|r| r[i] * r[j]).sum::<f64>() / 2000.0;
+                assert_relative_eq!(c, if i == j { 1.0 } else { 0.0 }, epsilon = 1e-9);
+            }
+        }
+    }
 
     #[test]
     fn resampling_is_exact_on_lines_and_checks_coverage() {

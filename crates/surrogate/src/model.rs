@@ -15,7 +15,8 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{Dataset, SampleOutputs, write_atomic};
 use crate::error::{Error, Result};
 use crate::features::{
-    ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, raw_features,
+    ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening,
+    raw_features,
 };
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
@@ -37,9 +38,11 @@ const FORMAT: &str = "surrogate-model/1";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
-    /// This crate's default, chosen by measurement (README): a deep ensemble of 5
-    /// heteroscedastic MLPs (2 x 128, SiLU) on standardised asinh(force) features, beta-NLL
-    /// loss, AdamW with cosine decay, 150 epochs, conformal variance inflation.
+    /// This crate's default, chosen by measurement (README, "Choosing the default"): a
+    /// heteroscedastic MLP (Gaussian head: mean and variance per parameter; 2 x 128, SiLU)
+    /// on standardised asinh(force) features, beta-NLL loss (beta 0.5), AdamW with cosine
+    /// decay, 800 epochs of batch 64, split-conformal variance inflation. `members > 1`
+    /// makes it a deep ensemble (measured: no better per second of training here).
     #[default]
     Default,
     /// Paper section 4.2: a 1D convolution mapping each history to 75 points, ReLU, fully
@@ -113,6 +116,11 @@ pub struct TrainConfig {
     pub use_contours: bool,
     /// Points per resampled history (default: the median sample count of the data).
     pub n_points: Option<usize>,
+    /// PCA-whiten the standardised features, keeping at most this many components
+    /// (default preset only; None: feed the standardised features).
+    pub pca_components: Option<usize>,
+    /// Append the consecutive differences of each transformed history (default preset).
+    pub differences: bool,
 }
 
 impl TrainConfig {
@@ -122,18 +130,20 @@ impl TrainConfig {
             Preset::Default => TrainConfig {
                 preset,
                 seed,
-                epochs: 150,
+                epochs: 800,
                 batch_size: 64,
                 learning_rate: 3e-3,
                 weight_decay: 1e-4,
                 hidden: vec![128, 128],
-                members: 5,
+                members: 1,
                 beta_nll: 0.5,
                 test_fraction: 0.15,
                 calibration_fraction: 0.15,
                 histories: None,
                 use_contours: false,
                 n_points: None,
+                pca_components: None,
+                differences: false,
             },
             Preset::Paper => TrainConfig {
                 preset,
@@ -150,6 +160,8 @@ impl TrainConfig {
                 histories: None,
                 use_contours: false,
                 n_points: None,
+                pca_components: None,
+                differences: false,
             },
         }
     }
@@ -562,8 +574,9 @@ impl TrainedModel {
                 message: format!("format `{}` is not `{FORMAT}`: retrain with this version", card.format),
             });
         }
-        let n_f = card.inputs.n_features();
-        if card.normalisation.mean.len() != n_f || card.normalisation.std.len() != n_f {
+        let n_f = card.normalisation.n_outputs(&card.inputs);
+        let n_std = card.normalisation.mean.len();
+        if card.normalisation.whitening.is_none() && (n_std != n_f || card.normalisation.std.len() != n_f) {
             return Err(Error::InvalidModel {
                 path: dir.to_path_buf(),
                 message: format!("normalisation has {} features, the inputs {n_f}", card.normalisation.mean.len()),
@@ -605,9 +618,8 @@ impl TrainedModel {
         let rows = samples
             .iter()
             .map(|s| {
-                let mut x = raw_features(&self.card.inputs, s)?;
-                self.card.normalisation.apply(&self.card.inputs, &mut x);
-                Ok(x)
+                let x = raw_features(&self.card.inputs, s)?;
+                Ok(self.card.normalisation.apply_vec(&self.card.inputs, x))
             })
             .collect::<Result<Vec<_>>>()?;
         to_tensor(&rows)
@@ -764,21 +776,31 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let (cal_idx, fit_idx) = rest.split_at(n_cal);
     let pick = |idx: &[usize], rows: &[Vec<f64>]| idx.iter().map(|&i| rows[i].clone()).collect::<Vec<_>>();
 
-    let (transform, standardise) = match config.preset {
-        Preset::Default => (ForceTransform::Asinh, true),
-        Preset::Paper => (ForceTransform::Linear, false),
+    let (transform, standardise, differences) = match config.preset {
+        Preset::Default => (ForceTransform::Asinh, true, config.differences),
+        Preset::Paper => (ForceTransform::Linear, false, false),
     };
-    let normalisation = Normalisation::fit(&inputs, &pick(fit_idx, &raw), transform, standardise);
+    let mut normalisation = Normalisation::fit(
+        &inputs,
+        &pick(fit_idx, &raw),
+        transform,
+        standardise,
+        differences,
+    );
+    if let (Some(k), Preset::Default) = (config.pca_components, config.preset) {
+        let z: Vec<Vec<f64>> = fit_idx
+            .iter()
+            .map(|&i| normalisation.standardised(&inputs, &raw[i]))
+            .collect();
+        normalisation.whitening = Some(Whitening::fit(&z, k, 1e-10));
+    }
     let x: Vec<Vec<f64>> = raw
         .into_iter()
-        .map(|mut r| {
-            normalisation.apply(&inputs, &mut r);
-            r
-        })
+        .map(|r| normalisation.apply_vec(&inputs, r))
         .collect();
     let architecture = match config.preset {
         Preset::Default => Architecture::EnsembleMlp {
-            n_inputs: inputs.n_features(),
+            n_inputs: normalisation.n_outputs(&inputs),
             hidden: config.hidden.clone(),
             members: config.members,
             n_outputs: p,
