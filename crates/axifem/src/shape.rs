@@ -4,7 +4,7 @@
 //! mid-edge 4 (0,-1), 5 (1,0), 6 (0,1), 7 (-1,0), centre 8 (0,0). Side `s` has the nodes
 //! [`SIDE_NODES`]`[s]` in counter-clockwise order (start, mid, end).
 
-/// Nodes of each element side, counter-clockwise: side 0 = [0,4,1], 1 = [1,5,2], 2 = [2,6,3], 3 = [3,7,0].
+/// Nodes of each element side, counter-clockwise: side 0 = `[0, 4, 1]`, 1 = `[1, 5, 2]`, 2 = `[2, 6, 3]`, 3 = `[3, 7, 0]`.
 pub const SIDE_NODES: [[usize; 3]; 4] = [[0, 4, 1], [1, 5, 2], [2, 6, 3], [3, 7, 0]];
 
 /// (i, j) index of each Q9 node in the tensor grid of 1D nodes (-1, 0, 1).
