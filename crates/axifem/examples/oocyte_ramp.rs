@@ -56,6 +56,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut options = SolverOptions::default();
     options.steps.dt_initial = 0.5;
     options.steps.dt_max = 0.5;
+    if let Ok(v) = std::env::var("AXIFEM_PENALTY") {
+        options.formulation.penalty_factor = v.parse()?;
+    }
     options.parallelism = if threads > 1 {
         Parallelism::Rayon { threads }
     } else {

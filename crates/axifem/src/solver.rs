@@ -60,6 +60,9 @@ pub struct FormulationOptions {
     pub constraint_tolerance: f64,
     /// Maximum Uzawa (multiplier) updates per step (default 25).
     pub max_uzawa: usize,
+    /// Newton solves between multiplier updates stop at this multiple of the Newton
+    /// tolerance (default 1e4); the final solve of a step uses the full tolerance.
+    pub uzawa_newton_factor: f64,
 }
 
 impl Default for FormulationOptions {
@@ -70,6 +73,7 @@ impl Default for FormulationOptions {
             penalty_factor: 1e3,
             constraint_tolerance: 1e-10,
             max_uzawa: 25,
+            uzawa_newton_factor: 1e4,
         }
     }
 }
@@ -274,6 +278,8 @@ pub struct Simulation {
     pool: Option<rayon::ThreadPool>,
     g_ref: f64,
     length: f64,
+    /// 1, or larger during intermediate Uzawa passes (loose inner solves).
+    tolerance_factor: f64,
     stats: SolverStats,
 }
 
@@ -538,6 +544,7 @@ impl Simulation {
             pool,
             g_ref,
             length,
+            tolerance_factor: 1.0,
             stats,
             mesh,
         })
@@ -1354,6 +1361,9 @@ impl Simulation {
         self.set_constraints(t_new)?;
         let fo = self.options.formulation;
         let (mut iterations, mut uzawa, mut passes, mut max_solve) = (0, 0, 0, 0);
+        // With incompressible regions, the Newton solves between multiplier updates are only
+        // converged loosely (`uzawa_newton_factor` x the tolerance); the last one fully.
+        let mut loose = !self.lambda.is_empty();
         loop {
             let mut scratch = Vec::new();
             let tr = if uzawa == 0 && passes == 0 {
@@ -1361,7 +1371,10 @@ impl Simulation {
             } else {
                 &mut scratch
             };
-            let it = self.newton(t_new, dt, tr)?;
+            self.tolerance_factor = if loose { fo.uzawa_newton_factor } else { 1.0 };
+            let result = self.newton(t_new, dt, tr);
+            self.tolerance_factor = 1.0;
+            let it = result?;
             iterations += it;
             max_solve = max_solve.max(it);
             if !self.lambda.is_empty() {
@@ -1388,6 +1401,10 @@ impl Simulation {
                     }
                     uzawa += 1;
                     self.stats.uzawa_updates += 1;
+                    continue;
+                }
+                if loose {
+                    loose = false;
                     continue;
                 }
             }
