@@ -3,6 +3,7 @@
 #[path = "../common/mod.rs"]
 mod common;
 
+mod active_set_hook;
 mod element_tangent;
 mod errors;
 mod newton_convergence;
