@@ -6,7 +6,9 @@
 //! R^2 / coverage table and the training time.
 
 use surrogate::toy::ToyModel;
-use surrogate::{Dataset, DatasetSpec, Preset, Progress, RunOptions, TrainConfig, run_dataset, train};
+use surrogate::{
+    Dataset, DatasetSpec, Preset, Progress, RunOptions, TrainConfig, run_dataset, train,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
@@ -37,10 +39,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         progress: Progress::Quiet,
         ..RunOptions::default()
     };
-    run_dataset(&DatasetSpec::oocyte_flat(n, 42), tmp.path(), |p| toy.forward(p), &opts)?;
+    run_dataset(
+        &DatasetSpec::oocyte_flat(n, 42),
+        tmp.path(),
+        |p| toy.forward(p),
+        &opts,
+    )?;
     let ds = Dataset::load(tmp.path())?;
     let (_m, rep) = train(&ds, &cfg)?;
-    println!("diff {} beta {} wd {} noise {noise} members {} hidden {:?} epochs {} batch {} lr {}", cfg.differences, cfg.beta_nll, cfg.weight_decay, cfg.members, cfg.hidden, cfg.epochs, cfg.batch_size, cfg.learning_rate);
+    println!(
+        "diff {} beta {} wd {} noise {noise} members {} hidden {:?} epochs {} batch {} lr {}",
+        cfg.differences,
+        cfg.beta_nll,
+        cfg.weight_decay,
+        cfg.members,
+        cfg.hidden,
+        cfg.epochs,
+        cfg.batch_size,
+        cfg.learning_rate
+    );
     print!("{}", rep.table());
     Ok(())
 }

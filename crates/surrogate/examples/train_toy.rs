@@ -8,6 +8,7 @@
 //! 2. Trains the default preset (deep ensemble, heteroscedastic) and the paper preset on the
 //!    same samples and the same held-out split; prints R^2 per parameter side by side, the
 //!    coverage of the 90 % intervals, the verdicts and the training times.
+//!    Then the same design run flat and sharp, trained on both histories: the change.
 //! 3. Saves the default model (model.safetensors + model.json), reloads it, predicts one
 //!    sample, and writes the predicted-vs-true PNGs of both presets.
 //!
@@ -62,7 +63,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "param", "R2 def", "R2 paper", "cov def", "cov pap", "verdict def", "verdict paper"
     );
     for (a, b) in rep.card.metrics.iter().zip(&paper.card.metrics) {
-        let v = |x: bool| if x { "identifiable" } else { "not identifiable" };
+        let v = |x: bool| {
+            if x {
+                "identifiable"
+            } else {
+                "not identifiable"
+            }
+        };
         println!(
             "{:<9} {:>9.3} {:>9.3} {:>9.3} {:>9.3}  {:<18} {:<18}",
             a.name,
@@ -76,14 +83,62 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!(
         "training time: default {:.1} s, paper {:.1} s; mean coverage90: default {:.3}, paper {:.3}",
-        rep.card.training_time_s, paper.card.training_time_s, rep.card.coverage90, paper.card.coverage90
+        rep.card.training_time_s,
+        paper.card.training_time_s,
+        rep.card.coverage90,
+        paper.card.coverage90
+    );
+
+    // 2b. The same design run flat and sharp: both histories as inputs.
+    let spec2 = DatasetSpec {
+        templates: vec!["flat".into(), "sharp".into()],
+        ..DatasetSpec::oocyte_flat(n, 42)
+    };
+    let data2 = out.join("dataset_flat_sharp");
+    let run2 = run_dataset(
+        &spec2,
+        &data2,
+        |p| toy.forward_templates(p, &spec2.templates),
+        &opts,
+    )?;
+    let ds2 = Dataset::load(&data2)?;
+    let (_m2, rep2) = train(&ds2, &TrainConfig::preset(Preset::Default, 7))?;
+    println!(
+        "\nflat + sharp ({} samples, {:.0} samples/min), default preset:",
+        run2.ok, run2.per_minute
+    );
+    println!(
+        "{:<9} {:>9} {:>12} {:>9} {:>12}",
+        "param", "R2 flat", "R2 flat+sh", "width f", "width f+s"
+    );
+    for (a, b) in rep.card.metrics.iter().zip(&rep2.card.metrics) {
+        println!(
+            "{:<9} {:>9.3} {:>12.3} {:>9.3} {:>12.3}  {}",
+            a.name,
+            a.r2,
+            b.r2,
+            a.mean_width90,
+            b.mean_width90,
+            if b.identifiable {
+                "identifiable"
+            } else {
+                "not identifiable"
+            }
+        );
+    }
+    println!(
+        "training time flat + sharp: {:.1} s, coverage90 {:.3}",
+        rep2.card.training_time_s, rep2.card.coverage90
     );
 
     // 3. Save, reload, predict, plot.
     let model_dir = out.join("model");
     model.save(&model_dir)?;
     let loaded = TrainedModel::load(&model_dir)?;
-    let sample = ds.records[0].outputs.clone().ok_or("sample without outputs")?;
+    let sample = ds.records[0]
+        .outputs
+        .clone()
+        .ok_or("sample without outputs")?;
     let pred = loaded.predict(&sample)?;
     println!("\nsample 0 (true vs predicted [90% interval]):");
     for (i, name) in pred.names.iter().enumerate() {
@@ -94,7 +149,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             pred.mean[i],
             pred.lower[i],
             pred.upper[i],
-            if pred.identifiable[i] { "" } else { "  (not identifiable)" }
+            if pred.identifiable[i] {
+                ""
+            } else {
+                "  (not identifiable)"
+            }
         );
     }
     let plots = out.join("plots");

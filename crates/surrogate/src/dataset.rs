@@ -253,11 +253,16 @@ impl DatasetSpec {
             return Err(bad("count must be at least 1".into()));
         }
         if self.templates.is_empty() {
-            return Err(bad("templates is empty: name at least one, e.g. [\"flat\"]".into()));
+            return Err(bad(
+                "templates is empty: name at least one, e.g. [\"flat\"]".into(),
+            ));
         }
         let set: BTreeSet<&String> = self.templates.iter().collect();
         if set.len() != self.templates.len() {
-            return Err(bad(format!("templates repeat a name: {:?}", self.templates)));
+            return Err(bad(format!(
+                "templates repeat a name: {:?}",
+                self.templates
+            )));
         }
         if let Some(t) = self
             .outputs
@@ -370,7 +375,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let tmp = path.with_file_name(format!(".{file_name}.tmp{}", std::process::id()));
     {
         let mut f = File::create(&tmp).map_err(|e| Error::io("create", &tmp, e))?;
-        f.write_all(bytes).map_err(|e| Error::io("write", &tmp, e))?;
+        f.write_all(bytes)
+            .map_err(|e| Error::io("write", &tmp, e))?;
         f.sync_all().map_err(|e| Error::io("sync", &tmp, e))?;
     }
     fs::rename(&tmp, path).map_err(|e| Error::io("rename into", path, e))
@@ -834,7 +840,7 @@ mod tests {
         let toy = ToyModel::default();
         // ids divisible by 7 fail: recorded, counted, never dropped.
         let forward = |p: &ParameterPoint| {
-            if p.id % 7 == 0 {
+            if p.id.is_multiple_of(7) {
                 Err(format!("synthetic failure of sample {}", p.id))
             } else {
                 toy.forward(p)
@@ -861,7 +867,10 @@ mod tests {
         let b = read_sorted(&merged);
         assert_eq!(a.len(), b.len());
         for (x, y) in a.iter().zip(&b) {
-            assert_eq!((x.id, &x.parameters, x.status), (y.id, &y.parameters, y.status));
+            assert_eq!(
+                (x.id, &x.parameters, x.status),
+                (y.id, &y.parameters, y.status)
+            );
             assert_eq!(x.outputs, y.outputs);
             assert_eq!(x.reason, y.reason);
         }
@@ -894,7 +903,8 @@ mod tests {
         // Simulate a kill in the middle of writing a line.
         let path = dir.join(SAMPLES_FILE);
         let mut file = OpenOptions::new().append(true).open(&path).unwrap();
-        file.write_all(b"{\"id\":12,\"parameters\":{\"g_zs\":1.").unwrap();
+        file.write_all(b"{\"id\":12,\"parameters\":{\"g_zs\":1.")
+            .unwrap();
         drop(file);
         let loaded = load_samples(&path).unwrap();
         assert!(loaded.truncated_tail);
@@ -963,10 +973,16 @@ mod tests {
         let back = DatasetSpec::from_toml_str(&spec.to_toml_string()).unwrap();
         assert_eq!(spec, back);
         let e = DatasetSpec::from_toml_str("count = 0").unwrap_err();
-        assert_eq!(e.to_string(), "invalid dataset spec: count must be at least 1");
+        assert_eq!(
+            e.to_string(),
+            "invalid dataset spec: count must be at least 1"
+        );
         let e = DatasetSpec::from_toml_str("count = 3\ncolour = 'red'").unwrap_err();
         assert!(e.to_string().contains("unknown field `colour`"), "{e}");
-        assert_eq!("2/5".parse::<Shard>().unwrap(), Shard { index: 2, count: 5 });
+        assert_eq!(
+            "2/5".parse::<Shard>().unwrap(),
+            Shard { index: 2, count: 5 }
+        );
         for bad in ["5/5", "1", "a/b", "0/0"] {
             let e = bad.parse::<Shard>().unwrap_err();
             assert_eq!(
@@ -980,7 +996,11 @@ mod tests {
     fn malformed_middle_line_is_an_error_with_its_line_number() {
         let tmp = tempfile::tempdir().unwrap();
         let p = tmp.path().join(SAMPLES_FILE);
-        fs::write(&p, "{\"id\":0,\"parameters\":{},\"status\":\"failed\",\"reason\":\"x\"}\nnot json\n").unwrap();
+        fs::write(
+            &p,
+            "{\"id\":0,\"parameters\":{},\"status\":\"failed\",\"reason\":\"x\"}\nnot json\n",
+        )
+        .unwrap();
         let e = load_samples(&p).unwrap_err();
         assert!(e.to_string().contains(":2: malformed sample line"), "{e}");
     }

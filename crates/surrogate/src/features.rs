@@ -96,6 +96,7 @@ pub struct Whitening {
 
 /// Eigen-decomposition of a symmetric matrix (cyclic Jacobi). Returns (eigenvalues,
 /// eigenvectors as rows), sorted by decreasing eigenvalue. `a` is (n, n), row-major.
+#[allow(clippy::needless_range_loop)] // index notation mirrors the Jacobi rotation formulas
 pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
     let mut v = vec![vec![0.0; n]; n];
@@ -142,13 +143,17 @@ pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let mut idx: Vec<usize> = (0..n).collect();
     idx.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
     let vals = idx.iter().map(|&i| a[i][i]).collect();
-    let vecs = idx.iter().map(|&i| (0..n).map(|k| v[k][i]).collect()).collect();
+    let vecs = idx
+        .iter()
+        .map(|&i| (0..n).map(|k| v[k][i]).collect())
+        .collect();
     (vals, vecs)
 }
 
 impl Whitening {
     /// Fit on standardised rows (n_samples, n_features): keep at most `max_components`
     /// directions with eigenvalue above `rel_floor` times the largest.
+    #[allow(clippy::needless_range_loop)]
     pub fn fit(rows: &[Vec<f64>], max_components: usize, rel_floor: f64) -> Self {
         let nf = rows.first().map_or(0, |r| r.len());
         let n = rows.len().max(1) as f64;
@@ -411,7 +416,11 @@ mod tests {
 
     #[test]
     fn jacobi_eigen_and_whitening_give_unit_covariance() {
-        let a = vec![vec![4.0, 1.0, 0.5], vec![1.0, 3.0, 0.2], vec![0.5, 0.2, 1.0]];
+        let a = vec![
+            vec![4.0, 1.0, 0.5],
+            vec![1.0, 3.0, 0.2],
+            vec![0.5, 0.2, 1.0],
+        ];
         let (vals, vecs) = symmetric_eigen(a.clone());
         for (l, v) in vals.iter().zip(&vecs) {
             for i in 0..3 {

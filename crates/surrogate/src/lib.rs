@@ -18,11 +18,11 @@ pub use dataset::{
     merge_shards, run_dataset,
 };
 pub use error::{Error, Result};
-pub use sampling::Sampler;
-pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};
 pub use features::{ForceTransform, InputSpec, Normalisation};
 pub use model::{
     Architecture, ModelCard, ParameterMetrics, Prediction, Preset, TrainConfig, TrainReport,
     TrainedModel, train,
 };
 pub use report::write_plots;
+pub use sampling::Sampler;
+pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};

@@ -15,8 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::dataset::{Dataset, SampleOutputs, write_atomic};
 use crate::error::{Error, Result};
 use crate::features::{
-    ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening,
-    raw_features,
+    ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening, raw_features,
 };
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
@@ -172,13 +171,21 @@ impl TrainConfig {
             message,
         };
         if self.epochs == 0 || self.batch_size == 0 || self.members == 0 {
-            return Err(bad("epochs, batch_size and members must be at least 1".into()));
+            return Err(bad(
+                "epochs, batch_size and members must be at least 1".into()
+            ));
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
-            return Err(bad(format!("learning_rate {} must be > 0", self.learning_rate)));
+            return Err(bad(format!(
+                "learning_rate {} must be > 0",
+                self.learning_rate
+            )));
         }
         if !(0.0 < self.test_fraction && self.test_fraction < 0.9) {
-            return Err(bad(format!("test_fraction {} must be in (0, 0.9)", self.test_fraction)));
+            return Err(bad(format!(
+                "test_fraction {} must be in (0, 0.9)",
+                self.test_fraction
+            )));
         }
         if !(0.0..0.9).contains(&self.calibration_fraction) {
             return Err(bad(format!(
@@ -187,7 +194,9 @@ impl TrainConfig {
             )));
         }
         if self.hidden.is_empty() || self.hidden.contains(&0) {
-            return Err(bad("hidden needs at least one layer, all widths >= 1".into()));
+            return Err(bad(
+                "hidden needs at least one layer, all widths >= 1".into()
+            ));
         }
         Ok(())
     }
@@ -398,13 +407,41 @@ impl Net {
                     } else {
                         (6.0 / fi as f64).sqrt()
                     };
-                    let wt = param(vm, &format!("l{i}.weight"), &[*members, fi, fo], bound, 0.0, &mut rng)?;
+                    let wt = param(
+                        vm,
+                        &format!("l{i}.weight"),
+                        &[*members, fi, fo],
+                        bound,
+                        0.0,
+                        &mut rng,
+                    )?;
                     let b = if last {
-                        let zeros = param(vm, &format!("l{i}.bias_mean"), &[*members, 1, *n_outputs], 0.0, 0.0, &mut rng)?;
-                        let lv = param(vm, &format!("l{i}.bias_logvar"), &[*members, 1, *n_outputs], 0.0, logvar_bias0(), &mut rng)?;
+                        let zeros = param(
+                            vm,
+                            &format!("l{i}.bias_mean"),
+                            &[*members, 1, *n_outputs],
+                            0.0,
+                            0.0,
+                            &mut rng,
+                        )?;
+                        let lv = param(
+                            vm,
+                            &format!("l{i}.bias_logvar"),
+                            &[*members, 1, *n_outputs],
+                            0.0,
+                            logvar_bias0(),
+                            &mut rng,
+                        )?;
                         Tensor::cat(&[zeros, lv], 2)?
                     } else {
-                        param(vm, &format!("l{i}.bias"), &[*members, 1, fo], 0.0, 0.0, &mut rng)?
+                        param(
+                            vm,
+                            &format!("l{i}.bias"),
+                            &[*members, 1, fo],
+                            0.0,
+                            0.0,
+                            &mut rng,
+                        )?
                     };
                     layers.push((wt, b));
                 }
@@ -436,7 +473,14 @@ impl Net {
                 let mut layers = Vec::new();
                 for (i, w) in dims.windows(2).enumerate() {
                     let b = 1.0 / (w[0] as f64).sqrt();
-                    let wt = param(vm, &format!("fc{i}.weight"), &[w[0], w[1]], b, 0.0, &mut rng)?;
+                    let wt = param(
+                        vm,
+                        &format!("fc{i}.weight"),
+                        &[w[0], w[1]],
+                        b,
+                        0.0,
+                        &mut rng,
+                    )?;
                     let bias = param(vm, &format!("fc{i}.bias"), &[1, w[1]], b, 0.0, &mut rng)?;
                     layers.push((wt, bias));
                 }
@@ -461,7 +505,10 @@ impl Net {
                 n_out,
             } => {
                 let (b, f) = x.dims2()?;
-                let mut h = x.unsqueeze(0)?.broadcast_as((*members, b, f))?.contiguous()?;
+                let mut h = x
+                    .unsqueeze(0)?
+                    .broadcast_as((*members, b, f))?
+                    .contiguous()?;
                 for (i, (w, bias)) in layers.iter().enumerate() {
                     h = h.matmul(w)?.broadcast_add(bias)?;
                     if i + 1 < layers.len() {
@@ -505,6 +552,9 @@ impl Net {
     }
 }
 
+/// Per-sample means and standard deviations, (batch, n_params) each.
+type MeanStd = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
 fn to_tensor(rows: &[Vec<f64>]) -> Result<Tensor> {
     let n = rows.len();
     let f = rows.first().map_or(0, |r| r.len());
@@ -513,7 +563,7 @@ fn to_tensor(rows: &[Vec<f64>]) -> Result<Tensor> {
 }
 
 /// Mixture mean and standard deviation over members: (batch, P) each.
-fn combine(mean: &Tensor, logvar: Option<&Tensor>) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+fn combine(mean: &Tensor, logvar: Option<&Tensor>) -> Result<MeanStd> {
     let mu: Vec<Vec<Vec<f32>>> = mean.to_vec3()?;
     let lv: Option<Vec<Vec<Vec<f32>>>> = logvar.map(|l| l.to_vec3()).transpose()?;
     let m = mu.len();
@@ -563,7 +613,8 @@ impl TrainedModel {
     /// Load `dir/model.json` and `dir/model.safetensors`.
     pub fn load(dir: &Path) -> Result<Self> {
         let card_path = dir.join(MODEL_CARD);
-        let text = std::fs::read_to_string(&card_path).map_err(|e| Error::io("read", &card_path, e))?;
+        let text =
+            std::fs::read_to_string(&card_path).map_err(|e| Error::io("read", &card_path, e))?;
         let card: ModelCard = serde_json::from_str(&text).map_err(|e| Error::Json {
             origin: format!("`{}`", card_path.display()),
             message: e.to_string(),
@@ -571,15 +622,23 @@ impl TrainedModel {
         if card.format != FORMAT {
             return Err(Error::InvalidModel {
                 path: dir.to_path_buf(),
-                message: format!("format `{}` is not `{FORMAT}`: retrain with this version", card.format),
+                message: format!(
+                    "format `{}` is not `{FORMAT}`: retrain with this version",
+                    card.format
+                ),
             });
         }
         let n_f = card.normalisation.n_outputs(&card.inputs);
         let n_std = card.normalisation.mean.len();
-        if card.normalisation.whitening.is_none() && (n_std != n_f || card.normalisation.std.len() != n_f) {
+        if card.normalisation.whitening.is_none()
+            && (n_std != n_f || card.normalisation.std.len() != n_f)
+        {
             return Err(Error::InvalidModel {
                 path: dir.to_path_buf(),
-                message: format!("normalisation has {} features, the inputs {n_f}", card.normalisation.mean.len()),
+                message: format!(
+                    "normalisation has {} features, the inputs {n_f}",
+                    card.normalisation.mean.len()
+                ),
             });
         }
         let mut varmap = VarMap::new();
@@ -626,7 +685,7 @@ impl TrainedModel {
     }
 
     /// Normalised mean and calibrated std, (batch, P) each.
-    fn predict_normalised(&self, samples: &[&SampleOutputs]) -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    fn predict_normalised(&self, samples: &[&SampleOutputs]) -> Result<MeanStd> {
         let x = self.features(samples)?;
         let (mean, logvar) = self.net.forward(&x)?;
         let (mu, mut sd) = combine(&mean, logvar.as_ref())?;
@@ -642,7 +701,10 @@ impl TrainedModel {
     /// Predict one sample (its histories, and contours if the model uses them).
     pub fn predict(&self, inputs: &SampleOutputs) -> Result<Prediction> {
         let mut v = self.predict_batch(&[inputs])?;
-        v.pop().ok_or(Error::NotEnoughSamples { needed: 1, found: 0 })
+        v.pop().ok_or(Error::NotEnoughSamples {
+            needed: 1,
+            found: 0,
+        })
     }
 
     /// Predict many samples at once.
@@ -655,8 +717,16 @@ impl TrainedModel {
         mu.iter()
             .zip(&sd)
             .map(|(m, s)| {
-                let lo: Vec<f64> = m.iter().zip(s).map(|(m, s)| (m - Z90 * s).max(0.0)).collect();
-                let hi: Vec<f64> = m.iter().zip(s).map(|(m, s)| (m + Z90 * s).min(1.0)).collect();
+                let lo: Vec<f64> = m
+                    .iter()
+                    .zip(s)
+                    .map(|(m, s)| (m - Z90 * s).max(0.0))
+                    .collect();
+                let hi: Vec<f64> = m
+                    .iter()
+                    .zip(s)
+                    .map(|(m, s)| (m + Z90 * s).min(1.0))
+                    .collect();
                 Ok(Prediction {
                     names: space.names(),
                     mean: space.denormalise(m)?,
@@ -676,7 +746,10 @@ fn infer_inputs(dataset: &Dataset, config: &TrainConfig) -> Result<InputSpec> {
         .records
         .first()
         .and_then(|r| r.outputs.as_ref())
-        .ok_or(Error::NotEnoughSamples { needed: 1, found: 0 })?;
+        .ok_or(Error::NotEnoughSamples {
+            needed: 1,
+            found: 0,
+        })?;
     let names: Vec<String> = match &config.histories {
         Some(n) => n.clone(),
         None => first.histories.keys().cloned().collect(),
@@ -693,7 +766,10 @@ fn infer_inputs(dataset: &Dataset, config: &TrainConfig) -> Result<InputSpec> {
         let mut t1 = f64::INFINITY;
         let mut counts = Vec::new();
         for r in &dataset.records {
-            let o = r.outputs.as_ref().ok_or(Error::NotEnoughSamples { needed: 1, found: 0 })?;
+            let o = r.outputs.as_ref().ok_or(Error::NotEnoughSamples {
+                needed: 1,
+                found: 0,
+            })?;
             let h = o.histories.get(&name).ok_or_else(|| Error::MissingInput {
                 name: name.clone(),
                 available: o.histories.keys().cloned().collect(),
@@ -756,7 +832,10 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let start = Instant::now();
     let n = dataset.len();
     if n < 20 {
-        return Err(Error::NotEnoughSamples { needed: 20, found: n });
+        return Err(Error::NotEnoughSamples {
+            needed: 20,
+            found: n,
+        });
     }
     let inputs = infer_inputs(dataset, config)?;
     let space = &dataset.space;
@@ -764,7 +843,10 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let mut raw = Vec::with_capacity(n);
     let mut y = Vec::with_capacity(n);
     for r in &dataset.records {
-        let o = r.outputs.as_ref().ok_or(Error::NotEnoughSamples { needed: n, found: 0 })?;
+        let o = r.outputs.as_ref().ok_or(Error::NotEnoughSamples {
+            needed: n,
+            found: 0,
+        })?;
         raw.push(raw_features(&inputs, o)?);
         y.push(space.normalise(&space.values_from_map(&r.parameters)?)?);
     }
@@ -774,7 +856,8 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let n_cal = (config.calibration_fraction * (n - n_test) as f64).round() as usize;
     let (test_idx, rest) = order.split_at(n_test);
     let (cal_idx, fit_idx) = rest.split_at(n_cal);
-    let pick = |idx: &[usize], rows: &[Vec<f64>]| idx.iter().map(|&i| rows[i].clone()).collect::<Vec<_>>();
+    let pick =
+        |idx: &[usize], rows: &[Vec<f64>]| idx.iter().map(|&i| rows[i].clone()).collect::<Vec<_>>();
 
     let (transform, standardise, differences) = match config.preset {
         Preset::Default => (ForceTransform::Asinh, true, config.differences),
@@ -810,7 +893,9 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
             if inputs.histories.iter().any(|h| h.n_points != n_points) || n_points < 76 {
                 return Err(Error::InvalidConfig {
                     what: "training configuration",
-                    message: format!("the paper preset needs every history resampled to the same n_points > 75 (got {n_points})"),
+                    message: format!(
+                        "the paper preset needs every history resampled to the same n_points > 75 (got {n_points})"
+                    ),
                 });
             }
             Architecture::PaperConv {
@@ -873,7 +958,7 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         final_loss = sum / batches.max(1) as f64;
     }
 
-    let predict = |idx: &[usize]| -> Result<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+    let predict = |idx: &[usize]| -> Result<MeanStd> {
         if idx.is_empty() {
             return Ok((Vec::new(), Vec::new()));
         }
@@ -885,7 +970,11 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         Some(
             (0..p)
                 .map(|j| {
-                    let s: f64 = fit_idx.iter().zip(&mu).map(|(&i, m)| (y[i][j] - m[j]).powi(2)).sum();
+                    let s: f64 = fit_idx
+                        .iter()
+                        .zip(&mu)
+                        .map(|(&i, m)| (y[i][j] - m[j]).powi(2))
+                        .sum();
                     (s / fit_idx.len() as f64).sqrt()
                 })
                 .collect::<Vec<f64>>(),
@@ -928,8 +1017,16 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         upper: Vec::new(),
     };
     for (m, s) in test_mu.iter().zip(&test_sd) {
-        held.lower.push((0..p).map(|j| (m[j] - Z90 * inflation[j] * s[j]).max(0.0)).collect());
-        held.upper.push((0..p).map(|j| (m[j] + Z90 * inflation[j] * s[j]).min(1.0)).collect());
+        held.lower.push(
+            (0..p)
+                .map(|j| (m[j] - Z90 * inflation[j] * s[j]).max(0.0))
+                .collect(),
+        );
+        held.upper.push(
+            (0..p)
+                .map(|j| (m[j] + Z90 * inflation[j] * s[j]).min(1.0))
+                .collect(),
+        );
     }
     let metrics: Vec<ParameterMetrics> = (0..p)
         .map(|j| {
@@ -941,7 +1038,10 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
                 .filter(|&k| held.lower[k][j] <= t[k] && t[k] <= held.upper[k][j])
                 .count() as f64
                 / nt;
-            let mean_width90 = (0..t.len()).map(|k| held.upper[k][j] - held.lower[k][j]).sum::<f64>() / nt;
+            let mean_width90 = (0..t.len())
+                .map(|k| held.upper[k][j] - held.lower[k][j])
+                .sum::<f64>()
+                / nt;
             ParameterMetrics {
                 name: space.parameters()[j].name.clone(),
                 r2,

@@ -42,7 +42,11 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
     let mut paths = Vec::new();
     for (j, m) in report.card.metrics.iter().enumerate() {
         let path = dir.join(format!("pred_vs_true_{}.png", m.name));
-        let tmp = dir.join(format!(".pred_vs_true_{}.tmp{}.png", m.name, std::process::id()));
+        let tmp = dir.join(format!(
+            ".pred_vs_true_{}.tmp{}.png",
+            m.name,
+            std::process::id()
+        ));
         let plot_err = |e: String| Error::Plot {
             path: path.clone(),
             message: e,
@@ -53,7 +57,11 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
             let mut builder = ChartBuilder::on(&root);
             builder.margin(20);
             if labels {
-                let verdict = if m.identifiable { "identifiable" } else { "not identifiable" };
+                let verdict = if m.identifiable {
+                    "identifiable"
+                } else {
+                    "not identifiable"
+                };
                 builder
                     .caption(
                         format!(
@@ -70,18 +78,31 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
                 .map_err(|e| plot_err(e.to_string()))?;
             let mut mesh = chart.configure_mesh();
             if labels {
-                mesh.x_desc("true (normalised)").y_desc("predicted (normalised)");
+                mesh.x_desc("true (normalised)")
+                    .y_desc("predicted (normalised)");
             } else {
-                mesh.disable_x_mesh().disable_y_mesh().x_labels(0).y_labels(0);
+                mesh.disable_x_mesh()
+                    .disable_y_mesh()
+                    .x_labels(0)
+                    .y_labels(0);
             }
             if labels {
                 mesh.draw().map_err(|e| plot_err(e.to_string()))?;
             }
             let h = &report.held_out;
             chart
-                .draw_series(h.truth.iter().zip(&h.lower).zip(&h.upper).map(|((t, l), u)| {
-                    PathElement::new(vec![(t[j], l[j]), (t[j], u[j])], RGBColor(170, 190, 230))
-                }))
+                .draw_series(
+                    h.truth
+                        .iter()
+                        .zip(&h.lower)
+                        .zip(&h.upper)
+                        .map(|((t, l), u)| {
+                            PathElement::new(
+                                vec![(t[j], l[j]), (t[j], u[j])],
+                                RGBColor(170, 190, 230),
+                            )
+                        }),
+                )
                 .map_err(|e| plot_err(e.to_string()))?;
             chart
                 .draw_series(LineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], BLACK))

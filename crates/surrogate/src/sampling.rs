@@ -56,7 +56,11 @@ fn primes(count: usize) -> Vec<u64> {
     let mut ps = Vec::with_capacity(count);
     let mut c = 2u64;
     while ps.len() < count {
-        if ps.iter().take_while(|&&p| p * p <= c).all(|&p| c % p != 0) {
+        if ps
+            .iter()
+            .take_while(|&&p| p * p <= c)
+            .all(|&p| !c.is_multiple_of(p))
+        {
             ps.push(c);
         }
         c += 1;

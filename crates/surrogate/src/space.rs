@@ -345,7 +345,8 @@ mod tests {
         );
         let e = ParameterSpace::from_toml_str("parameters = []").unwrap_err();
         assert!(e.to_string().contains("add at least one"), "{e}");
-        let dup = "[[parameters]]\nname='a'\nlow=1\nhigh=2\n[[parameters]]\nname='a'\nlow=1\nhigh=2\n";
+        let dup =
+            "[[parameters]]\nname='a'\nlow=1\nhigh=2\n[[parameters]]\nname='a'\nlow=1\nhigh=2\n";
         let e = ParameterSpace::from_toml_str(dup).unwrap_err();
         assert!(e.to_string().contains("declared twice"), "{e}");
     }

@@ -21,8 +21,16 @@
 //!   deviation `noise_relative * max F` per sample after t = 0 (default 0.2 %), seeded by the
 //!   sample id, so that effects far below the noise carry no information.
 //!
-//! Templates: `"flat"` only (other names are reported as failures, which exercises the
-//! failure path of the dataset runner). Units: um, s, kPa, nN.
+//! * Template `"sharp"`: Lee-Radok for a rigid sphere (Hertz, radius 5 um on the 75 um cell,
+//!   $R_{eff} = 1 / (1/5 + 1/75)$ um):
+//!   $F(t) = \tfrac{16}{3} \sqrt{R_{eff}} \int_0^t G(t-s)\, \tfrac{d}{ds} d(s)^{3/2} ds$
+//!   ([`sls_sphere`]; the exponential part integrated sample to sample with 8 panels of
+//!   5-point Gauss-Legendre in $u = \sqrt{s}$, exact recurrence for the decay), with a stronger
+//!   compressibility weight (0.3: a local probe of the zona) and a smaller cytoplasm share
+//!   (0.2 %), so that flat + sharp together carry some information on kappa_z.
+//!
+//! Other template names are reported as failures (which exercises the failure path of the
+//! dataset runner). Units: um, s, kPa, nN.
 
 use crate::dataset::{ForceHistory, SampleOutputs};
 use crate::rng::Rng;
@@ -94,6 +102,65 @@ pub fn sls_flat_punch(t: f64, g_s: f64, g_d: f64, k: f64, protocol: &Protocol) -
     }
 }
 
+/// Lee-Radok hereditary integral for a rigid sphere, $\int_0^t G(t-s) \frac{d}{ds}
+/// d(s)^{3/2} ds$ (kPa um^1.5), for $G(t) = G_s + G_d e^{-k t}$ under `protocol`, at each of
+/// `times` (increasing, from >= 0). The force is $\frac{16}{3}\sqrt{R_{eff}}$ times this (nN).
+pub fn sls_sphere(times: &[f64], g_s: f64, g_d: f64, k: f64, protocol: &Protocol) -> Vec<f64> {
+    // 5-point Gauss-Legendre on [-1, 1].
+    const X: [f64; 5] = [
+        -0.906_179_845_938_664,
+        -0.538_469_310_105_683_1,
+        0.0,
+        0.538_469_310_105_683_1,
+        0.906_179_845_938_664,
+    ];
+    const W: [f64; 5] = [
+        0.236_926_885_056_189_1,
+        0.478_628_670_499_366_5,
+        0.568_888_888_888_888_9,
+        0.478_628_670_499_366_5,
+        0.236_926_885_056_189_1,
+    ];
+    let v = protocol.rate_um_per_s;
+    let t_ramp = protocol.ramp_end_s();
+    // J(t) = int_0^min(t, T) e^{-k (t - s)} s^(1/2) ds, by J(t') = e^{-k (t' - t)} J(t) + increment.
+    let mut j = 0.0;
+    let mut t_prev = 0.0;
+    times
+        .iter()
+        .map(|&t| {
+            let t = t.max(0.0);
+            j *= (-k * (t - t_prev)).exp();
+            let (a, b) = (t_prev.min(t_ramp), t.min(t_ramp));
+            if b > a {
+                // s = u^2: int_{sqrt a}^{sqrt b} e^{-k (t - u^2)} 2 u^2 du.
+                // 8 panels of 5-point Gauss-Legendre per sample interval.
+                let (ua, ub) = (a.sqrt(), b.sqrt());
+                const PANELS: usize = 8;
+                for p in 0..PANELS {
+                    let u0 = ua + (ub - ua) * p as f64 / PANELS as f64;
+                    let u1 = ua + (ub - ua) * (p + 1) as f64 / PANELS as f64;
+                    let (mid, half) = (0.5 * (u0 + u1), 0.5 * (u1 - u0));
+                    j += half
+                        * X.iter()
+                            .zip(W)
+                            .map(|(x, w)| {
+                                let u = mid + half * x;
+                                w * (-k * (t - u * u)).exp() * 2.0 * u * u
+                            })
+                            .sum::<f64>();
+                }
+            }
+            t_prev = t;
+            let d = t.min(t_ramp);
+            g_s * v.powf(1.5) * d.powf(1.5) + g_d * 1.5 * v.powf(1.5) * j
+        })
+        .collect()
+}
+
+/// Effective radius of the sharp template: 5 um sphere on a 75 um cell, um.
+pub const SHARP_R_EFF_UM: f64 = 1.0 / (1.0 / 5.0 + 1.0 / 75.0);
+
 /// The toy forward model (see the module docs for the exact formula).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ToyModel {
@@ -109,6 +176,10 @@ pub struct ToyModel {
     pub noise_relative: f64,
     /// Seed of the noise (combined with the sample id).
     pub noise_seed: u64,
+    /// Compressibility weight of the sharp template (default 0.3).
+    pub sharp_compressibility_weight: f64,
+    /// Cytoplasm load share of the sharp template (default 0.002).
+    pub sharp_cytoplasm_share: f64,
 }
 
 impl Default for ToyModel {
@@ -120,6 +191,8 @@ impl Default for ToyModel {
             cytoplasm_share: 0.01,
             noise_relative: 0.002,
             noise_seed: 0x70_79,
+            sharp_compressibility_weight: 0.3,
+            sharp_cytoplasm_share: 0.002,
         }
     }
 }
@@ -146,6 +219,26 @@ impl ToyModel {
         }
     }
 
+    /// Noise-free sharp (sphere) history, nN, for the same parameters.
+    pub fn clean_sharp_history(&self, p: &[f64; 6]) -> ForceHistory {
+        let [g_zs, g_zd, k_z, kappa_z, g_c, k_c] = *p;
+        let g0 = g_zs + g_zd;
+        let phi = 1.0 - self.sharp_compressibility_weight * g0 / (g0 + kappa_z);
+        let c = 16.0 / 3.0 * SHARP_R_EFF_UM.sqrt();
+        let times = self.protocol.times_s();
+        let zona = sls_sphere(&times, g_zs, g_zd, k_z, &self.protocol);
+        let cyto = sls_sphere(&times, 0.0, g_c, k_c, &self.protocol);
+        let forces = zona
+            .iter()
+            .zip(&cyto)
+            .map(|(z, c_)| c * (phi * z + self.sharp_cytoplasm_share * c_))
+            .collect();
+        ForceHistory {
+            time_s: times,
+            force_nn: forces,
+        }
+    }
+
     /// The forward model for the dataset runner: the `"flat"` history with noise.
     /// Needs the oocyte parameter names; errors name what is missing.
     pub fn forward(&self, point: &ParameterPoint) -> Result<SampleOutputs, String> {
@@ -165,12 +258,15 @@ impl ToyModel {
         }
         let mut out = SampleOutputs::default();
         for (ti, template) in templates.iter().enumerate() {
-            if template != "flat" {
-                return Err(format!(
-                    "toy model: unknown scene template `{template}` (the toy has only `flat`)"
-                ));
-            }
-            let mut h = self.clean_history(&p);
+            let mut h = match template.as_str() {
+                "flat" => self.clean_history(&p),
+                "sharp" => self.clean_sharp_history(&p),
+                _ => {
+                    return Err(format!(
+                        "toy model: unknown scene template `{template}` (the toy has `flat` and `sharp`)"
+                    ));
+                }
+            };
             let peak = h.force_nn.iter().fold(0.0f64, |m, f| m.max(f.abs()));
             let sigma = self.noise_relative * peak;
             let mut rng = Rng::with_stream(self.noise_seed ^ (ti as u64) << 32, point.id);
@@ -204,7 +300,11 @@ mod tests {
                 sum += f(i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
             }
             let quad = sum * h / 3.0;
-            assert_relative_eq!(sls_flat_punch(t, gs, gd, k, &pr), quad, max_relative = 1e-10);
+            assert_relative_eq!(
+                sls_flat_punch(t, gs, gd, k, &pr),
+                quad,
+                max_relative = 1e-10
+            );
         }
         // Elastic limit (k -> 0 keeps G_d): F = 8 a (G_s + G_d) d.
         assert_relative_eq!(
@@ -220,6 +320,35 @@ mod tests {
         );
     }
 
+    /// Lee-Radok sphere (REFERENCES.md): the sample-to-sample Gauss-Legendre recurrence
+    /// against composite Simpson in u = sqrt(s) over the whole history (40000 intervals),
+    /// and the elastic limit F = (16/3) G sqrt(R) d^(3/2).
+    #[test]
+    fn lee_radok_sphere_matches_quadrature_and_hertz() {
+        let pr = Protocol::default();
+        let times = pr.times_s();
+        for &(gs, gd, k) in &[(1.3, 0.51, 1.0 / 8.9), (0.2, 4.0, 2.0), (8.0, 0.05, 0.02)] {
+            let h = sls_sphere(&times, gs, gd, k, &pr);
+            for &i in &[1usize, 7, 20, 21, 40, 120] {
+                let t: f64 = times[i];
+                let b = t.min(pr.ramp_end_s()).sqrt();
+                let n = 40_000;
+                let du = b / n as f64;
+                let f = |u: f64| (-k * (t - u * u)).exp() * 2.0 * u * u;
+                let mut sum = f(0.0) + f(b);
+                for m in 1..n {
+                    sum += f(m as f64 * du) * if m % 2 == 1 { 4.0 } else { 2.0 };
+                }
+                let j = sum * du / 3.0;
+                let d = t.min(pr.ramp_end_s());
+                let want = gs * d.powf(1.5) + gd * 1.5 * j;
+                assert_relative_eq!(h[i], want, max_relative = 1e-9);
+            }
+        }
+        let h = sls_sphere(&times, 1.0, 0.5, 0.0, &pr);
+        assert_relative_eq!(h[8], 1.5 * 4f64.powf(1.5), max_relative = 1e-12);
+    }
+
     #[test]
     fn toy_history_has_121_samples_and_paper_scale() {
         let m = ToyModel::default();
@@ -230,6 +359,10 @@ mod tests {
         let hz = 1.3 * 10.0 + 0.51 * 8.9 * (1.0 - (-10.0f64 / 8.9).exp());
         let phi = 1.0 - 0.05 * 1.81 / 51.81;
         let hc = 0.1 * (1.0 - (-10.0f64).exp());
-        assert_relative_eq!(h.force_nn[20], 160.0 * (phi * hz + 0.01 * hc), max_relative = 1e-12);
+        assert_relative_eq!(
+            h.force_nn[20],
+            160.0 * (phi * hz + 0.01 * hc),
+            max_relative = 1e-12
+        );
     }
 }

@@ -13,7 +13,13 @@ fn small_dataset(dir: &std::path::Path) -> Dataset {
         progress: Progress::Quiet,
         ..RunOptions::default()
     };
-    run_dataset(&DatasetSpec::oocyte_flat(80, 1), dir, |p| toy.forward(p), &opts).unwrap();
+    run_dataset(
+        &DatasetSpec::oocyte_flat(80, 1),
+        dir,
+        |p| toy.forward(p),
+        &opts,
+    )
+    .unwrap();
     Dataset::load(dir).unwrap()
 }
 

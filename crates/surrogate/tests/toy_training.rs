@@ -54,7 +54,11 @@ fn default_preset_on_1500_toy_samples() {
         );
     }
     assert_eq!(
-        (report.card.n_train, report.card.n_calibration, report.card.n_test),
+        (
+            report.card.n_train,
+            report.card.n_calibration,
+            report.card.n_test
+        ),
         (1084, 191, 225)
     );
 
@@ -70,7 +74,11 @@ fn default_preset_on_1500_toy_samples() {
     let truth = &ds.records[3].parameters;
     let (g, lo, hi) = a.get("g_zs").unwrap();
     assert!(lo <= g && g <= hi);
-    assert!((g / truth["g_zs"] - 1.0).abs() < 0.1, "g_zs {g} vs {}", truth["g_zs"]);
+    assert!(
+        (g / truth["g_zs"] - 1.0).abs() < 0.1,
+        "g_zs {g} vs {}",
+        truth["g_zs"]
+    );
     assert_eq!(a.identifiable, [true, true, true, false, false, false]);
     let card: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(model_dir.join("model.json")).unwrap())
