@@ -7,6 +7,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod bc;
+pub mod contact;
 pub mod element;
 pub mod error;
 pub mod material;
