@@ -1149,7 +1149,7 @@ fn check_options(o: &SolverOptions) -> Result<()> {
 impl Simulation {
     fn force_tolerance(&self, fscale: f64) -> f64 {
         let o = self.options.newton;
-        (o.relative_tolerance * fscale)
+        (self.tolerance_factor * o.relative_tolerance * fscale)
             .max(o.absolute_tolerance * self.g_ref * self.length * self.length)
     }
 
@@ -1401,6 +1401,10 @@ impl Simulation {
                     }
                     uzawa += 1;
                     self.stats.uzawa_updates += 1;
+                    // near the tolerance, loose solves would limit the attainable |J - 1|
+                    if viol < 1e3 * fo.constraint_tolerance {
+                        loose = false;
+                    }
                     continue;
                 }
                 if loose {
