@@ -2,7 +2,8 @@
 //! on the oocyte-geom presets, and the cost of an inert dynamic network.
 //!
 //! Run: `cargo bench -p axifem --bench assembly`. Reports medians; per element and per dof
-//! follow from the printed sizes (criterion's throughput is per element).
+//! follow from the printed sizes (criterion's throughput is per element). `ramp/*` runs the
+//! whole quasi-static ramp of `examples/oocyte_ramp.rs` (balanced, 1 and 2 threads).
 
 use std::sync::Arc;
 
@@ -15,6 +16,12 @@ use oocyte_geom::{MeshPreset, Section};
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric};
 
 fn scene(preset: MeshPreset, parallelism: Parallelism, inert: bool) -> Simulation {
+    let mut options = SolverOptions {
+        parallelism,
+        ..Default::default()
+    };
+    options.steps.dt_initial = 0.5;
+    options.steps.dt_max = 0.5;
     let mesh: Mesh = oocyte_geom::oocyte(75.0, 15.0, Section::Half, &preset.options())
         .expect("mesh")
         .into();
@@ -55,10 +62,6 @@ fn scene(preset: MeshPreset, parallelism: Parallelism, inert: bool) -> Simulatio
         component: Component::Z,
         displacement: History::ramp_hold(-10.0, 10.0).expect("history"),
     });
-    let options = SolverOptions {
-        parallelism,
-        ..Default::default()
-    };
     Simulation::try_new(
         mesh,
         &[("zona", zona), ("cytoplasm", cytoplasm)],
@@ -105,9 +108,33 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// One full quasi-static ramp (top cap pushed 10 um at 1 um/s, 20 samples) per iteration.
+fn ramp(c: &mut Criterion) {
+    let outputs = axifem::Outputs {
+        sample_times: (1..=20).map(|i| 0.5 * i as f64).collect(),
+        reaction_sets: vec!["top_cap".into()],
+        ..Default::default()
+    };
+    let mut g = c.benchmark_group("ramp/Balanced");
+    g.sample_size(10);
+    for (label, par) in [
+        ("1 thread", Parallelism::Serial),
+        ("2 threads", Parallelism::Rayon { threads: 2 }),
+    ] {
+        g.bench_function(label, |b| {
+            b.iter_batched(
+                || scene(MeshPreset::Balanced, par, false),
+                |mut sim| sim.run(&outputs).expect("ramp"),
+                criterion::BatchSize::PerIteration,
+            )
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3)).warm_up_time(std::time::Duration::from_secs(1));
-    targets = bench
+    targets = bench, ramp
 }
 criterion_main!(benches);
