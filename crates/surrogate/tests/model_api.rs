@@ -85,3 +85,45 @@ fn user_visible_errors() {
         "invalid training configuration: test_fraction 0 must be in (0, 0.9)"
     );
 }
+
+#[test]
+fn contour_vectors_are_extra_inputs_for_both_presets() {
+    let tmp = tempfile::tempdir().unwrap();
+    let toy = ToyModel::default();
+    // A stand-in contour: 10 numbers that depend on kappa_z (as a deformed outline would).
+    let forward = |p: &surrogate::ParameterPoint| {
+        let mut o = toy.forward(p)?;
+        let kappa = p.values["kappa_z"];
+        o.contours.insert(
+            "flat/outer@10".into(),
+            (0..10).map(|i| 75.0 - i as f64 / (1.0 + kappa)).collect(),
+        );
+        Ok(o)
+    };
+    let opts = RunOptions {
+        progress: Progress::Quiet,
+        ..RunOptions::default()
+    };
+    let dir = tmp.path().join("d");
+    run_dataset(&DatasetSpec::oocyte_flat(60, 2), &dir, forward, &opts).unwrap();
+    let ds = Dataset::load(&dir).unwrap();
+    for preset in [Preset::Default, Preset::Paper] {
+        let mut cfg = TrainConfig::preset(preset, 1);
+        cfg.epochs = 2;
+        cfg.use_contours = true;
+        let (model, _) = train(&ds, &cfg).unwrap();
+        assert_eq!(model.card().inputs.contours[0].len, 10);
+        assert_eq!(
+            model.card().normalisation.n_outputs(&model.card().inputs),
+            131
+        );
+        let mut s = ds.records[0].outputs.clone().unwrap();
+        assert!(model.predict(&s).is_ok());
+        s.contours.clear();
+        let e = model.predict(&s).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "input `flat/outer@10` is missing: the sample has []"
+        );
+    }
+}
