@@ -54,7 +54,13 @@ pub struct RigidObstacle {
 impl RigidObstacle {
     /// A rigid obstacle touching the undeformed surface `nodes` (reference (r, z), um) at
     /// first contact: the highest point for a top obstacle, the lowest for a bottom one.
-    pub fn touching(shape: RigidShape, side: Side, nodes: &[[f64; 2]], candidates: &[usize], travel: History) -> Self {
+    pub fn touching(
+        shape: RigidShape,
+        side: Side,
+        nodes: &[[f64; 2]],
+        candidates: &[usize],
+        travel: History,
+    ) -> Self {
         let sign = match side {
             Side::Top => 1.0,
             Side::Bottom => -1.0,
@@ -74,7 +80,12 @@ impl RigidObstacle {
             };
             best = best.max(h);
         }
-        RigidObstacle { shape, side, z_contact: sign * best, travel }
+        RigidObstacle {
+            shape,
+            side,
+            z_contact: sign * best,
+            travel,
+        }
     }
 
     fn sign(&self) -> f64 {
@@ -121,7 +132,11 @@ impl RigidObstacle {
                 a - ((x_ref[0] - c[0]) * n[0] + (x_ref[1] - c[1]) * n[1])
             }
         };
-        NodalConstraint { node, normal: n, value }
+        NodalConstraint {
+            node,
+            normal: n,
+            value,
+        }
     }
 }
 
@@ -146,7 +161,12 @@ pub struct ContactTolerances {
 
 impl Default for ContactTolerances {
     fn default() -> Self {
-        ContactTolerances { gap: 1e-11, force: 1e-9, normal: 1e-7, max_flips: 6 }
+        ContactTolerances {
+            gap: 1e-11,
+            force: 1e-9,
+            normal: 1e-7,
+            max_flips: 6,
+        }
     }
 }
 
@@ -189,7 +209,11 @@ pub struct RigidContact {
 
 impl RigidContact {
     /// Contact of `candidates` (node indices of the outer surface) with `obstacles`.
-    pub fn new(obstacles: Vec<RigidObstacle>, candidates: Vec<usize>, tolerances: ContactTolerances) -> Self {
+    pub fn new(
+        obstacles: Vec<RigidObstacle>,
+        candidates: Vec<usize>,
+        tolerances: ContactTolerances,
+    ) -> Self {
         let n = candidates.len();
         let m = obstacles.len();
         RigidContact {
@@ -215,17 +239,28 @@ impl RigidContact {
 
     /// The record of obstacle `k` at time `t` (s), if a step ended there.
     pub fn record_at(&self, k: usize, t: f64) -> Option<&ContactRecord> {
-        self.records[k].iter().rev().find(|r| (r.time - t).abs() <= 1e-12 * (1.0 + t.abs()))
+        self.records[k]
+            .iter()
+            .rev()
+            .find(|r| (r.time - t).abs() <= 1e-12 * (1.0 + t.abs()))
     }
 
     /// Active nodes of obstacle `k` now.
     pub fn active_nodes(&self, k: usize) -> Vec<usize> {
-        self.candidates.iter().zip(&self.active[k]).filter(|(_, a)| **a).map(|(n, _)| *n).collect()
+        self.candidates
+            .iter()
+            .zip(&self.active[k])
+            .filter(|(_, a)| **a)
+            .map(|(n, _)| *n)
+            .collect()
     }
 
     fn position(view: &StateView<'_>, node: usize) -> [f64; 2] {
         let x = view.reference[node];
-        [x[0] + view.displacement[2 * node], x[1] + view.displacement[2 * node + 1]]
+        [
+            x[0] + view.displacement[2 * node],
+            x[1] + view.displacement[2 * node + 1],
+        ]
     }
 
     fn rebuild(&self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) {
@@ -233,7 +268,12 @@ impl RigidContact {
         for (k, ob) in self.obstacles.iter().enumerate() {
             for (j, &node) in self.candidates.iter().enumerate() {
                 if self.active[k][j] {
-                    constraints.push(ob.constraint(node, view.reference[node], self.normals[k][j], view.time));
+                    constraints.push(ob.constraint(
+                        node,
+                        view.reference[node],
+                        self.normals[k][j],
+                        view.time,
+                    ));
                 }
             }
         }
@@ -255,7 +295,8 @@ impl RigidContact {
                 let (g, _) = ob.gap(Self::position(view, node), view.time);
                 if self.active[k][j] {
                     let n = self.normals[k][j];
-                    let lambda = view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
+                    let lambda =
+                        view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
                     rec.force -= ob.sign() * lambda * n[1];
                     rec.normal_force_sum += lambda;
                     rec.active += 1;
@@ -304,7 +345,8 @@ impl ActiveSet for RigidContact {
             for (j, &node) in self.candidates.iter().enumerate() {
                 if self.active[k][j] {
                     let n = self.normals[k][j];
-                    let lambda = view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
+                    let lambda =
+                        view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
                     max_lambda = max_lambda.max(lambda);
                 }
             }
@@ -314,12 +356,15 @@ impl ActiveSet for RigidContact {
                 let frozen = self.flips[k][j] >= tol.max_flips;
                 if self.active[k][j] {
                     let m = self.normals[k][j];
-                    let lambda = view.residual[2 * node] * m[0] + view.residual[2 * node + 1] * m[1];
+                    let lambda =
+                        view.residual[2 * node] * m[0] + view.residual[2 * node + 1] * m[1];
                     if lambda < -tol.force * max_lambda && !frozen {
                         self.active[k][j] = false;
                         self.flips[k][j] += 1;
                         changed = true;
-                    } else if g.abs() > tol.gap || (n[0] - m[0]).abs() + (n[1] - m[1]).abs() > tol.normal {
+                    } else if g.abs() > tol.gap
+                        || (n[0] - m[0]).abs() + (n[1] - m[1]).abs() > tol.normal
+                    {
                         // curved surface: move the frame to the node's new position
                         if matches!(ob.shape, RigidShape::Sphere { .. }) {
                             self.normals[k][j] = n;

@@ -2,7 +2,8 @@
 //! `1/R_eff = 1/R_i + 1/R`. A rigid flat on an elastic sphere (R = 50 um, neo-Hookean G = 1 kPa,
 //! K = 3 kPa, nu = 0.35) with a symmetry plane at z = 0 (a sphere between two plates, each
 //! contact taking the indenter travel d), and a rigid sphere R_i = 10 um on the same sphere.
-//! Small depth d/R <= 2e-3; quarter meshes graded to 0.1-0.2 um at the pole.
+//! Small depth d/R <= 2e-3; quarter meshes graded to 0.1-0.15 um at the pole. The force
+//! exceeds Hertz by ~1% per 1e-3 of d/R (finite strain and the finite body), see the printout.
 
 use std::sync::Arc;
 
@@ -25,18 +26,43 @@ struct Run {
 }
 
 fn indent(shape: RigidShape, pole_um: f64, depth: f64) -> Run {
-    let opts = MeshOptions { size_at_pole_um: pole_um, size_far_um: 5.0, growth: 1.2, top_cap_radius_um: 5.0, ..MeshOptions::default() };
-    let mesh: Mesh = oocyte_geom::sphere(R, Section::Quarter, &opts).unwrap().into();
+    let opts = MeshOptions {
+        size_at_pole_um: pole_um,
+        size_far_um: 5.0,
+        growth: 1.2,
+        top_cap_radius_um: 5.0,
+        ..MeshOptions::default()
+    };
+    let mesh: Mesh = oocyte_geom::sphere(R, Section::Quarter, &opts)
+        .unwrap()
+        .into();
     let outer = mesh.ordered_edge_nodes("outer").unwrap();
     let material = Material::neo_hookean(G, K).unwrap();
-    let mut sim = Simulation::try_new(mesh, &[("body", Arc::new(material))], &[Condition::symmetry_plane()], SolverOptions::default()).unwrap();
+    let mut sim = Simulation::try_new(
+        mesh,
+        &[("body", Arc::new(material))],
+        &[Condition::symmetry_plane()],
+        SolverOptions::default(),
+    )
+    .unwrap();
     let travel = History::ramp_hold(depth, 1.0).unwrap();
     let obstacle = RigidObstacle::touching(shape, Side::Top, &sim.mesh().nodes, &outer, travel);
     let mut contact = RigidContact::new(vec![obstacle], outer, ContactTolerances::default());
     let times: Vec<f64> = (1..=4).map(|i| i as f64 * 0.25).collect();
-    let outputs = Outputs { sample_times: times.clone(), reaction_sets: vec!["equator".into()], ..Default::default() };
+    let outputs = Outputs {
+        sample_times: times.clone(),
+        reaction_sets: vec!["equator".into()],
+        ..Default::default()
+    };
     let out = sim.run_with(&outputs, &mut contact).unwrap();
-    let mut run = Run { travel: vec![], force: vec![], support: vec![], worst_gap: 0.0, worst_penetration: 0.0, min_multiplier: f64::INFINITY };
+    let mut run = Run {
+        travel: vec![],
+        force: vec![],
+        support: vec![],
+        worst_gap: 0.0,
+        worst_penetration: 0.0,
+        min_multiplier: f64::INFINITY,
+    };
     for (s, &t) in out.samples.iter().zip(&times) {
         let rec = contact.record_at(0, t).unwrap();
         assert!(rec.active > 0);
@@ -59,19 +85,37 @@ fn e_star() -> f64 {
 fn check(run: &Run, r_eff: f64, tol: f64) {
     for ((&d, &f), &support) in run.travel.iter().zip(&run.force).zip(&run.support) {
         let hertz = 4.0 / 3.0 * e_star() * r_eff.sqrt() * d.powf(1.5);
-        println!("d = {d:.4} um: F = {f:.6} nN, Hertz {hertz:.6} nN, ratio {:.4}", f / hertz);
-        assert!((f / hertz - 1.0).abs() < tol, "d = {d}: {f} vs Hertz {hertz}");
+        println!(
+            "d = {d:.4} um: F = {f:.6} nN, Hertz {hertz:.6} nN, ratio {:.4}",
+            f / hertz
+        );
+        assert!(
+            (f / hertz - 1.0).abs() < tol,
+            "d = {d}: {f} vs Hertz {hertz}"
+        );
         // equilibrium: the multipliers' axial sum is the reaction on the symmetry plane
         assert!((f - support).abs() <= 1e-8 * f, "{f} vs support {support}");
     }
-    assert!(run.worst_gap < 1e-10, "gap at an active node {:e}", run.worst_gap);
-    assert!(run.worst_penetration < 1e-10, "penetration {:e}", run.worst_penetration);
-    assert!(run.min_multiplier >= 0.0, "negative multiplier {:e}", run.min_multiplier);
+    assert!(
+        run.worst_gap < 1e-10,
+        "gap at an active node {:e}",
+        run.worst_gap
+    );
+    assert!(
+        run.worst_penetration < 1e-10,
+        "penetration {:e}",
+        run.worst_penetration
+    );
+    assert!(
+        run.min_multiplier >= 0.0,
+        "negative multiplier {:e}",
+        run.min_multiplier
+    );
 }
 
 #[test]
 fn hertz_flat_on_sphere_between_plates() {
-    let run = indent(RigidShape::Flat, 0.2, 0.1);
+    let run = indent(RigidShape::Flat, 0.15, 0.05);
     check(&run, R, 0.02);
 }
 
