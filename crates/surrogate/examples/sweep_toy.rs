@@ -1,7 +1,7 @@
 //! # Ablation: the measurements behind the default preset
 //!
 //! Run: `cargo run --release -p surrogate --example sweep_toy -- NOISE MEMBERS HIDDEN EPOCHS BATCH LR`
-//! e.g. `... -- 0.002 5 128x128 150 64 3e-3 1500 0.01 0` (then: N, the cytoplasm share, PCA components or 0, beta of beta-NLL, weight decay, differences 1|0). Generates 1500 toy samples (seed 42) with the
+//! e.g. `... -- 0.002 5 128x128 150 64 3e-3 1500 0.01 0` (then: N, the cytoplasm share, PCA components or 0, beta of beta-NLL, weight decay, differences 1|0, preset default|paper). Generates 1500 toy samples (seed 42) with the
 //! given relative noise, trains the default family with the given settings and prints the
 //! R^2 / coverage table and the training time.
 
@@ -14,7 +14,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
     let get = |i: usize, d: &str| a.get(i).cloned().unwrap_or_else(|| d.to_string());
     let noise: f64 = get(1, "0.002").parse()?;
-    let mut cfg = TrainConfig::preset(Preset::Default, 7);
+    let preset = if get(13, "default") == "paper" {
+        Preset::Paper
+    } else {
+        Preset::Default
+    };
+    let mut cfg = TrainConfig::preset(preset, 7);
     cfg.members = get(2, "5").parse()?;
     cfg.hidden = get(3, "128x128")
         .split('x')

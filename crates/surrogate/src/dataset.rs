@@ -276,7 +276,9 @@ impl DatasetSpec {
     }
 
     /// The full design: `count` points, ids 0..count (the same for every shard and for
-    /// `--samples N`, which runs ids 0..N).
+    /// `--samples N`, which runs ids 0..N). Note: the first N points of a Latin hypercube
+    /// of `count` points are a random subset, not an N-point hypercube; the Halton design
+    /// is prefix-stable (its first N points are themselves well spread).
     pub fn design(&self) -> Result<Vec<ParameterPoint>> {
         self.space.sample(self.sampler, self.count, self.seed)
     }
