@@ -23,6 +23,6 @@ pub use model::{
     Architecture, ModelCard, ParameterMetrics, Prediction, Preset, TrainConfig, TrainReport,
     TrainedModel, train,
 };
-pub use report::write_plots;
+pub use report::{write_plots, write_report};
 pub use sampling::Sampler;
 pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};

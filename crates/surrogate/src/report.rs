@@ -122,3 +122,18 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
     }
     Ok(paths)
 }
+
+/// Write `dir/report.json` (the [`TrainReport`]: card with metrics and verdicts, held-out
+/// predictions) and the PNGs of [`write_plots`]. Returns every path written.
+pub fn write_report(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io("create directory", dir, e))?;
+    let path = dir.join("report.json");
+    let json = serde_json::to_vec_pretty(report).map_err(|e| Error::Json {
+        origin: "training report".into(),
+        message: e.to_string(),
+    })?;
+    crate::dataset::write_atomic(&path, &json)?;
+    let mut paths = vec![path];
+    paths.extend(write_plots(report, dir)?);
+    Ok(paths)
+}

@@ -36,6 +36,12 @@ fn both_presets_train_save_load_and_predict() {
         assert_eq!(report.held_out.mean[0].len(), 6);
         let dir = tmp.path().join(format!("{preset:?}"));
         model.save(&dir).unwrap();
+        let written = surrogate::write_report(&report, &dir).unwrap();
+        assert_eq!(written.len(), 7);
+        let back: surrogate::TrainReport =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap())
+                .unwrap();
+        assert_eq!(back, report);
         let loaded = TrainedModel::load(&dir).unwrap();
         let s = ds.records[0].outputs.as_ref().unwrap();
         let p = loaded.predict(s).unwrap();
