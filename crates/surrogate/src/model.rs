@@ -40,7 +40,7 @@ pub enum Preset {
     /// This crate's default, chosen by measurement (README, "Choosing the default"): a
     /// heteroscedastic MLP (Gaussian head: mean and variance per parameter; 2 x 128, SiLU)
     /// on standardised asinh(force) features, beta-NLL loss (beta 0.5), AdamW with cosine
-    /// decay, 800 epochs of batch 64, split-conformal variance inflation. `members > 1`
+    /// decay (peak 5e-3), 800 epochs of batch 128, split-conformal variance inflation. `members > 1`
     /// makes it a deep ensemble (measured: no better per second of training here).
     #[default]
     Default,
@@ -130,8 +130,8 @@ impl TrainConfig {
                 preset,
                 seed,
                 epochs: 800,
-                batch_size: 64,
-                learning_rate: 3e-3,
+                batch_size: 128,
+                learning_rate: 5e-3,
                 weight_decay: 1e-4,
                 hidden: vec![128, 128],
                 members: 1,
