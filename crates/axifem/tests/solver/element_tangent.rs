@@ -23,11 +23,21 @@ fn element_nodes() -> [[f64; 2]; 9] {
 }
 
 fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64) -> f64 {
-    let g = ElementGeometry::new(&element_nodes()).unwrap();
     let mut u = [0.0; NDOF];
     for (i, v) in u.iter_mut().enumerate() {
         *v = 0.04 * ((i as f64) * 1.37).sin();
     }
+    check_at(&element_nodes(), u, material, volumetric, dt)
+}
+
+fn check_at(
+    nodes: &[[f64; 2]; 9],
+    mut u: [f64; NDOF],
+    material: &dyn Constitutive,
+    volumetric: Volumetric,
+    dt: f64,
+) -> f64 {
+    let g = ElementGeometry::new(nodes).unwrap();
     for a in [0, 3, 7] {
         u[2 * a] = 0.0; // axis nodes
     }
@@ -144,5 +154,32 @@ fn element_tangent_matches_finite_differences() {
         let err = check(m, v, dt);
         println!("{name}: max |K - FD| / max |K| = {err:.2e}");
         assert!(err < 1e-7, "{name}: {err}");
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+    /// Random distortions of the element and random displacement fields (|u| <= 0.05 of the
+    /// element size), mixed zona element with dt > 0: the tangent is the residual's Jacobian.
+    #[test]
+    fn mixed_tangent_is_the_jacobian_for_random_states(
+        shift in proptest::collection::vec(-0.08f64..0.08, 18),
+        disp in proptest::collection::vec(-0.05f64..0.05, 18),
+    ) {
+        let mut x = element_nodes();
+        for a in 4..9 {
+            x[a][0] += shift[2 * a];
+            x[a][1] += shift[2 * a + 1];
+        }
+        x[1][1] += shift[2];
+        x[2][0] += shift[4];
+        let u: [f64; NDOF] = std::array::from_fn(|i| disp[i]);
+        let zona = Material::try_new(
+            Vol::quadratic(30.0),
+            vec![Network::Static { shear_modulus: 1.3 }, Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 0.5 } }],
+        )
+        .unwrap();
+        let err = check_at(&x, u, &zona, Volumetric::Mixed, 0.2);
+        proptest::prop_assert!(err < 1e-6, "{}", err);
     }
 }
