@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod measure;
 mod point;
+mod simulate;
 
 /// Mechanical profiling of cells by indentation (units: um, s, kPa, nN).
 #[derive(Debug, Parser)]
@@ -37,6 +38,18 @@ enum Command {
         #[arg(long, allow_negative_numbers = true)]
         pixel_size_um: f64,
     },
+    /// Simulate an indentation scene (TOML, see DESIGN.md): writes DIR/force.csv
+    /// (time_s,depth_um,force_nN), DIR/summary.json, contours and VTK files when asked.
+    Simulate {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(long)]
+        out: PathBuf,
+        /// Threads for the element loop (default 1).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+    },
 }
 
 /// An error of a command, printed on one line.
@@ -48,6 +61,11 @@ enum CliError {
     Measure {
         file: PathBuf,
         source: oocyte_geom::GeomError,
+    },
+    #[error("{file}: {source}")]
+    Scene {
+        file: PathBuf,
+        source: oocyte::calib::Error,
     },
     #[error("{file}: {source}")]
     Material {
@@ -64,6 +82,11 @@ fn main() -> ExitCode {
             image,
             pixel_size_um,
         } => measure::run(&image, pixel_size_um),
+        Command::Simulate {
+            scene,
+            out,
+            threads,
+        } => simulate::run(&scene, &out, threads),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -29,6 +29,19 @@ pub enum Error {
         /// The material error (names the key inside the table).
         source: tnt_constitutive::TntError,
     },
+    /// The finite element solver failed (the message says where and why).
+    #[error("simulation failed: {0}")]
+    Solver(#[from] axifem::Error),
+    /// The scene asks for something this version cannot simulate yet.
+    #[error("{key} = {value}: {reason}")]
+    Unsupported {
+        /// `section.key`.
+        key: String,
+        /// The value given.
+        value: String,
+        /// Why, and what to use instead.
+        reason: String,
+    },
     /// Geometry or mesh options are invalid, or a mesh cannot be built or read.
     #[error("{context}: {source}")]
     Geometry {

@@ -4,6 +4,8 @@
 mod error;
 pub mod files;
 pub mod scene;
+pub mod simulate;
 
 pub use error::{Error, Result};
 pub use scene::Scene;
+pub use simulate::{SimulationOptions, SimulationResult, simulate};

@@ -1,0 +1,387 @@
+//! A scene, simulated: mesh, materials, supports, indenter contact, protocol, outputs.
+//!
+//! `simulate(&scene)` builds only what the scene declares: the mesh of its geometry (a half
+//! cross-section, or the upper quarter with a symmetry support), one material per region,
+//! the support (clamped pipette cap, a rigid plate in contact, or the symmetry plane), the
+//! rigid indenter with exact contact, and the ramp-and-hold protocol; contours only at the
+//! times asked, VTK only when asked.
+//!
+//! Outputs ([`SimulationResult::write`]): `force.csv` (`time_s,depth_um,force_nN`, a row at
+//! t = 0 and every `sample_dt_s`), `summary.json`, `contour_<outer|interface>_t<time>.csv`
+//! (`r_um,z_um`, from the top pole along the surface) and `fields_t<time>.vtu`.
+
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Instant;
+
+use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
+use axifem::{Condition, Constitutive, History, Outputs, Parallelism, Simulation, SolverOptions};
+use oocyte_geom::{Body, Section};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::files::{create_dir, write_atomic};
+use crate::scene::{ContactMethod, GeometrySpec, IndenterSpec, Scene, SupportSpec};
+
+/// Options of a simulation that are not part of the scene.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SimulationOptions {
+    /// Element-loop parallelism (default serial: run one simulation per core).
+    pub parallelism: Parallelism,
+}
+
+/// One sample of the force history.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ForceSample {
+    /// Time from first contact, s.
+    pub time_s: f64,
+    /// Indenter travel beyond first contact, um.
+    pub depth_um: f64,
+    /// Indentation force, nN (positive when the indenter pushes).
+    pub force_nn: f64,
+}
+
+/// A deformed surface at one time.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Contour {
+    /// `outer` or `interface`.
+    pub name: String,
+    /// Time, s.
+    pub time_s: f64,
+    /// Deformed (r, z), um, ordered from the top pole along the surface.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// What `summary.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// Nodal dofs (2 per node).
+    pub dofs: usize,
+    /// Unconstrained dofs at the last step.
+    pub free_dofs: usize,
+    /// Elements.
+    pub elements: usize,
+    /// Converged time steps.
+    pub steps: usize,
+    /// Newton iterations in all.
+    pub newton_iterations: usize,
+    /// Step cut-backs.
+    pub cutbacks: usize,
+    /// Contact active-set passes (repeated solves).
+    pub active_set_passes: usize,
+    /// Multiplier (Uzawa) updates of incompressible regions.
+    pub uzawa_updates: usize,
+    /// Internal variables stored (f64, all quadrature points).
+    pub internal_variables: usize,
+    /// Stored pressure unknowns.
+    pub pressure_unknowns: usize,
+    /// Wall time of the whole simulation (mesh to outputs), s.
+    pub wall_seconds: f64,
+    /// Time in assembly, s.
+    pub assembly_seconds: f64,
+    /// Time in factorizations, s.
+    pub factorization_seconds: f64,
+    /// Time in material updates (summed over threads), s.
+    pub material_seconds: f64,
+    /// Peak resident memory of the process, bytes, where known (Linux).
+    pub peak_memory_bytes: Option<u64>,
+    /// Contact method.
+    pub contact: ContactMethod,
+    /// Largest |gap| at an active contact node over the samples, um.
+    pub max_active_gap_um: f64,
+    /// Largest penetration of an inactive node over the samples, um.
+    pub max_penetration_um: f64,
+    /// Smallest contact multiplier over the samples, nN (>= 0).
+    pub min_multiplier_nn: f64,
+    /// Largest |contact force - support reaction| / |force| over the samples.
+    pub max_equilibrium_error: f64,
+}
+
+/// The result of [`simulate`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationResult {
+    /// Force history, one row per sample from t = 0.
+    pub force: Vec<ForceSample>,
+    /// Contours at the requested times.
+    pub contours: Vec<Contour>,
+    /// Statistics.
+    pub summary: Summary,
+    /// The mesh and the final nodal displacements (u_r, u_z interleaved), for VTK.
+    fields: Option<(oocyte_geom::Mesh, Vec<f64>, f64)>,
+}
+
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Simulates a validated scene.
+pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<SimulationResult> {
+    let wall = Instant::now();
+    scene.validate()?;
+    if scene.solver.contact != ContactMethod::Lagrange {
+        return Err(Error::Unsupported {
+            key: "solver.contact".into(),
+            value: format!("{:?}", scene.solver.contact).to_lowercase(),
+            reason: "only \"lagrange\" (exact multipliers) is implemented so far".into(),
+        });
+    }
+    let geom_err = |context: &str| {
+        let context = context.to_string();
+        move |source| Error::Geometry {
+            context: context.clone(),
+            source,
+        }
+    };
+    let section = match scene.support {
+        SupportSpec::Symmetry => Section::Quarter,
+        _ => Section::Half,
+    };
+    // [geometry] + [mesh]
+    let radius = scene.radius_um();
+    let mut mesh_options = scene
+        .mesh
+        .resolve(radius.unwrap_or(75.0))
+        .map_err(geom_err("mesh"))?;
+    if let SupportSpec::Pipette { inner_radius_um } = scene.support {
+        mesh_options.far_cap_radius_um = inner_radius_um;
+    }
+    let geom_mesh = match &scene.geometry {
+        GeometrySpec::Oocyte {
+            radius_um,
+            zona_thickness_um,
+        } => oocyte_geom::generate(
+            &Body::Oocyte {
+                radius_um: *radius_um,
+                zona_thickness_um: *zona_thickness_um,
+            },
+            section,
+            &mesh_options,
+        ),
+        GeometrySpec::Sphere { radius_um } => oocyte_geom::generate(
+            &Body::Sphere {
+                radius_um: *radius_um,
+            },
+            section,
+            &mesh_options,
+        ),
+        GeometrySpec::Mesh { mesh_file, .. } => oocyte_geom::gmsh::read_msh(mesh_file),
+    }
+    .map_err(geom_err("geometry"))?;
+    // [[material]]: one per region of the mesh
+    let mut materials: Vec<(String, Arc<dyn Constitutive>)> = Vec::new();
+    for region in &geom_mesh.regions {
+        materials.push((region.clone(), Arc::new(scene.material(region)?)));
+    }
+    let material_refs: Vec<(&str, Arc<dyn Constitutive>)> = materials
+        .iter()
+        .map(|(n, m)| (n.as_str(), m.clone()))
+        .collect();
+    // [support]
+    let (conditions, support_set): (Vec<Condition>, Option<&str>) = match scene.support {
+        SupportSpec::Pipette { .. } => (Condition::pipette().to_vec(), Some("far_cap")),
+        SupportSpec::Symmetry => (vec![Condition::symmetry_plane()], Some("equator")),
+        SupportSpec::Plate => (Vec::new(), None),
+    };
+    let mesh: axifem::Mesh = geom_mesh.clone().into();
+    let outer = mesh.ordered_edge_nodes("outer")?;
+    let solver_options = SolverOptions {
+        parallelism: options.parallelism,
+        ..SolverOptions::default()
+    };
+    let mut sim = Simulation::try_new(mesh, &material_refs, &conditions, solver_options)?;
+    // [indenter] + [protocol]
+    let p = &scene.protocol;
+    let travel = History::try_new(&[(0.0, 0.0), (p.ramp_s(), p.depth_um)])?;
+    let shape = match scene.indenter {
+        IndenterSpec::Flat => RigidShape::Flat,
+        IndenterSpec::Sphere { radius_um } => RigidShape::Sphere { radius_um },
+    };
+    let nodes = sim.mesh().nodes.clone();
+    let mut obstacles = vec![RigidObstacle::touching(
+        shape,
+        Side::Top,
+        &nodes,
+        &outer,
+        travel,
+    )];
+    if let SupportSpec::Plate = scene.support {
+        obstacles.push(RigidObstacle::touching(
+            RigidShape::Flat,
+            Side::Bottom,
+            &nodes,
+            &outer,
+            History::constant(0.0),
+        ));
+    }
+    let mut contact = RigidContact::new(obstacles, outer, ContactTolerances::default());
+    // sample times, plus contour times and the end of the ramp (kinks are stepped on)
+    let n = p.sample_count();
+    let samples: Vec<f64> = (1..n).map(|i| i as f64 * p.sample_dt_s).collect();
+    let mut times = samples.clone();
+    times.extend(
+        scene
+            .output
+            .contours_at_s
+            .iter()
+            .copied()
+            .filter(|&t| t > 0.0),
+    );
+    times.push(p.ramp_s());
+    times.sort_by(f64::total_cmp);
+    times.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * (1.0 + b.abs()));
+    let mut surfaces = vec!["outer".to_string()];
+    if sim.mesh().edge_sets.contains_key("interface") {
+        surfaces.push("interface".into());
+    }
+    let outputs = Outputs {
+        sample_times: times.clone(),
+        reaction_sets: support_set.map(|s| vec![s.to_string()]).unwrap_or_default(),
+        surfaces: if scene.output.contours_at_s.is_empty() {
+            Vec::new()
+        } else {
+            surfaces
+        },
+        surface_times: scene
+            .output
+            .contours_at_s
+            .iter()
+            .filter_map(|&t| {
+                times
+                    .iter()
+                    .copied()
+                    .find(|&s| (s - t).abs() <= 1e-9 * (1.0 + t.abs()))
+            })
+            .collect(),
+    };
+    let run = sim.run_with(&outputs, &mut contact)?;
+    // force history
+    let mut force = vec![ForceSample {
+        time_s: 0.0,
+        depth_um: 0.0,
+        force_nn: 0.0,
+    }];
+    let (mut gap, mut pen, mut min_mult, mut eq_err) = (0.0f64, 0.0f64, f64::INFINITY, 0.0f64);
+    for (sample, &t) in run.samples.iter().zip(&times) {
+        let Some(rec) = contact.record_at(0, t) else {
+            continue;
+        };
+        gap = gap.max(rec.max_active_gap);
+        pen = pen.max(rec.max_inactive_penetration);
+        if rec.active > 0 {
+            min_mult = min_mult.min(rec.min_multiplier);
+        }
+        let support = match scene.support {
+            SupportSpec::Plate => contact.record_at(1, t).map_or(0.0, |r| r.force),
+            _ => sample.reactions.first().map_or(0.0, |r| r[1]),
+        };
+        if rec.force.abs() > 0.0 {
+            eq_err = eq_err.max((rec.force - support).abs() / rec.force.abs());
+        }
+        if samples
+            .iter()
+            .any(|&s| (s - t).abs() <= 1e-9 * (1.0 + t.abs()))
+        {
+            force.push(ForceSample {
+                time_s: t,
+                depth_um: rec.travel,
+                force_nn: rec.force,
+            });
+        }
+    }
+    let contours = run
+        .surfaces
+        .iter()
+        .map(|s| Contour {
+            name: s.edge_set.clone(),
+            time_s: s.time,
+            points: s.points.clone(),
+        })
+        .collect();
+    let st = &run.stats;
+    let summary = Summary {
+        dofs: st.dofs,
+        free_dofs: st.free_dofs,
+        elements: st.elements,
+        steps: st.steps,
+        newton_iterations: st.newton_iterations,
+        cutbacks: st.cutbacks,
+        active_set_passes: st.active_set_passes,
+        uzawa_updates: st.uzawa_updates,
+        internal_variables: st.internal_variables,
+        pressure_unknowns: st.pressure_unknowns,
+        wall_seconds: wall.elapsed().as_secs_f64(),
+        assembly_seconds: st.assembly_seconds,
+        factorization_seconds: st.factorization_seconds,
+        material_seconds: st.material_seconds,
+        peak_memory_bytes: peak_memory_bytes(),
+        contact: scene.solver.contact,
+        max_active_gap_um: gap,
+        max_penetration_um: pen,
+        min_multiplier_nn: if min_mult.is_finite() { min_mult } else { 0.0 },
+        max_equilibrium_error: eq_err,
+    };
+    let fields = scene
+        .output
+        .vtk
+        .then(|| (geom_mesh, sim.displacement().to_vec(), sim.time()));
+    Ok(SimulationResult {
+        force,
+        contours,
+        summary,
+        fields,
+    })
+}
+
+fn format_time(t: f64) -> String {
+    let s = format!("{t}");
+    s.replace('-', "m")
+}
+
+impl SimulationResult {
+    /// `force.csv` text.
+    pub fn force_csv(&self) -> String {
+        let mut s = String::from("time_s,depth_um,force_nN\n");
+        for f in &self.force {
+            s.push_str(&format!("{},{},{}\n", f.time_s, f.depth_um, f.force_nn));
+        }
+        s
+    }
+
+    /// Writes `force.csv`, the contours, the VTK file when asked, and `summary.json` last,
+    /// each atomically, into `dir` (created if needed).
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        create_dir(dir)?;
+        write_atomic(&dir.join("force.csv"), self.force_csv().as_bytes())?;
+        for c in &self.contours {
+            let mut s = String::from("r_um,z_um\n");
+            for p in &c.points {
+                s.push_str(&format!("{},{}\n", p[0], p[1]));
+            }
+            let name = format!("contour_{}_t{}.csv", c.name, format_time(c.time_s));
+            write_atomic(&dir.join(name), s.as_bytes())?;
+        }
+        if let Some((mesh, u, t)) = &self.fields {
+            let disp: Vec<[f64; 2]> = u.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+            let text = oocyte_geom::vtk::vtu_string(
+                mesh,
+                &[oocyte_geom::vtk::Field::vector2("displacement_um", &disp)],
+                &[],
+            )
+            .map_err(|source| Error::Geometry {
+                context: "output.vtk".into(),
+                source,
+            })?;
+            write_atomic(
+                &dir.join(format!("fields_t{}.vtu", format_time(*t))),
+                text.as_bytes(),
+            )?;
+        }
+        let json = serde_json::to_string_pretty(&self.summary)
+            .map_err(|e| crate::error::invalid("summary", "(json)", e.to_string()))?;
+        write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+        Ok(())
+    }
+}
