@@ -1,5 +1,11 @@
-//! Rigid indenters and exact frictionless contact (issue 5): Hertz, and exactness of the
-//! Lagrange-multiplier active set (zero gap at active nodes, non-negative multipliers,
-//! equilibrium with the support).
+//! Rigid indenters and exact frictionless contact (issue 5): Hertz, Lee-Radok, exactness of
+//! the Lagrange-multiplier active set (zero gap at active nodes, non-negative multipliers,
+//! equilibrium with the support), mesh convergence, plate supports and hard cases.
 
+mod common;
+mod convergence;
+mod exactness;
+mod hard;
 mod hertz;
+mod lee_radok;
+mod plate;
