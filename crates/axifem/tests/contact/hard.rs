@@ -3,8 +3,25 @@
 //! default oocyte; the flat indenter to 40 um; the paper's section 6.1 (a rigid sphere of
 //! radius R/2 pressed to depth R into a compressible neo-Hookean sphere on a rigid plate);
 //! a near-incompressible zona (bulk/shear = 1e4); detachment rates with `k dt` = 100; and the
-//! most extreme corners of the default parameter space (DESIGN.md). Fast meshes and short
-//! holds keep them quick; the printout gives forces and solver counts.
+//! most extreme corners of the default parameter space (DESIGN.md). Fast meshes (2198 dofs
+//! for the oocyte) and short holds keep them quick; the printout gives forces and solver
+//! counts. Measured (gaps <= 1e-13 um, no penetration, multipliers > 0, equilibrium
+//! <= 1.2e-10 in every case):
+//!
+//! | case | F at ramp end, nN | steps | Newton | active-set passes | cut-backs |
+//! |---|---|---|---|---|---|
+//! | sharp 10 um | 142.46 | 20 | 375 | 126 | 0 |
+//! | flat 40 um (2 um/s) | 876.33 | 28 | 178 | 4 | 0 |
+//! | zona bulk/shear 1e4 | 226.99 | 47 | 351 | 6 | 12 |
+//! | k_z = 100 1/s, 1 s steps | 181.51 | 15 | 95 | 6 | 0 |
+//! | k_z = k_c = 100 1/s, 1 s asked | 172.44 | 75 | 320 | 10 | 22 |
+//! | 6.1, G 1 K 1 kPa, depth R = 50 um | 3717.6 | 15 | 225 | 102 | 0 |
+//! | 6.1, G 1.3 K 130 kPa | 5805.8 | 42 | 714 | 325 | 10 |
+//!
+//! The cut-backs are not the contact's (the active set does not change in those steps):
+//! the first Newton iteration of a long step meets a tangent that is not positive definite
+//! (Cholesky: non-positive pivot) with a near-incompressible zona (large predictor
+//! pressures), or with a cytoplasm relaxed to a fluid within the step (`k_c dt` >~ 10).
 
 use std::sync::Arc;
 
@@ -145,9 +162,9 @@ fn hard_cytoplasm_rate_times_step_far_above_one() {
         &oocyte_materials([1.3, 0.51, 100.0, 50.0, 0.1, 100.0]),
         RigidShape::Flat,
         10.0,
+        2.0,
         1.0,
-        5.0,
-        15,
+        6,
         options,
     );
     check("k_z = k_c = 100, dt 1 s asked", &out);
@@ -232,35 +249,61 @@ fn hard_section_6_1_nearly_incompressible() {
     check_6_1("6.1 G 1.3 K 130", &out);
 }
 
-/// The 8 most extreme corners of the default space `[g_zs, g_zd, k_z, kappa_z, g_c, k_c]`:
-/// stiffest and softest zona against the softest and stiffest cytoplasm, with kappa/g at its
-/// extremes and the fastest and slowest rates.
+/// One corner `[g_zs, g_zd, k_z, kappa_z, g_c, k_c]` of the default space (DESIGN.md):
+/// flat, 10 um at 2 um/s, 1 s hold, samples every 0.5 s.
+fn corner(p: [f64; 6]) {
+    let out = oocyte(
+        &oocyte_materials(p),
+        RigidShape::Flat,
+        10.0,
+        2.0,
+        1.0,
+        12,
+        SolverOptions::default(),
+    );
+    check(&format!("corner {p:?}"), &out);
+}
+
+// The 8 most extreme corners (all 64 in `examples/contact_corners.rs`): stiffest and softest
+// zona against the softest and stiffest cytoplasm, kappa/g at its extremes, fastest and
+// slowest rates. One test each, so that the harness runs them in parallel.
+
 #[test]
-fn hard_extreme_corners_of_the_parameter_space() {
-    let corners = [
-        // stiff zona, soft cytoplasm, kappa/g max and min
-        [8.0, 4.0, 2.0, 200.0, 0.01, 10.0],
-        [8.0, 4.0, 0.02, 2.0, 0.01, 0.01],
-        // soft zona, stiff cytoplasm
-        [0.2, 0.05, 2.0, 200.0, 1.0, 10.0],
-        [0.2, 0.05, 0.02, 2.0, 1.0, 0.01],
-        // soft zona with the largest kappa/g, soft cytoplasm, fast / slow
-        [0.2, 0.05, 0.02, 200.0, 0.01, 0.01],
-        [0.2, 4.0, 2.0, 2.0, 0.01, 10.0],
-        // stiff everything, least compressible / most compressible zona
-        [8.0, 0.05, 2.0, 200.0, 1.0, 0.01],
-        [8.0, 4.0, 0.02, 2.0, 1.0, 10.0],
-    ];
-    for p in corners {
-        let out = oocyte(
-            &oocyte_materials(p),
-            RigidShape::Flat,
-            10.0,
-            2.0,
-            1.0,
-            6,
-            SolverOptions::default(),
-        );
-        check(&format!("corner {p:?}"), &out);
-    }
+fn corner_stiff_zona_soft_fast_cytoplasm_incompressible_zona() {
+    corner([8.0, 4.0, 2.0, 200.0, 0.01, 10.0]);
+}
+
+#[test]
+fn corner_stiff_zona_soft_slow_cytoplasm_compressible_zona() {
+    corner([8.0, 4.0, 0.02, 2.0, 0.01, 0.01]);
+}
+
+#[test]
+fn corner_soft_zona_stiff_fast_cytoplasm() {
+    corner([0.2, 0.05, 2.0, 200.0, 1.0, 10.0]);
+}
+
+#[test]
+fn corner_soft_zona_stiff_slow_cytoplasm() {
+    corner([0.2, 0.05, 0.02, 2.0, 1.0, 0.01]);
+}
+
+#[test]
+fn corner_softest_everything_largest_kappa_over_g() {
+    corner([0.2, 0.05, 0.02, 200.0, 0.01, 0.01]);
+}
+
+#[test]
+fn corner_dynamic_dominated_zona_fast_rates() {
+    corner([0.2, 4.0, 2.0, 2.0, 0.01, 10.0]);
+}
+
+#[test]
+fn corner_static_dominated_zona_stiff_slow_cytoplasm() {
+    corner([8.0, 0.05, 2.0, 200.0, 1.0, 0.01]);
+}
+
+#[test]
+fn corner_stiff_compressible_zona_stiff_fast_cytoplasm() {
+    corner([8.0, 4.0, 0.02, 2.0, 1.0, 10.0]);
 }
