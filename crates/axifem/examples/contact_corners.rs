@@ -15,6 +15,17 @@
 //!
 //! Expected: every corner converges (no cut-back to `dt_min`, no NaN), gaps and penetrations
 //! below 1e-10 um, multipliers >= 0, equilibrium to ~1e-10.
+//!
+//! Sample run (`fast flat 10`, loaded 2-core machine): 64 of 64 converge, 43 steps each (one
+//! corner 45, with one cut-back), 135-584 Newton iterations (the most with a stiff zona and
+//! the softest cytoplasm: Uzawa), gaps and penetrations 0, smallest multiplier 3.9e-6 nN,
+//! equilibrium <= 5.4e-11, F at the ramp end 25.9-2267.7 nN, 1.3-11.1 s each, 191 s in all.
+//!
+//! Sample run (`fast sharp 10`): 61 of 64 converge (gaps <= 2.7e-14 um, no penetration,
+//! multipliers > 0, equilibrium <= 8.5e-11; up to 19 cut-backs, 1283 active-set passes and
+//! 34 s for one corner; 592 s in all). Corners 16, 24 and 28 (soft zona 0.2 + 0.05 kPa on a
+//! stiff slow cytoplasm 1 kPa at 0.01 1/s) fail at 8.5-8.9 um: see
+//! `tests/contact/hard.rs`, `issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget`.
 
 use std::sync::Arc;
 use std::time::Instant;
