@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod dataset;
 mod measure;
 mod point;
 mod simulate;
@@ -50,6 +51,42 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// Generate a training set: sample the spec's parameter space, simulate each point on
+    /// each scene template, append one JSON line per sample to DIR/samples.jsonl.
+    Dataset {
+        /// Dataset spec (TOML).
+        spec: std::path::PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// Only the first N samples of the design.
+        #[arg(long)]
+        samples: Option<usize>,
+        /// Run shard i of n (ids with id % n == i), e.g. 0/4.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Skip samples already in DIR/samples.jsonl.
+        #[arg(long)]
+        resume: bool,
+        /// Simulations in parallel (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Train the inverse network on a dataset: MODEL_DIR/model.safetensors, model.json,
+    /// report.json and predicted-vs-true plots.
+    Train {
+        /// Dataset directory (with samples.jsonl).
+        dataset: std::path::PathBuf,
+        /// Model directory.
+        #[arg(long)]
+        out: std::path::PathBuf,
+        /// "default" or "paper" (the paper's architecture, section 4.2).
+        #[arg(long, default_value = "default")]
+        preset: String,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
 }
 
 /// An error of a command, printed on one line.
@@ -62,6 +99,13 @@ enum CliError {
         file: PathBuf,
         source: oocyte_geom::GeomError,
     },
+    #[error("{file}: {source}")]
+    Surrogate {
+        file: PathBuf,
+        source: surrogate::Error,
+    },
+    #[error("{0}")]
+    Usage(String),
     #[error("{file}: {source}")]
     Scene {
         file: PathBuf,
@@ -87,6 +131,20 @@ fn main() -> ExitCode {
             out,
             threads,
         } => simulate::run(&scene, &out, threads),
+        Command::Dataset {
+            spec,
+            out,
+            samples,
+            shard,
+            resume,
+            threads,
+        } => dataset::run(&spec, &out, samples, shard.as_deref(), resume, threads),
+        Command::Train {
+            dataset,
+            out,
+            preset,
+            seed,
+        } => dataset::train_model(&dataset, &out, &preset, seed),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

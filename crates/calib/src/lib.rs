@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+pub mod dataset;
 mod error;
 pub mod files;
 pub mod scene;

@@ -1,0 +1,92 @@
+//! `oocyte dataset SPEC --out DIR [--samples N] [--shard i/n] [--resume] [--threads N]` and
+//! `oocyte train DIR --out MODEL_DIR [--preset default|paper] [--seed S]`.
+
+use std::path::Path;
+
+use oocyte::calib::dataset::{Template, forward, template};
+use surrogate::{
+    Dataset, DatasetSpec, Preset, RunOptions, Shard, TrainConfig, run_dataset, train, write_report,
+};
+
+use crate::CliError;
+
+pub fn run(
+    spec_file: &Path,
+    out: &Path,
+    samples: Option<usize>,
+    shard: Option<&str>,
+    resume: bool,
+    threads: Option<usize>,
+) -> Result<(), CliError> {
+    let sur = |source| CliError::Surrogate {
+        file: spec_file.to_path_buf(),
+        source,
+    };
+    let spec = DatasetSpec::from_toml_file(spec_file).map_err(sur)?;
+    let base = spec_file.parent().unwrap_or(Path::new("."));
+    let templates: Vec<Template> = spec
+        .templates
+        .iter()
+        .map(|t| template(t, base))
+        .collect::<Result<_, _>>()
+        .map_err(|source| CliError::Scene {
+            file: spec_file.to_path_buf(),
+            source,
+        })?;
+    let shard = match shard {
+        Some(s) => Some(s.parse::<Shard>().map_err(sur)?),
+        None => None,
+    };
+    let options = RunOptions {
+        shard,
+        resume,
+        samples,
+        threads,
+        ..RunOptions::default()
+    };
+    let outputs = spec.outputs.clone();
+    let summary =
+        run_dataset(&spec, out, |p| forward(&templates, &outputs, p), &options).map_err(sur)?;
+    println!(
+        "{}: {} of {} samples in this shard: {} ran ({} ok, {} failed), {} skipped, {:.1} s, {:.1} simulations/min -> {}",
+        spec_file.display(),
+        summary.in_shard,
+        summary.design,
+        summary.ran,
+        summary.ok,
+        summary.failed,
+        summary.skipped,
+        summary.wall_s,
+        summary.per_minute,
+        out.join("samples.jsonl").display()
+    );
+    Ok(())
+}
+
+pub fn train_model(
+    dataset_dir: &Path,
+    out: &Path,
+    preset: &str,
+    seed: u64,
+) -> Result<(), CliError> {
+    let sur = |source| CliError::Surrogate {
+        file: dataset_dir.to_path_buf(),
+        source,
+    };
+    let preset = match preset {
+        "default" => Preset::Default,
+        "paper" => Preset::Paper,
+        other => {
+            return Err(CliError::Usage(format!(
+                "--preset {other}: use \"default\" or \"paper\""
+            )));
+        }
+    };
+    let dataset = Dataset::load(dataset_dir).map_err(sur)?;
+    let (model, report) = train(&dataset, &TrainConfig::preset(preset, seed)).map_err(sur)?;
+    model.save(out).map_err(sur)?;
+    write_report(&report, out).map_err(sur)?;
+    print!("{}", report.table());
+    println!("-> {}", out.display());
+    Ok(())
+}

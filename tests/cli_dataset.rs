@@ -1,0 +1,81 @@
+//! `oocyte dataset`: finite element samples of the default space appended to samples.jsonl.
+
+use std::process::Command;
+
+fn oocyte(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_oocyte"))
+        .args(args)
+        .output()
+        .expect("run oocyte")
+}
+
+/// Two samples of the default oocyte space on the fast mesh: each line is ok, carries the
+/// six parameters and a 121-sample force history (0 to 60 s every 0.5 s) that is zero at
+/// t = 0, positive after and largest at the end of the ramp; --resume runs nothing more.
+#[test]
+fn simulates_samples_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        "templates = [\"flat:fast\"]\ncount = 1500\nseed = 7\n",
+    )
+    .unwrap();
+    let out = dir.path().join("data");
+    let args = [
+        "dataset",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--samples",
+        "2",
+        "--threads",
+        "2",
+    ];
+    let o = oocyte(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("samples.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    for l in &lines {
+        assert_eq!(l["status"], "ok", "{l}");
+        assert_eq!(l["parameters"].as_object().unwrap().len(), 6);
+        let h = &l["outputs"]["histories"]["flat:fast"];
+        let f: Vec<f64> = h["force_nN"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(f.len(), 121);
+        assert_eq!(f[0], 0.0);
+        assert!(f[1..].iter().all(|&x| x > 0.0));
+        let peak = f.iter().cloned().fold(0.0, f64::max);
+        assert_eq!(peak, f[20], "peak at the end of the ramp (t = 10 s)");
+    }
+    let o = oocyte(&args.iter().copied().chain(["--resume"]).collect::<Vec<_>>());
+    assert!(o.status.success());
+    assert_eq!(
+        std::fs::read_to_string(out.join("samples.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        2
+    );
+    // a template that does not exist
+    std::fs::write(&spec, "templates = [\"cone\"]\ncount = 10\n").unwrap();
+    let o = oocyte(&[
+        "dataset",
+        spec.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("templates = \"cone\""),
+        "{err}"
+    );
+}
