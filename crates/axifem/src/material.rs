@@ -214,6 +214,19 @@ pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64
 }
 
 /// The TNT material of `tnt-constitutive` (static and dynamic networks, volumetric law).
+/// The TNT update's result in this crate's types.
+fn tnt_response(
+    r: Result<tnt_constitutive::PointResponse, tnt_constitutive::TntError>,
+) -> Result<StressTangent, MaterialFailure> {
+    r.map(|r| StressTangent {
+        stress: r.stress,
+        tangent: r.tangent,
+    })
+    .map_err(|e| MaterialFailure {
+        reason: e.to_string(),
+    })
+}
+
 impl Constitutive for tnt_constitutive::Material {
     fn state_len(&self) -> usize {
         tnt_constitutive::Material::state_len(self)
@@ -241,14 +254,9 @@ impl Constitutive for tnt_constitutive::Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<StressTangent, MaterialFailure> {
-        tnt_constitutive::Material::update(self, f_n, f_new, dt, state_n, state_new)
-            .map(|r| StressTangent {
-                stress: r.stress,
-                tangent: r.tangent,
-            })
-            .map_err(|e| MaterialFailure {
-                reason: e.to_string(),
-            })
+        tnt_response(tnt_constitutive::Material::update(
+            self, f_n, f_new, dt, state_n, state_new,
+        ))
     }
     fn update_networks(
         &self,
@@ -258,14 +266,9 @@ impl Constitutive for tnt_constitutive::Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<StressTangent, MaterialFailure> {
-        tnt_constitutive::Material::update_networks(self, f_n, f_new, dt, state_n, state_new)
-            .map(|r| StressTangent {
-                stress: r.stress,
-                tangent: r.tangent,
-            })
-            .map_err(|e| MaterialFailure {
-                reason: e.to_string(),
-            })
+        tnt_response(tnt_constitutive::Material::update_networks(
+            self, f_n, f_new, dt, state_n, state_new,
+        ))
     }
     fn has_symmetric_tangent(&self) -> bool {
         tnt_constitutive::Material::has_symmetric_tangent(self)
