@@ -94,8 +94,9 @@ pub struct Material {
     n_dynamic: usize,
 }
 
-fn check_positive(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
-    if value.is_finite() && value > 0.0 {
+/// `Ok` if `value` is finite and passes `ok`; otherwise the error naming `name`.
+fn check(name: String, value: f64, ok: bool, requirement: &'static str) -> Result<(), TntError> {
+    if value.is_finite() && ok {
         Ok(())
     } else {
         Err(TntError::InvalidParameter {
@@ -106,16 +107,8 @@ fn check_positive(name: String, value: f64, requirement: &'static str) -> Result
     }
 }
 
-fn check_non_negative(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(TntError::InvalidParameter {
-            name,
-            value,
-            requirement,
-        })
-    }
+fn check_positive(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
+    check(name, value, value > 0.0, requirement)
 }
 
 impl Material {
@@ -139,9 +132,10 @@ impl Material {
                 "a shear modulus must be positive and finite (kPa)",
             )?;
             if let Network::Dynamic { kinetics, .. } = n {
-                check_non_negative(
+                check(
                     format!("networks[{i}].rate_per_s"),
                     kinetics.base_rate(),
+                    kinetics.base_rate() >= 0.0,
                     "a detachment rate must be non-negative and finite (1/s)",
                 )?;
                 if let Kinetics::Bell { force_scale, .. } = kinetics {
