@@ -1,21 +1,86 @@
-//! Frictionless contact of the cell's outer surface with rigid indenters, by exact Lagrange
-//! multipliers and an active set (issue 5).
+//! Frictionless contact of the cell's outer surface with rigid indenters (issue 5): exact
+//! Lagrange multipliers with an active set (default), penalty, or augmented Lagrangian.
 //!
-//! Each active node carries the constraint that it lies on the rigid surface, imposed exactly
-//! by elimination in a nodal frame rotated to the surface normal ([`NodalConstraint`]); the
-//! multiplier is the normal component of the nodal residual (a ring force in nN, the
-//! `2 pi R` weighting included). After each converged Newton solve the active set is updated:
-//! active nodes pulled by the indenter (negative multiplier) are released, inactive nodes that
-//! penetrate are activated, and on a curved indenter the normals of active nodes are moved to
-//! their new positions; the solve is repeated until nothing changes. So at a converged step
-//! every active node is on the surface (to round-off for a flat indenter, below
-//! `gap_tolerance` on a sphere), every multiplier is non-negative, and no inactive node
-//! penetrates by more than `gap_tolerance`.
+//! **Lagrange.** Each active node carries the constraint that it lies on the rigid surface,
+//! imposed exactly by elimination in a nodal frame rotated to the surface normal
+//! ([`NodalConstraint`]); the multiplier is the normal component of the nodal residual (a ring
+//! force in nN, the `2 pi R` weighting included). On a curved (spherical) indenter the frame
+//! follows the node inside the Newton loop ([`ActiveSet::refresh`] at every assembly: normal
+//! `n = (x - c) / |x - c|`, constraint `(x - c) . n = a`), and the constraint's curvature
+//! stiffness `-(lambda / |x - c|) (I - n n^T)` is added to the tangent
+//! ([`ActiveSet::nodal_terms`]), so Newton stays quadratic on a sphere as on a plane. After
+//! each converged Newton solve the active set is updated: active nodes pulled by the indenter
+//! (negative multiplier) are released, inactive nodes that penetrate are activated; the solve
+//! is repeated until nothing changes. So at a converged step every active node is on the
+//! surface (to round-off), every multiplier is non-negative, and no inactive node penetrates
+//! by more than `gap_tolerance`.
+//!
+//! **Penalty** ([`Enforcement::Penalty`]). No constraints: a node with gap `g < 0` gets the
+//! normal ring force `eps A_i (-g)` (nN), `eps` in kPa/um and `A_i` the node's tributary area
+//! of the undeformed surface (um^2, `2 pi r ds` integrated with the node's shape function,
+//! [`tributary_areas`]), with its consistent stiffness `eps A_i n n^T - (f / |x - c|)
+//! (I - n n^T)`. The penetration is of order `force / (eps A)`, so the force error against the
+//! exact method falls like `1 / eps`.
+//!
+//! **Augmented** ([`Enforcement::Augmented`]). The ring force is `max(0, lambda_i + eps A_i
+//! (-g))` with a per-node multiplier `lambda_i` (nN); after each converged Newton solve the
+//! multipliers take the force values (Uzawa) and the solve is repeated, until the largest
+//! penetration is below `tolerance_um`: the exact force without ill-conditioning.
 //!
 //! Geometry: the indenter moves along -z; `travel(t)` (um, positive down) is measured from
 //! first contact with the undeformed surface, found from the mesh.
 
-use crate::{ActiveSet, History, NodalConstraint, StateView};
+use crate::shape::{GAUSS3, lagrange3};
+use crate::{ActiveSet, Error, History, NodalConstraint, NodalTerm, Result, StateView};
+
+/// How contact is enforced.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Enforcement {
+    /// Exact Lagrange multipliers, active set (default).
+    #[default]
+    Lagrange,
+    /// Penalty: ring force `stiffness A_i max(0, -g)`.
+    Penalty {
+        /// Penalty stiffness `eps`, kPa/um (> 0).
+        stiffness_kpa_per_um: f64,
+    },
+    /// Augmented Lagrangian: the penalty force plus per-node multipliers updated (Uzawa)
+    /// after each converged solve until the largest penetration is below `tolerance_um`.
+    Augmented {
+        /// Penalty stiffness `eps`, kPa/um (> 0).
+        stiffness_kpa_per_um: f64,
+        /// Largest penetration accepted, um (> 0).
+        tolerance_um: f64,
+    },
+}
+
+/// Tributary areas (um^2) of the nodes of an ordered chain of quadratic boundary sides
+/// (`ordered` as [`crate::Mesh::ordered_edge_nodes`] gives it: corner, mid-side, corner, ...),
+/// on the reference coordinates `nodes` (r, z), um: `A_i = int N_i 2 pi r ds` (3-point Gauss
+/// per side). They sum to the area of the surface of revolution.
+pub fn tributary_areas(nodes: &[[f64; 2]], ordered: &[usize]) -> Vec<f64> {
+    let mut area = vec![0.0; ordered.len()];
+    let two_pi = 2.0 * std::f64::consts::PI;
+    let mut i = 0;
+    while i + 2 < ordered.len() {
+        let x: [[f64; 2]; 3] = std::array::from_fn(|k| nodes[ordered[i + k]]);
+        for &(s, w) in &GAUSS3 {
+            let (n, dn) = lagrange3(s);
+            let (mut r, mut dr, mut dz) = (0.0, 0.0, 0.0);
+            for k in 0..3 {
+                r += n[k] * x[k][0];
+                dr += dn[k] * x[k][0];
+                dz += dn[k] * x[k][1];
+            }
+            let ds = (dr * dr + dz * dz).sqrt();
+            for k in 0..3 {
+                area[i + k] += n[k] * two_pi * r * ds * w;
+            }
+        }
+        i += 2;
+    }
+    area
+}
 
 /// The shape of a rigid indenter (or a rigid support plate).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -189,16 +254,26 @@ pub struct ContactRecord {
     pub max_active_gap: f64,
     /// Largest penetration at an inactive node, um (0 if none).
     pub max_inactive_penetration: f64,
+    /// Largest penetration at any node, um (0 if none): round-off with the Lagrange method,
+    /// the penalty's (or the augmented method's residual) penetration otherwise.
+    pub max_penetration: f64,
     /// Smallest multiplier of an active node, nN.
     pub min_multiplier: f64,
 }
 
-/// Exact frictionless contact of a set of surface nodes with rigid obstacles: an
-/// [`ActiveSet`] for [`crate::Simulation::run_with`].
+/// Frictionless contact of a set of surface nodes with rigid obstacles: an [`ActiveSet`] for
+/// [`crate::Simulation::run_with`].
 #[derive(Debug, Clone)]
 pub struct RigidContact {
     obstacles: Vec<RigidObstacle>,
     candidates: Vec<usize>,
+    enforcement: Enforcement,
+    /// per candidate: tributary area, um^2 (penalty and augmented)
+    areas: Vec<f64>,
+    /// per obstacle, per candidate: augmented multiplier, nN
+    multipliers: Vec<Vec<f64>>,
+    /// multiplier (Uzawa) updates of the augmented method so far
+    updates: usize,
     /// per obstacle, per candidate: active, its normal, flips this step
     active: Vec<Vec<bool>>,
     normals: Vec<Vec<[f64; 2]>>,
@@ -219,12 +294,73 @@ impl RigidContact {
         RigidContact {
             obstacles,
             candidates,
+            enforcement: Enforcement::Lagrange,
+            areas: vec![0.0; n],
+            multipliers: vec![vec![0.0; n]; m],
+            updates: 0,
             active: vec![vec![false; n]; m],
             normals: vec![vec![[0.0, 0.0]; n]; m],
             flips: vec![vec![0; n]; m],
             tolerances,
             records: vec![Vec::new(); m],
         }
+    }
+
+    /// The same contact enforced by `enforcement` (penalty or augmented need the
+    /// candidates' tributary areas `areas`, um^2, one per candidate, see [`tributary_areas`];
+    /// ignored for Lagrange). Errors on a non-positive or non-finite stiffness or tolerance,
+    /// or areas of the wrong length or sign.
+    pub fn with_enforcement(mut self, enforcement: Enforcement, areas: Vec<f64>) -> Result<Self> {
+        let bad = |name: &'static str, value: f64| Error::InvalidParameter {
+            name,
+            value,
+            reason: "must be finite and > 0",
+        };
+        let eps = match enforcement {
+            Enforcement::Lagrange => return Ok(self),
+            Enforcement::Penalty {
+                stiffness_kpa_per_um,
+            } => stiffness_kpa_per_um,
+            Enforcement::Augmented {
+                stiffness_kpa_per_um,
+                tolerance_um,
+            } => {
+                if !(tolerance_um > 0.0) || !tolerance_um.is_finite() {
+                    return Err(bad("contact tolerance_um", tolerance_um));
+                }
+                stiffness_kpa_per_um
+            }
+        };
+        if !(eps > 0.0) || !eps.is_finite() {
+            return Err(bad("contact stiffness_kpa_per_um", eps));
+        }
+        if areas.len() != self.candidates.len() {
+            return Err(Error::InvalidParameter {
+                name: "contact areas",
+                value: areas.len() as f64,
+                reason: "need one tributary area per candidate node",
+            });
+        }
+        if let Some(&a) = areas.iter().find(|a| !(**a >= 0.0) || !a.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "contact areas",
+                value: a,
+                reason: "tributary areas must be finite and >= 0",
+            });
+        }
+        self.enforcement = enforcement;
+        self.areas = areas;
+        Ok(self)
+    }
+
+    /// How contact is enforced.
+    pub fn enforcement(&self) -> Enforcement {
+        self.enforcement
+    }
+
+    /// Multiplier (Uzawa) updates of the augmented method so far (0 for the others).
+    pub fn multiplier_updates(&self) -> usize {
+        self.updates
     }
 
     /// The obstacles.
@@ -279,6 +415,68 @@ impl RigidContact {
         }
     }
 
+    /// Penalty stiffness (kPa/um) of the penalty and augmented methods.
+    fn stiffness(&self) -> Option<f64> {
+        match self.enforcement {
+            Enforcement::Lagrange => None,
+            Enforcement::Penalty {
+                stiffness_kpa_per_um,
+            }
+            | Enforcement::Augmented {
+                stiffness_kpa_per_um,
+                ..
+            } => Some(stiffness_kpa_per_um),
+        }
+    }
+
+    /// Normal ring force (nN, >= 0) of candidate `j` on obstacle `k` at gap `g` (um).
+    fn penalty_force(&self, k: usize, j: usize, eps: f64, g: f64) -> f64 {
+        (self.multipliers[k][j] - eps * self.areas[j] * g).max(0.0)
+    }
+
+    /// Distance (um) of `x` from the centre of a spherical obstacle (infinite for a plane).
+    fn curvature_radius(ob: &RigidObstacle, x: [f64; 2], t: f64) -> f64 {
+        match ob.shape {
+            RigidShape::Flat => f64::INFINITY,
+            RigidShape::Sphere { radius_um: a } => {
+                let c = [0.0, ob.z_at(t) + ob.sign() * a];
+                ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2)).sqrt()
+            }
+        }
+    }
+
+    /// The update after a converged solve of the penalty and augmented methods: Uzawa
+    /// multiplier updates (augmented) until the penetration is below the tolerance.
+    fn update_penalty(&mut self, view: &StateView<'_>) -> bool {
+        if let Enforcement::Augmented {
+            stiffness_kpa_per_um: eps,
+            tolerance_um,
+        } = self.enforcement
+        {
+            let mut pen: f64 = 0.0;
+            for (k, ob) in self.obstacles.iter().enumerate() {
+                for (j, &node) in self.candidates.iter().enumerate() {
+                    let (g, _) = ob.gap(Self::position(view, node), view.time);
+                    if self.penalty_force(k, j, eps, g) > 0.0 || g < 0.0 {
+                        pen = pen.max(g.abs());
+                    }
+                }
+            }
+            if pen > tolerance_um {
+                for (k, ob) in self.obstacles.iter().enumerate() {
+                    for (j, &node) in self.candidates.iter().enumerate() {
+                        let (g, _) = ob.gap(Self::position(view, node), view.time);
+                        self.multipliers[k][j] = self.penalty_force(k, j, eps, g);
+                    }
+                }
+                self.updates += 1;
+                return true;
+            }
+        }
+        self.record(view);
+        false
+    }
+
     fn record(&mut self, view: &StateView<'_>) {
         for (k, ob) in self.obstacles.iter().enumerate() {
             let mut rec = ContactRecord {
@@ -289,11 +487,24 @@ impl RigidContact {
                 active: 0,
                 max_active_gap: 0.0,
                 max_inactive_penetration: 0.0,
+                max_penetration: 0.0,
                 min_multiplier: f64::INFINITY,
             };
             for (j, &node) in self.candidates.iter().enumerate() {
-                let (g, _) = ob.gap(Self::position(view, node), view.time);
-                if self.active[k][j] {
+                let (g, n) = ob.gap(Self::position(view, node), view.time);
+                rec.max_penetration = rec.max_penetration.max(-g);
+                if let Some(eps) = self.stiffness() {
+                    let f = self.penalty_force(k, j, eps, g);
+                    if f > 0.0 {
+                        rec.force -= ob.sign() * f * n[1];
+                        rec.normal_force_sum += f;
+                        rec.active += 1;
+                        rec.max_active_gap = rec.max_active_gap.max(g.abs());
+                        rec.min_multiplier = rec.min_multiplier.min(f);
+                    } else if g < 0.0 {
+                        rec.max_inactive_penetration = rec.max_inactive_penetration.max(-g);
+                    }
+                } else if self.active[k][j] {
                     let n = self.normals[k][j];
                     let lambda =
                         view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
@@ -320,6 +531,10 @@ impl RigidContact {
 
 impl ActiveSet for RigidContact {
     fn update(&mut self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) -> bool {
+        if self.stiffness().is_some() {
+            constraints.clear();
+            return view.converged && self.update_penalty(view);
+        }
         let tol = self.tolerances;
         let mut changed = false;
         if !view.converged {
@@ -365,7 +580,8 @@ impl ActiveSet for RigidContact {
                     } else if g.abs() > tol.gap
                         || (n[0] - m[0]).abs() + (n[1] - m[1]).abs() > tol.normal
                     {
-                        // curved surface: move the frame to the node's new position
+                        // curved surface: the frame follows the node in the Newton loop
+                        // (`refresh`); a solve that ended off the surface is repeated
                         if matches!(ob.shape, RigidShape::Sphere { .. }) {
                             self.normals[k][j] = n;
                             changed = true;
@@ -385,5 +601,77 @@ impl ActiveSet for RigidContact {
             self.record(view);
         }
         changed
+    }
+
+    fn refresh(&mut self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) -> bool {
+        if self.stiffness().is_some() {
+            return false;
+        }
+        let mut moved = false;
+        for (k, ob) in self.obstacles.iter().enumerate() {
+            if !matches!(ob.shape, RigidShape::Sphere { .. }) {
+                continue;
+            }
+            for (j, &node) in self.candidates.iter().enumerate() {
+                if self.active[k][j] {
+                    let (_, n) = ob.gap(Self::position(view, node), view.time);
+                    self.normals[k][j] = n;
+                    moved = true;
+                }
+            }
+        }
+        if moved {
+            self.rebuild(view, constraints);
+        }
+        moved
+    }
+
+    fn nodal_terms(&mut self, view: &StateView<'_>, terms: &mut Vec<NodalTerm>) {
+        let eps = self.stiffness();
+        for (k, ob) in self.obstacles.iter().enumerate() {
+            for (j, &node) in self.candidates.iter().enumerate() {
+                let x = Self::position(view, node);
+                let (force, n, kn) = match eps {
+                    None => {
+                        if !self.active[k][j] || matches!(ob.shape, RigidShape::Flat) {
+                            continue;
+                        }
+                        // the multiplier: normal component of the element residual
+                        let n = self.normals[k][j];
+                        let lambda =
+                            view.residual[2 * node] * n[0] + view.residual[2 * node + 1] * n[1];
+                        (lambda, n, 0.0)
+                    }
+                    Some(eps) => {
+                        let (g, n) = ob.gap(x, view.time);
+                        let f = self.penalty_force(k, j, eps, g);
+                        if !(f > 0.0) {
+                            continue;
+                        }
+                        (f, n, eps * self.areas[j])
+                    }
+                };
+                // stiffness -d(f n)/du = eps A n n^T - (f / rho) (I - n n^T)
+                let rho = Self::curvature_radius(ob, x, view.time);
+                let c = if rho.is_finite() && rho > 0.0 {
+                    force / rho
+                } else {
+                    0.0
+                };
+                let stiffness: [[f64; 2]; 2] = std::array::from_fn(|a| {
+                    std::array::from_fn(|b| {
+                        let nn = n[a] * n[b];
+                        let id = if a == b { 1.0 } else { 0.0 };
+                        kn * nn - c * (id - nn)
+                    })
+                });
+                let f = if eps.is_some() { force } else { 0.0 };
+                terms.push(NodalTerm {
+                    node,
+                    force: [f * n[0], f * n[1]],
+                    stiffness,
+                });
+            }
+        }
     }
 }

@@ -23,6 +23,6 @@ pub use material::{Constitutive, NeoHookean, StressTangent};
 pub use mesh::{BoundaryEdge, Mesh};
 pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
 pub use solver::{
-    ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, Outputs, Parallelism,
-    RegionFormulation, Simulation, SolverOptions, StateView, StepOptions, StepReport,
+    ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, NodalTerm, Outputs,
+    Parallelism, RegionFormulation, Simulation, SolverOptions, StateView, StepOptions, StepReport,
 };

@@ -178,12 +178,38 @@ pub struct StateView<'a> {
     pub converged: bool,
 }
 
-/// Hook that chooses nodal constraints in rotated frames (issue 5: contact active sets).
+/// A force, and its stiffness, that an [`ActiveSet`] adds at one node at every assembly
+/// (penalty contact, or the curvature term of a constraint on a curved surface).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NodalTerm {
+    /// Node index.
+    pub node: usize,
+    /// Force on the body, global (r, z) components, nN (a ring force: `2 pi r` included).
+    pub force: [f64; 2],
+    /// Its stiffness `-d force / d u`, global frame, nN/um (symmetrised on assembly).
+    pub stiffness: [[f64; 2]; 2],
+}
+
+/// Hook that chooses nodal constraints in rotated frames and adds nodal contact forces
+/// (issue 5: contact active sets, penalty and augmented-Lagrangian contact).
 pub trait ActiveSet {
     /// Called at the start of every step attempt (`converged == false`) and after every
     /// converged Newton solve. Rewrites `constraints`; returns true if they changed, in which
     /// case the step's Newton solve is repeated with the new set.
     fn update(&mut self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) -> bool;
+
+    /// Called at every assembly before the element loop with the iterate `view.displacement`
+    /// (`view.residual` is that of the previous assembly). May move the frames and values of
+    /// `constraints` with the iterate (a constraint on a curved surface follows its node
+    /// inside the Newton loop); returns true if it changed them. Default: no change.
+    fn refresh(&mut self, _view: &StateView<'_>, _constraints: &mut Vec<NodalConstraint>) -> bool {
+        false
+    }
+
+    /// Called at every assembly after the element loop (`view.residual` holds the internal
+    /// minus external element forces, global frame, nN): pushes nodal forces and their
+    /// stiffness onto `terms` (cleared by the caller). Default: none.
+    fn nodal_terms(&mut self, _view: &StateView<'_>, _terms: &mut Vec<NodalTerm>) {}
 }
 
 /// No extra constraints.
@@ -261,6 +287,7 @@ pub struct Simulation {
     pressures: Vec<PressureLoad>,
     element_loads: Vec<Vec<(usize, usize)>>,
     extra: Vec<NodalConstraint>,
+    terms: Vec<NodalTerm>,
     // per step constraint data (local frames)
     frame: Vec<Option<[f64; 2]>>,
     fixed: Vec<bool>,
@@ -529,6 +556,7 @@ impl Simulation {
             pressures,
             element_loads,
             extra: Vec::new(),
+            terms: Vec::new(),
             frame: vec![None; n_nodes],
             fixed: vec![false; 2 * n_nodes],
             target: vec![0.0; 2 * n_nodes],
@@ -683,7 +711,7 @@ impl Simulation {
     pub fn assemble_tangent(&mut self, t: f64, dt: f64) -> Result<f64> {
         self.set_constraints(t)?;
         self.u.copy_from_slice(&self.u_n);
-        Ok(self.assemble(t, dt, true)?.0)
+        Ok(self.assemble(t, dt, true, &mut NoActiveSet)?.0)
     }
 
     /// Numeric Cholesky factorization of the last assembled tangent (symbolic analysis on
@@ -766,8 +794,27 @@ impl Simulation {
 
     /// Assembles the residual (global frame), and with `tangent` the constrained system
     /// (local frames) into `values` / `rhs`. Returns (max free residual, force scale, max pending).
-    fn assemble(&mut self, t: f64, dt: f64, tangent: bool) -> Result<(f64, f64, f64)> {
+    fn assemble(
+        &mut self,
+        t: f64,
+        dt: f64,
+        tangent: bool,
+        hook: &mut dyn ActiveSet,
+    ) -> Result<(f64, f64, f64)> {
         let clock = Instant::now();
+        let moved = {
+            let view = StateView {
+                time: t,
+                reference: &self.mesh.nodes,
+                displacement: &self.u,
+                residual: &self.residual,
+                converged: false,
+            };
+            hook.refresh(&view, &mut self.extra)
+        };
+        if moved {
+            self.set_constraints(t)?;
+        }
         self.residual.iter_mut().for_each(|x| *x = 0.0);
         self.external.iter_mut().for_each(|x| *x = 0.0);
         if tangent {
@@ -850,6 +897,7 @@ impl Simulation {
                 self.outputs = outs;
             }
         }
+        self.add_nodal_terms(t, tangent, &pend, &mut coupling, hook);
         // residual norms and right-hand side in local frames
         let mut rmax: f64 = 0.0;
         let mut fscale: f64 = 0.0;
@@ -909,6 +957,77 @@ impl Simulation {
         self.stats.material_seconds += material_seconds;
         self.stats.assemblies += 1;
         Ok((rmax, fscale, pmax))
+    }
+
+    /// Adds the hook's nodal forces (to the residual and the external force) and their
+    /// stiffness (rotated to the node's frame, free dofs only; constrained columns move to
+    /// the right-hand side) after the element loop.
+    fn add_nodal_terms(
+        &mut self,
+        t: f64,
+        tangent: bool,
+        pend: &[f64],
+        coupling: &mut [f64],
+        hook: &mut dyn ActiveSet,
+    ) {
+        let mut terms = std::mem::take(&mut self.terms);
+        terms.clear();
+        {
+            let view = StateView {
+                time: t,
+                reference: &self.mesh.nodes,
+                displacement: &self.u,
+                residual: &self.residual,
+                converged: false,
+            };
+            hook.nodal_terms(&view, &mut terms);
+        }
+        for term in &terms {
+            let (dr, dz) = (2 * term.node, 2 * term.node + 1);
+            self.residual[dr] -= term.force[0];
+            self.residual[dz] -= term.force[1];
+            self.external[dr] += term.force[0];
+            self.external[dz] += term.force[1];
+            if !tangent {
+                continue;
+            }
+            let k = term.stiffness;
+            let off = 0.5 * (k[0][1] + k[1][0]);
+            let mut kl = [[k[0][0], off], [off, k[1][1]]];
+            if let Some(n) = self.frame[term.node] {
+                // K' = Q K Q^T, rows of Q: the local axes (n, t) in global components
+                let q = [[n[0], n[1]], [n[1], -n[0]]];
+                let qk: [[f64; 2]; 2] = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| q[i][0] * kl[0][j] + q[i][1] * kl[1][j])
+                });
+                kl = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| qk[i][0] * q[j][0] + qk[i][1] * q[j][1])
+                });
+            }
+            let dofs = [dr, dz];
+            for i in 0..2 {
+                if self.fixed[dofs[i]] {
+                    continue;
+                }
+                for j in 0..2 {
+                    if self.fixed[dofs[j]] {
+                        coupling[dofs[i]] -= kl[i][j] * pend[dofs[j]];
+                    }
+                }
+            }
+            let slot = self.pattern.diag_slot[dr];
+            if !self.fixed[dr] {
+                self.values[slot] += kl[0][0];
+            }
+            if !self.fixed[dz] {
+                // the node's own block: (dr, dr), (dz, dr) and (dz, dz) in the lower triangle
+                self.values[self.pattern.diag_slot[dz]] += kl[1][1];
+                if !self.fixed[dr] {
+                    self.values[slot + 1] += kl[1][0];
+                }
+            }
+        }
+        self.terms = terms;
     }
 
     /// Evaluates element `e` (material, volume treatment, pressure loads) into `out`.
@@ -1163,9 +1282,15 @@ impl Simulation {
 
     /// Newton solve at time `t` (step `dt`) from the current `u`, constraints set.
     /// Returns the iterations made.
-    fn newton(&mut self, t: f64, dt: f64, trace: &mut Vec<f64>) -> Result<usize> {
+    fn newton(
+        &mut self,
+        t: f64,
+        dt: f64,
+        trace: &mut Vec<f64>,
+        hook: &mut dyn ActiveSet,
+    ) -> Result<usize> {
         let o = self.options.newton;
-        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true)?;
+        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true, hook)?;
         let disp_tol = 1e-13 * self.length;
         let n = self.pattern.n;
         let mut du = vec![0.0; n];
@@ -1224,7 +1349,7 @@ impl Simulation {
                 for ((u, a), d) in self.u.iter_mut().zip(&u0).zip(&du) {
                     *u = a + alpha * d;
                 }
-                match self.assemble(t, dt, true) {
+                match self.assemble(t, dt, true, hook) {
                     Ok((r, f, p)) => {
                         let s1: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
                         let accept = !o.line_search
@@ -1372,7 +1497,7 @@ impl Simulation {
                 &mut scratch
             };
             self.tolerance_factor = if loose { fo.uzawa_newton_factor } else { 1.0 };
-            let result = self.newton(t_new, dt, tr);
+            let result = self.newton(t_new, dt, tr, hook);
             self.tolerance_factor = 1.0;
             let it = result?;
             iterations += it;

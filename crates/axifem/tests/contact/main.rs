@@ -9,3 +9,4 @@ mod hard;
 mod hertz;
 mod lee_radok;
 mod plate;
+mod sharp_newton;
