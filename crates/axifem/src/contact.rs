@@ -17,7 +17,7 @@
 //!
 //! **Penalty** ([`Enforcement::Penalty`]). No constraints: a node with gap `g < 0` gets the
 //! normal ring force `eps A_i (-g)` (nN), `eps` in kPa/um and `A_i` the node's tributary area
-//! of the undeformed surface (um^2, `2 pi r ds` integrated with the node's shape function,
+//! of the undeformed surface (um^2, the ring area of the half segments to its neighbours,
 //! [`tributary_areas`]), with its consistent stiffness `eps A_i n n^T - (f / |x - c|)
 //! (I - n n^T)`. The penetration is of order `force / (eps A)`, so the force error against the
 //! exact method falls like `1 / eps`.
@@ -30,7 +30,6 @@
 //! Geometry: the indenter moves along -z; `travel(t)` (um, positive down) is measured from
 //! first contact with the undeformed surface, found from the mesh.
 
-use crate::shape::{GAUSS3, lagrange3};
 use crate::{ActiveSet, Error, History, NodalConstraint, NodalTerm, Result, StateView};
 
 /// How contact is enforced.
@@ -54,30 +53,22 @@ pub enum Enforcement {
     },
 }
 
-/// Tributary areas (um^2) of the nodes of an ordered chain of quadratic boundary sides
-/// (`ordered` as [`crate::Mesh::ordered_edge_nodes`] gives it: corner, mid-side, corner, ...),
-/// on the reference coordinates `nodes` (r, z), um: `A_i = int N_i 2 pi r ds` (3-point Gauss
-/// per side). They sum to the area of the surface of revolution.
+/// Tributary areas (um^2) of the nodes of an ordered chain (`ordered` as
+/// [`crate::Mesh::ordered_edge_nodes`] gives it), on the reference coordinates `nodes`
+/// (r, z), um: each node gets the ring (frustum) area `pi (r_a + r_m) |x_m - x_a|` of the half
+/// segments to the midpoints of its neighbours along the chain (mid-side nodes included). They
+/// sum to the area of the polyline's surface of revolution, and the node on the axis gets a
+/// positive cap area (the consistent `int N_i 2 pi r ds` of a quadratic side is exactly 0 at
+/// r = 0, which would leave the pole without a penalty force).
 pub fn tributary_areas(nodes: &[[f64; 2]], ordered: &[usize]) -> Vec<f64> {
     let mut area = vec![0.0; ordered.len()];
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let mut i = 0;
-    while i + 2 < ordered.len() {
-        let x: [[f64; 2]; 3] = std::array::from_fn(|k| nodes[ordered[i + k]]);
-        for &(s, w) in &GAUSS3 {
-            let (n, dn) = lagrange3(s);
-            let (mut r, mut dr, mut dz) = (0.0, 0.0, 0.0);
-            for k in 0..3 {
-                r += n[k] * x[k][0];
-                dr += dn[k] * x[k][0];
-                dz += dn[k] * x[k][1];
-            }
-            let ds = (dr * dr + dz * dz).sqrt();
-            for k in 0..3 {
-                area[i + k] += n[k] * two_pi * r * ds * w;
-            }
-        }
-        i += 2;
+    let pi = std::f64::consts::PI;
+    for (i, w) in ordered.windows(2).enumerate() {
+        let (a, b) = (nodes[w[0]], nodes[w[1]]);
+        let m = [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])];
+        let half = 0.5 * ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        area[i] += pi * (a[0] + m[0]) * half;
+        area[i + 1] += pi * (b[0] + m[0]) * half;
     }
     area
 }

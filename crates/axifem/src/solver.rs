@@ -58,7 +58,8 @@ pub struct FormulationOptions {
     /// Uzawa stops when every element's projected |J - 1| (P1 coefficients) is below this
     /// (default 1e-10).
     pub constraint_tolerance: f64,
-    /// Maximum Uzawa (multiplier) updates per step (default 25).
+    /// Maximum Uzawa (multiplier) updates per Newton solve sequence of one active set, i.e.
+    /// per step and contact pass (default 25).
     pub max_uzawa: usize,
     /// Newton solves between multiplier updates stop at this multiple of the Newton
     /// tolerance (default 1e4); the final solve of a step uses the full tolerance.
@@ -86,7 +87,8 @@ pub struct NewtonOptions {
     /// Converged when max |residual| over free dofs <= `relative_tolerance` x the largest
     /// nodal force (internal, external or reaction) (default 1e-10) ...
     pub relative_tolerance: f64,
-    /// ... or below this absolute floor in units of G_max L^2 (default 1e-13).
+    /// ... or below this absolute floor in units of G_max L^2 (default 1e-13), or below the
+    /// round-off floor `10 eps_machine L k_max` of a contact hook's largest nodal stiffness.
     pub absolute_tolerance: f64,
     /// Backtracking line search on the residual norm (default true).
     pub line_search: bool,
@@ -288,6 +290,8 @@ pub struct Simulation {
     element_loads: Vec<Vec<(usize, usize)>>,
     extra: Vec<NodalConstraint>,
     terms: Vec<NodalTerm>,
+    /// round-off floor of the residual (nN) from the hook's nodal stiffness (penalty)
+    term_floor: f64,
     // per step constraint data (local frames)
     frame: Vec<Option<[f64; 2]>>,
     fixed: Vec<bool>,
@@ -557,6 +561,7 @@ impl Simulation {
             element_loads,
             extra: Vec::new(),
             terms: Vec::new(),
+            term_floor: 0.0,
             frame: vec![None; n_nodes],
             fixed: vec![false; 2 * n_nodes],
             target: vec![0.0; 2 * n_nodes],
@@ -982,6 +987,11 @@ impl Simulation {
             };
             hook.nodal_terms(&view, &mut terms);
         }
+        // a nodal stiffness k resolves forces no finer than k x the round-off of positions
+        let kmax = terms.iter().fold(0.0f64, |m, t| {
+            m.max(t.stiffness[0][0].abs()).max(t.stiffness[1][1].abs())
+        });
+        self.term_floor = 10.0 * f64::EPSILON * self.length * kmax;
         for term in &terms {
             let (dr, dz) = (2 * term.node, 2 * term.node + 1);
             self.residual[dr] -= term.force[0];
@@ -1270,6 +1280,7 @@ impl Simulation {
         let o = self.options.newton;
         (self.tolerance_factor * o.relative_tolerance * fscale)
             .max(o.absolute_tolerance * self.g_ref * self.length * self.length)
+            .max(self.term_floor)
     }
 
     fn pending(&self, d: usize) -> f64 {
@@ -1313,7 +1324,26 @@ impl Simulation {
                 });
             };
             let clock = Instant::now();
-            chol.factorize(&self.pattern, &self.values)?;
+            // A tangent that is not positive definite (a non-positive pivot: a softening
+            // material or contact curvature far from equilibrium) is shifted on its free
+            // diagonal by 1e-6, 1e-4, 1e-2 of the largest entry: Newton on the exact residual
+            // with a damped tangent, instead of a cut-back.
+            let mut shift = 0;
+            while let Err(e) = chol.factorize(&self.pattern, &self.values) {
+                if shift == 3 || !matches!(e, Error::Factorization { .. }) {
+                    return Err(e);
+                }
+                let slots = &self.pattern.diag_slot;
+                let dmax = (0..n)
+                    .filter(|&d| !self.fixed[d])
+                    .fold(0.0f64, |m, d| m.max(self.values[slots[d]].abs()));
+                let delta = dmax * 10f64.powi(-6 + 2 * shift);
+                for d in (0..n).filter(|&d| !self.fixed[d]) {
+                    self.values[slots[d]] += delta;
+                }
+                shift += 1;
+                self.stats.factorizations += 1;
+            }
             self.stats.factorizations += 1;
             self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
             let clock = Instant::now();
@@ -1486,6 +1516,8 @@ impl Simulation {
         self.set_constraints(t_new)?;
         let fo = self.options.formulation;
         let (mut iterations, mut uzawa, mut passes, mut max_solve) = (0, 0, 0, 0);
+        // the Uzawa budget is per active-set pass: a new set restarts the multiplier updates
+        let mut pass_uzawa = 0;
         // With incompressible regions, the Newton solves between multiplier updates are only
         // converged loosely (`uzawa_newton_factor` x the tolerance); the last one fully.
         let mut loose = !self.lambda.is_empty();
@@ -1512,7 +1544,7 @@ impl Simulation {
                     }
                 }
                 if viol > fo.constraint_tolerance {
-                    if uzawa >= fo.max_uzawa {
+                    if pass_uzawa >= fo.max_uzawa {
                         return Err(Error::ConstraintNotConverged {
                             time: t_new,
                             updates: uzawa,
@@ -1525,6 +1557,7 @@ impl Simulation {
                         }
                     }
                     uzawa += 1;
+                    pass_uzawa += 1;
                     self.stats.uzawa_updates += 1;
                     // near the tolerance, loose solves would limit the attainable |J - 1|
                     if viol < 1e3 * fo.constraint_tolerance {
@@ -1549,6 +1582,7 @@ impl Simulation {
             };
             if changed {
                 passes += 1;
+                pass_uzawa = 0;
                 self.stats.active_set_passes += 1;
                 if passes > 100 {
                     return Err(Error::ActiveSetNotConverged {

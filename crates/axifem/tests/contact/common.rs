@@ -4,7 +4,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use axifem::contact::{
-    ContactRecord, ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side,
+    ContactRecord, ContactTolerances, Enforcement, RigidContact, RigidObstacle, RigidShape, Side,
+    tributary_areas,
 };
 use axifem::{
     Condition, Constitutive, History, Mesh, Outputs, Simulation, SolverOptions, SolverStats,
@@ -133,10 +134,37 @@ pub fn run(
     times: &[f64],
     reaction_sets: &[&str],
 ) -> axifem::Result<Run> {
+    run_enforced(
+        mesh,
+        materials,
+        conditions,
+        options,
+        obstacles,
+        times,
+        reaction_sets,
+        Enforcement::Lagrange,
+    )
+}
+
+/// [`run`] with the contact enforced by `enforcement` (tributary areas of the `"outer"`
+/// chain).
+#[allow(clippy::too_many_arguments)]
+pub fn run_enforced(
+    mesh: Mesh,
+    materials: &[(&str, Arc<dyn Constitutive>)],
+    conditions: &[Condition],
+    options: SolverOptions,
+    obstacles: impl FnOnce(&[[f64; 2]], &[usize]) -> Vec<RigidObstacle>,
+    times: &[f64],
+    reaction_sets: &[&str],
+    enforcement: Enforcement,
+) -> axifem::Result<Run> {
     let outer = mesh.ordered_edge_nodes("outer")?;
     let mut sim = Simulation::try_new(mesh, materials, conditions, options)?;
     let obs = obstacles(&sim.mesh().nodes, &outer);
-    let mut contact = RigidContact::new(obs, outer, ContactTolerances::default());
+    let areas = tributary_areas(&sim.mesh().nodes, &outer);
+    let mut contact = RigidContact::new(obs, outer, ContactTolerances::default())
+        .with_enforcement(enforcement, areas)?;
     let outputs = Outputs {
         sample_times: times.to_vec(),
         reaction_sets: reaction_sets.iter().map(|s| s.to_string()).collect(),

@@ -308,21 +308,15 @@ fn corner_stiff_compressible_zona_stiff_fast_cytoplasm() {
     corner([8.0, 4.0, 0.02, 2.0, 1.0, 10.0]);
 }
 
-/// Known failure (run with `--ignored`): the sharp indenter on a soft zona (0.2 + 0.05 kPa)
-/// over a stiff, nearly elastic cytoplasm (1 kPa, k_c = 0.01 1/s), Fast mesh. From ~7.5 s
-/// (7.5 um) each step makes 25-50 active-set passes with the same 3 active nodes (the
-/// frames of the nodes on the 5 um sphere converge slowly; one of them sits at the sphere's
-/// equator, the pole node has separated below the tip), every pass perturbs |J - 1| of the
-/// cytoplasm above 1e-10 again, and the solver's budget of 25 Uzawa updates per step (counted
-/// over all passes) runs out: `ConstraintNotConverged`, cut-backs, and finally a
-/// non-positive pivot at dt below dt_min at t = 8.5 s. Corners 24 and 28 of
-/// `contact_corners sharp` fail the same way. On the Balanced mesh the same corner fails
-/// earlier (7.2 s) by a non-positive pivot right after converged Newton solves (residual
-/// 1e-8): the constrained tangent loses definiteness as the load grows (a limit point of
-/// the discrete model, or a mesh too coarse for a 5 um tip wrapped by the zona), with the
-/// active set unchanged: not chatter.
+/// Formerly a known failure: the sharp indenter on a soft zona (0.2 + 0.05 kPa) over a
+/// stiff, nearly elastic cytoplasm (1 kPa, k_c = 0.01 1/s), Fast mesh (corner 16 of
+/// `contact_corners sharp`). The curved-contact frames converged linearly, one active-set
+/// pass per frame update; every pass perturbed |J - 1| of the cytoplasm again and the budget
+/// of 25 Uzawa updates, counted over all passes of a step, ran out; then a non-positive pivot
+/// stopped the cut-backs at t = 8.5 s. Now the frames follow the nodes inside Newton (no
+/// passes), the Uzawa budget is per pass, and a tangent with a non-positive pivot is shifted
+/// instead of cut back: it converges (32 steps, 201 Newton iterations, 2 cut-backs).
 #[test]
-#[ignore = "solver: Uzawa budget per step exhausted by curved-contact passes (see doc)"]
 fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
     let out = oocyte(
         &oocyte_materials([0.2, 0.05, 0.02, 2.0, 1.0, 0.01]),

@@ -8,5 +8,6 @@ mod exactness;
 mod hard;
 mod hertz;
 mod lee_radok;
+mod methods;
 mod plate;
 mod sharp_newton;

@@ -24,6 +24,9 @@ fn failed_steps_are_cut_back_and_samples_are_exact() {
     let mut options = SolverOptions::default();
     options.steps.dt_initial = 1.0; // one step to p = 0.45 G fails from the undeformed state
     options.steps.dt_max = 1.0;
+    // (a non-positive pivot is shifted, not cut back, so make the large step fail by its
+    // iteration count)
+    options.newton.max_iterations = 6;
     let mut sim =
         Simulation::try_new(mesh, &[("body", Arc::new(inc))], &conditions, options).unwrap();
     let times = vec![0.3, 0.7, 1.0, 1.5];
