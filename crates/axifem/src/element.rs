@@ -8,7 +8,7 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
-use crate::material::{Constitutive, MaterialFailure, piola_reduced};
+use crate::material::{Constitutive, MaterialFailure, piola_reduced, piola_stress_reduced};
 use crate::shape::{GAUSS3, q9};
 
 /// Element dofs.
@@ -212,9 +212,10 @@ fn b_matrix(q: &QuadPoint) -> SMatrix<f64, 5, NDOF> {
     b
 }
 
-/// dJ/dF and d2J/dF2 on the reduced components [F_rr, F_rZ, F_zR, F_zZ, F_tt].
+/// dJ/dF and d2J/dF2 on the reduced components [F_rr, F_rZ, F_zR, F_zZ, F_tt] (the second
+/// derivatives only `with_second`, zeros otherwise).
 #[inline]
-fn jacobian_derivatives(f: &Matrix3<f64>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
+fn jacobian_derivatives(f: &Matrix3<f64>, with_second: bool) -> (f64, [f64; 5], [[f64; 5]; 5]) {
     const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
     let j = f.determinant();
     let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
@@ -222,6 +223,9 @@ fn jacobian_derivatives(f: &Matrix3<f64>) -> (f64, [f64; 5], [[f64; 5]; 5]) {
     let mut d2j = [[0.0; 5]; 5];
     for (a, &(i, jj)) in IDX.iter().enumerate() {
         dj[a] = j * finv[(jj, i)];
+        if !with_second {
+            continue;
+        }
         for (b, &(m, nn)) in IDX.iter().enumerate() {
             d2j[a][b] = j * (finv[(nn, m)] * finv[(jj, i)] - finv[(jj, m)] * finv[(nn, i)]);
         }
@@ -273,16 +277,25 @@ pub fn evaluate(
         } else {
             (&input.state_n[..0], &mut state_new[..0])
         };
-        let resp = if mixed {
-            input.material.update_networks(&f_n, &f, input.dt, sn, snew)
+        let m = input.material;
+        if input.tangent {
+            let resp = if mixed {
+                m.update_networks(&f_n, &f, input.dt, sn, snew)
+            } else {
+                m.update(&f_n, &f, input.dt, sn, snew)
+            }
+            .map_err(ElementFailure::Material)?;
+            (p5[k], a5[k]) = piola_reduced(&f, &resp);
         } else {
-            input.material.update(&f_n, &f, input.dt, sn, snew)
+            let sig = if mixed {
+                m.update_networks_stress(&f_n, &f, input.dt, sn, snew)
+            } else {
+                m.update_stress(&f_n, &f, input.dt, sn, snew)
+            }
+            .map_err(ElementFailure::Material)?;
+            p5[k] = piola_stress_reduced(&f, &sig);
         }
-        .map_err(ElementFailure::Material)?;
-        let (p, a) = piola_reduced(&f, &resp);
         f_q[k] = f;
-        p5[k] = p;
-        a5[k] = a;
     }
     out.material_seconds = clock.elapsed().as_secs_f64();
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
@@ -295,12 +308,15 @@ pub fn evaluate(
         let mut mm = nalgebra::Matrix3::<f64>::zeros();
         let mut g = nalgebra::Vector3::<f64>::zeros();
         for (k, q) in geometry.qp.iter().enumerate() {
-            let (j, dj, d2j) = jacobian_derivatives(&f_q[k]);
+            let (j, dj, d2j) = jacobian_derivatives(&f_q[k], input.tangent);
             d2jq[k] = d2j;
             djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
             mm += psi * psi.transpose() * q.weight;
             g += psi * (j * q.weight);
+            if !input.tangent {
+                continue;
+            }
             for a in 0..9 {
                 let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n[a] / q.radius);
                 let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
@@ -317,7 +333,9 @@ pub fn evaluate(
         let p = match input.volumetric {
             Volumetric::Augmented { penalty, lambda } => {
                 // M^-1 H M^-1 = penalty M^-1
-                vol_block = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * penalty;
+                if input.tangent {
+                    vol_block = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * penalty;
+                }
                 nalgebra::Vector3::from(lambda) + (theta - e0) * penalty
             }
             _ => {
@@ -349,6 +367,9 @@ pub fn evaluate(
         if mixed {
             for i in 0..5 {
                 pk[i] += djq[k][i] * pq[k];
+                if !input.tangent {
+                    continue;
+                }
                 for j in 0..5 {
                     ak[i][j] += d2jq[k][i][j] * pq[k];
                 }

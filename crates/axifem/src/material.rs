@@ -60,6 +60,32 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<StressTangent, MaterialFailure>;
+    /// The Cauchy stress (kPa) of [`update`](Self::update) without its tangent, writing the
+    /// same new state (residual-only assemblies). Default: `update(..)` and drop the tangent.
+    fn update_stress(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        self.update(f_n, f_new, dt, state_n, state_new)
+            .map(|r| r.stress)
+    }
+    /// The network stress (kPa) of [`update_networks`](Self::update_networks) without its
+    /// tangent, writing the same new state. Default: `update_networks(..)`, tangent dropped.
+    fn update_networks_stress(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        self.update_networks(f_n, f_new, dt, state_n, state_new)
+            .map(|r| r.stress)
+    }
     /// False if the tangent lacks major symmetry (force-dependent kinetics). The global
     /// solve symmetrises the tangent then (Newton loses its quadratic rate).
     fn has_symmetric_tangent(&self) -> bool {
@@ -213,6 +239,20 @@ pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64
     (p, amat)
 }
 
+/// The reduced first Piola-Kirchhoff stress of [`piola_reduced`] alone, from the Cauchy
+/// stress `sig` (kPa): `P = J sigma F^-T` on [F_rr, F_rZ, F_zR, F_zZ, F_tt].
+pub fn piola_stress_reduced(f: &Matrix3<f64>, sig: &Matrix3<f64>) -> [f64; 5] {
+    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
+    let j = f.determinant();
+    let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+    let s = sig * finv.transpose();
+    let mut p = [0.0; 5];
+    for (a, &(i, jj)) in IDX.iter().enumerate() {
+        p[a] = j * s[(i, jj)];
+    }
+    p
+}
+
 /// The TNT material of `tnt-constitutive` (static and dynamic networks, volumetric law).
 /// The TNT update's result in this crate's types.
 fn tnt_response(
@@ -269,6 +309,33 @@ impl Constitutive for tnt_constitutive::Material {
         tnt_response(tnt_constitutive::Material::update_networks(
             self, f_n, f_new, dt, state_n, state_new,
         ))
+    }
+    fn update_stress(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        tnt_constitutive::Material::update_stress(self, f_n, f_new, dt, state_n, state_new).map_err(
+            |e| MaterialFailure {
+                reason: e.to_string(),
+            },
+        )
+    }
+    fn update_networks_stress(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        tnt_constitutive::Material::update_networks_stress(self, f_n, f_new, dt, state_n, state_new)
+            .map_err(|e| MaterialFailure {
+                reason: e.to_string(),
+            })
     }
     fn has_symmetric_tangent(&self) -> bool {
         tnt_constitutive::Material::has_symmetric_tangent(self)

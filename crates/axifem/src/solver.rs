@@ -92,6 +92,12 @@ pub struct NewtonOptions {
     pub line_search: bool,
     /// Maximum halvings of the step (default 8).
     pub max_backtracks: usize,
+    /// Modified Newton: the last factorization is reused (also across Uzawa passes and
+    /// steps, while the constraint set is unchanged) as long as each iteration reduces the
+    /// max residual at least by this factor; otherwise the next iteration gets a fresh
+    /// tangent. 0 gives full Newton (default 0.1). Convergence is checked on the true
+    /// residual either way, so this changes the cost, not the solution.
+    pub tangent_reuse_ratio: f64,
 }
 
 impl Default for NewtonOptions {
@@ -102,6 +108,7 @@ impl Default for NewtonOptions {
             absolute_tolerance: 1e-13,
             line_search: true,
             max_backtracks: 8,
+            tangent_reuse_ratio: 0.1,
         }
     }
 }
@@ -269,6 +276,8 @@ pub struct Simulation {
     pattern: Pattern,
     values: Vec<f64>,
     cholesky: Option<Cholesky>,
+    /// `cholesky` holds a factorized tangent of the current constraint set.
+    factor_valid: bool,
     residual: Vec<f64>,
     external: Vec<f64>,
     rhs: Vec<f64>,
@@ -534,6 +543,7 @@ impl Simulation {
             target: vec![0.0; 2 * n_nodes],
             values,
             cholesky: None,
+            factor_valid: false,
             residual: vec![0.0; 2 * n_nodes],
             external: vec![0.0; 2 * n_nodes],
             rhs: vec![0.0; 2 * n_nodes],
@@ -693,6 +703,7 @@ impl Simulation {
             self.cholesky = Some(Cholesky::analyse(&self.pattern)?);
             self.stats.symbolic_factorizations += 1;
         }
+        self.factor_valid = false;
         match self.cholesky.as_mut() {
             Some(c) => c.factorize(&self.pattern, &self.values),
             None => Err(Error::Factorization {
@@ -702,6 +713,13 @@ impl Simulation {
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
+        let before = (self.fixed.clone(), self.frame.clone());
+        let r = self.set_constraints_inner(t);
+        self.factor_valid &= r.is_ok() && before == (self.fixed.clone(), self.frame.clone());
+        r
+    }
+
+    fn set_constraints_inner(&mut self, t: f64) -> Result<()> {
         self.fixed.iter_mut().for_each(|x| *x = false);
         self.frame.iter_mut().for_each(|x| *x = None);
         for p in &self.prescribed {
@@ -872,17 +890,22 @@ impl Simulation {
                     rmax = rmax.max(l.abs());
                 }
             }
-            if tangent {
-                for (d, l) in [(dr, lr), (dz, lz)] {
-                    coupling[d] = if self.fixed[d] {
-                        pend[d]
-                    } else {
-                        -l + coupling[d]
-                    };
-                }
+            // (residual-only passes: no coupling terms, the constrained rows as last scaled)
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                coupling[d] = if self.fixed[d] {
+                    pend[d]
+                } else {
+                    -l + coupling[d]
+                };
             }
         }
-        if tangent {
+        if !tangent {
+            for d in 0..self.pattern.n {
+                if self.fixed[d] {
+                    coupling[d] *= self.values[self.pattern.diag_slot[d]];
+                }
+            }
+        } else {
             // constrained dofs: unit rows scaled to the diagonal
             let mut scale: f64 = 0.0;
             for d in 0..self.pattern.n {
@@ -1084,7 +1107,7 @@ fn pressure_side(
 }
 
 fn check_options(o: &SolverOptions) -> Result<()> {
-    let checks: [(&'static str, f64, bool, &'static str); 8] = [
+    let checks: [(&'static str, f64, bool, &'static str); 9] = [
         (
             "mixed_threshold",
             o.formulation.mixed_threshold,
@@ -1108,6 +1131,12 @@ fn check_options(o: &SolverOptions) -> Result<()> {
             o.newton.relative_tolerance,
             o.newton.relative_tolerance > 0.0,
             "must be > 0",
+        ),
+        (
+            "tangent_reuse_ratio",
+            o.newton.tangent_reuse_ratio,
+            (0.0..1.0).contains(&o.newton.tangent_reuse_ratio),
+            "must be in [0, 1)",
         ),
         (
             "dt_initial",
@@ -1165,8 +1194,12 @@ impl Simulation {
     /// Returns the iterations made.
     fn newton(&mut self, t: f64, dt: f64, trace: &mut Vec<f64>) -> Result<usize> {
         let o = self.options.newton;
-        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true)?;
         let disp_tol = 1e-13 * self.length;
+        // modified Newton: keep the last factorization (same constraints, no pending
+        // constrained motion) while it contracts the residual by `tangent_reuse_ratio`
+        let pending_max = (0..self.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
+        let mut fresh = !self.factor_valid || pending_max > disp_tol;
+        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, fresh)?;
         let n = self.pattern.n;
         let mut du = vec![0.0; n];
         let mut u0 = vec![0.0; n];
@@ -1187,10 +1220,14 @@ impl Simulation {
                     reason: "no symbolic factorization".into(),
                 });
             };
-            let clock = Instant::now();
-            chol.factorize(&self.pattern, &self.values)?;
-            self.stats.factorizations += 1;
-            self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+            if fresh {
+                let clock = Instant::now();
+                self.factor_valid = false;
+                chol.factorize(&self.pattern, &self.values)?;
+                self.factor_valid = true;
+                self.stats.factorizations += 1;
+                self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+            }
             let clock = Instant::now();
             du.copy_from_slice(&self.rhs);
             chol.solve(&mut du)?;
@@ -1224,7 +1261,7 @@ impl Simulation {
                 for ((u, a), d) in self.u.iter_mut().zip(&u0).zip(&du) {
                     *u = a + alpha * d;
                 }
-                match self.assemble(t, dt, true) {
+                match self.assemble(t, dt, false) {
                     Ok((r, f, p)) => {
                         let s1: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
                         let accept = !o.line_search
@@ -1265,6 +1302,11 @@ impl Simulation {
             self.stats.newton_iterations += 1;
             self.stats.line_search_backtracks += backtracks;
             trace.push(rmax);
+            // the next iteration (if any) with the tangent here unless this one contracted well
+            fresh = backtracks > 0 || pmax > disp_tol || !(rmax <= o.tangent_reuse_ratio * r0);
+            if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {
+                (rmax, fscale, pmax) = self.assemble(t, dt, true)?;
+            }
             // round-off floor: the increment no longer moves anything
             if alpha == 1.0
                 && dnorm <= 1e-14 * self.length
@@ -1285,6 +1327,7 @@ impl Simulation {
     }
 
     fn restore(&mut self) {
+        self.factor_valid = false;
         self.u.copy_from_slice(&self.u_n);
         self.lambda.copy_from_slice(&self.lambda_n);
     }

@@ -237,7 +237,19 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<PointResponse, TntError> {
-        let (mut r, fi) = self.networks_and_inverse(f_n, f_new, dt, state_n, state_new)?;
+        let mut r = PointResponse {
+            stress: Matrix3::zeros(),
+            tangent: SMatrix::zeros(),
+        };
+        let fi = self.networks_into(
+            f_n,
+            f_new,
+            dt,
+            state_n,
+            state_new,
+            &mut r.stress,
+            Some(&mut r.tangent),
+        )?;
         if let Volumetric::Compressible { .. } = self.volumetric {
             let j = f_new.determinant();
             let p = self.volumetric.mean_stress(j);
@@ -268,19 +280,79 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<PointResponse, TntError> {
-        self.networks_and_inverse(f_n, f_new, dt, state_n, state_new)
-            .map(|(r, _)| r)
+        let mut r = PointResponse {
+            stress: Matrix3::zeros(),
+            tangent: SMatrix::zeros(),
+        };
+        self.networks_into(
+            f_n,
+            f_new,
+            dt,
+            state_n,
+            state_new,
+            &mut r.stress,
+            Some(&mut r.tangent),
+        )?;
+        Ok(r)
     }
 
-    /// The network update, also returning `F_{n+1}^{-1}` for the volumetric term.
-    fn networks_and_inverse(
+    /// [`update`](Self::update) without the tangent: the same Cauchy stress (kPa) and the
+    /// same new state, at about half the cost (residual-only evaluations of a solver).
+    ///
+    /// # Errors
+    /// As [`update`](Self::update).
+    pub fn update_stress(
         &self,
         f_n: &Matrix3<f64>,
         f_new: &Matrix3<f64>,
         dt: f64,
         state_n: &[f64],
         state_new: &mut [f64],
-    ) -> Result<(PointResponse, Matrix3<f64>), TntError> {
+    ) -> Result<Matrix3<f64>, TntError> {
+        let mut stress = Matrix3::zeros();
+        self.networks_into(f_n, f_new, dt, state_n, state_new, &mut stress, None)?;
+        if let Volumetric::Compressible { .. } = self.volumetric {
+            let p = self.volumetric.mean_stress(f_new.determinant());
+            for d in 0..3 {
+                stress[(d, d)] += p;
+            }
+        }
+        Ok(stress)
+    }
+
+    /// [`update_networks`](Self::update_networks) without the tangent: the network stress
+    /// (kPa) and the new state.
+    ///
+    /// # Errors
+    /// As [`update`](Self::update).
+    pub fn update_networks_stress(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+    ) -> Result<Matrix3<f64>, TntError> {
+        let mut stress = Matrix3::zeros();
+        self.networks_into(f_n, f_new, dt, state_n, state_new, &mut stress, None)?;
+        Ok(stress)
+    }
+
+    /// The network update: adds the network stresses to `stress` and, if given, their
+    /// tangent to `tangent` (both zero on entry); returns `F_{n+1}^{-1}` for the volumetric
+    /// term (zero, not computed, without a tangent).
+    #[allow(clippy::too_many_arguments)]
+    fn networks_into(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        state_new: &mut [f64],
+        stress: &mut Matrix3<f64>,
+        mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, TntError> {
+        let with_tangent = tangent.is_some();
         assert_eq!(state_n.len(), self.state_len(), "state_n length");
         assert_eq!(state_new.len(), self.state_len(), "state_new length");
         if !(dt.is_finite() && dt >= 0.0) {
@@ -290,11 +362,13 @@ impl Material {
         if !(j.is_finite() && j > 0.0) {
             return Err(TntError::InadmissibleDeformation { det: j });
         }
-        let f_inv = f_new
-            .try_inverse()
-            .ok_or(TntError::InadmissibleDeformation { det: j })?;
-        let mut stress = Matrix3::zeros();
-        let mut tangent = SMatrix::<f64, 6, 9>::zeros();
+        let f_inv = if with_tangent {
+            f_new
+                .try_inverse()
+                .ok_or(TntError::InadmissibleDeformation { det: j })?
+        } else {
+            Matrix3::zeros()
+        };
         let mut f_n_inv: Option<Matrix3<f64>> = None;
         let mut slot = 0;
         for network in &self.networks {
@@ -307,8 +381,8 @@ impl Material {
                         &b,
                         f_new,
                         &f_inv,
-                        &mut stress,
-                        &mut tangent,
+                        stress,
+                        tangent.as_deref_mut(),
                     );
                 }
                 Network::Dynamic {
@@ -352,14 +426,14 @@ impl Material {
                         &m,
                         &w,
                         &f_inv,
-                        &mut stress,
-                        &mut tangent,
+                        stress,
+                        tangent.as_deref_mut(),
                     );
                     let mu_new = relax(&m, theta);
                     write_voigt(&mu_new, &mut state_new[range]);
                 }
             }
         }
-        Ok((PointResponse { stress, tangent }, f_inv))
+        Ok(f_inv)
     }
 }

@@ -153,9 +153,14 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
         0.0
     } else {
         let (b1, b2) = (a * i1, a * a * i2);
-        let mut x = c.cbrt();
+        // Upper bounds of the root: (1 - a) I1 / 3 (exact for an isotropic m; by concavity
+        // of ln det and I1^3 / 27 >= I3, the cubic is >= 0 there) and c / b2.
+        let mut x = -(-theta).exp_m1() * i1 / 3.0;
         if b2 > 0.0 {
             x = x.min(c / b2);
+        }
+        if x.is_nan() || x.is_infinite() || x <= 0.0 {
+            x = c.cbrt();
         }
         for _ in 0..60 {
             let phi = ((x + b1) * x + b2) * x - c;
@@ -181,6 +186,7 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
 ///
 /// `w = F B` (so that `dM = dF w^T... ` column-wise, `dM/dF_kl = e_k (x) w_l + w_l (x) e_k`),
 /// `f_inv = F^{-1}`. `dg_dtr` is `d g_eff / d tr(M)` (non-zero only for Bell kinetics).
+/// With `tangent = None` only the stress is accumulated (`w` and `f_inv` are not read).
 #[inline]
 pub(crate) fn accumulate_neo_hookean(
     g_eff: f64,
@@ -189,7 +195,7 @@ pub(crate) fn accumulate_neo_hookean(
     w: &Matrix3<f64>,
     f_inv: &Matrix3<f64>,
     stress: &mut Matrix3<f64>,
-    tangent: &mut SMatrix<f64, 6, 9>,
+    tangent: Option<&mut SMatrix<f64, 6, 9>>,
 ) {
     let det = m.determinant();
     // det^{-5/6} = 1 / (det^{1/2} det^{1/3}); cheaper and as accurate as powf
@@ -197,6 +203,9 @@ pub(crate) fn accumulate_neo_hookean(
     let c = g_eff * scale;
     let dev_m = crate::tensor::dev(m);
     *stress += c * dev_m;
+    let Some(tangent) = tangent else {
+        return;
+    };
     let dev_voigt = [
         dev_m[(0, 0)],
         dev_m[(1, 1)],

@@ -3,7 +3,7 @@
 //! elements; and the exact incompressible formulation at p = 0.05 G, first Uzawa pass; larger single steps
 //! of the penalised first pass need the stepper's cut-backs, see the README).
 
-use axifem::{Condition, History, Mesh, NoActiveSet, Simulation, SolverOptions};
+use axifem::{Condition, History, Mesh, NewtonOptions, NoActiveSet, Simulation, SolverOptions};
 use tnt_constitutive::{Material, Network, Volumetric};
 
 fn trace(material: Material, p: f64) -> Vec<f64> {
@@ -19,7 +19,15 @@ fn trace(material: Material, p: f64) -> Vec<f64> {
         mesh,
         &[("body", std::sync::Arc::new(material))],
         &conditions,
-        SolverOptions::default(),
+        SolverOptions {
+            // full Newton: a fresh tangent every iteration (the default reuses the last
+            // factorization once the residual contracts fast, which is linear convergence)
+            newton: NewtonOptions {
+                tangent_reuse_ratio: 0.0,
+                ..NewtonOptions::default()
+            },
+            ..SolverOptions::default()
+        },
     )
     .unwrap();
     let mut tr = Vec::new();
