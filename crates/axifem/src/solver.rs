@@ -94,6 +94,12 @@ pub struct NewtonOptions {
     pub line_search: bool,
     /// Maximum halvings of the step (default 8).
     pub max_backtracks: usize,
+    /// Modified Newton: the last factorization is reused (also across Uzawa passes and
+    /// steps, while the constraint set is unchanged) as long as each iteration reduces the
+    /// max residual at least by this factor; otherwise the next iteration gets a fresh
+    /// tangent. 0 gives full Newton (default 0.1). Convergence is checked on the true
+    /// residual either way, so this changes the cost, not the solution.
+    pub tangent_reuse_ratio: f64,
 }
 
 impl Default for NewtonOptions {
@@ -104,6 +110,7 @@ impl Default for NewtonOptions {
             absolute_tolerance: 1e-13,
             line_search: true,
             max_backtracks: 8,
+            tangent_reuse_ratio: 0.1,
         }
     }
 }
@@ -300,6 +307,8 @@ pub struct Simulation {
     pattern: Pattern,
     values: Vec<f64>,
     cholesky: Option<Cholesky>,
+    /// `cholesky` holds a factorized tangent of the current constraint set.
+    factor_valid: bool,
     residual: Vec<f64>,
     external: Vec<f64>,
     rhs: Vec<f64>,
@@ -567,6 +576,7 @@ impl Simulation {
             target: vec![0.0; 2 * n_nodes],
             values,
             cholesky: None,
+            factor_valid: false,
             residual: vec![0.0; 2 * n_nodes],
             external: vec![0.0; 2 * n_nodes],
             rhs: vec![0.0; 2 * n_nodes],
@@ -726,6 +736,7 @@ impl Simulation {
             self.cholesky = Some(Cholesky::analyse(&self.pattern)?);
             self.stats.symbolic_factorizations += 1;
         }
+        self.factor_valid = false;
         match self.cholesky.as_mut() {
             Some(c) => c.factorize(&self.pattern, &self.values),
             None => Err(Error::Factorization {
@@ -735,6 +746,13 @@ impl Simulation {
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
+        let before = (self.fixed.clone(), self.frame.clone());
+        let r = self.set_constraints_inner(t);
+        self.factor_valid &= r.is_ok() && before == (self.fixed.clone(), self.frame.clone());
+        r
+    }
+
+    fn set_constraints_inner(&mut self, t: f64) -> Result<()> {
         self.fixed.iter_mut().for_each(|x| *x = false);
         self.frame.iter_mut().for_each(|x| *x = None);
         for p in &self.prescribed {
@@ -925,17 +943,22 @@ impl Simulation {
                     rmax = rmax.max(l.abs());
                 }
             }
-            if tangent {
-                for (d, l) in [(dr, lr), (dz, lz)] {
-                    coupling[d] = if self.fixed[d] {
-                        pend[d]
-                    } else {
-                        -l + coupling[d]
-                    };
-                }
+            // (residual-only passes: no coupling terms, the constrained rows as last scaled)
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                coupling[d] = if self.fixed[d] {
+                    pend[d]
+                } else {
+                    -l + coupling[d]
+                };
             }
         }
-        if tangent {
+        if !tangent {
+            for d in 0..self.pattern.n {
+                if self.fixed[d] {
+                    coupling[d] *= self.values[self.pattern.diag_slot[d]];
+                }
+            }
+        } else {
             // constrained dofs: unit rows scaled to the diagonal
             let mut scale: f64 = 0.0;
             for d in 0..self.pattern.n {
@@ -1213,7 +1236,7 @@ fn pressure_side(
 }
 
 fn check_options(o: &SolverOptions) -> Result<()> {
-    let checks: [(&'static str, f64, bool, &'static str); 8] = [
+    let checks: [(&'static str, f64, bool, &'static str); 9] = [
         (
             "mixed_threshold",
             o.formulation.mixed_threshold,
@@ -1237,6 +1260,12 @@ fn check_options(o: &SolverOptions) -> Result<()> {
             o.newton.relative_tolerance,
             o.newton.relative_tolerance > 0.0,
             "must be > 0",
+        ),
+        (
+            "tangent_reuse_ratio",
+            o.newton.tangent_reuse_ratio,
+            (0.0..1.0).contains(&o.newton.tangent_reuse_ratio),
+            "must be in [0, 1)",
         ),
         (
             "dt_initial",
@@ -1301,8 +1330,17 @@ impl Simulation {
         hook: &mut dyn ActiveSet,
     ) -> Result<usize> {
         let o = self.options.newton;
-        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true, hook)?;
         let disp_tol = 1e-13 * self.length;
+        // modified Newton: keep the last factorization (same constraints, no pending
+        // constrained motion) while it contracts the residual by `tangent_reuse_ratio`
+        let pending_max = (0..self.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
+        let mut fresh = !self.factor_valid || pending_max > disp_tol;
+        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, fresh, hook)?;
+        // a constraint that followed its node (curved contact) invalidates the factorization
+        if !self.factor_valid && !fresh {
+            fresh = true;
+            (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
+        }
         let n = self.pattern.n;
         let mut du = vec![0.0; n];
         let mut u0 = vec![0.0; n];
@@ -1323,29 +1361,33 @@ impl Simulation {
                     reason: "no symbolic factorization".into(),
                 });
             };
-            let clock = Instant::now();
-            // A tangent that is not positive definite (a non-positive pivot: a softening
-            // material or contact curvature far from equilibrium) is shifted on its free
-            // diagonal by 1e-6, 1e-4, 1e-2 of the largest entry: Newton on the exact residual
-            // with a damped tangent, instead of a cut-back.
-            let mut shift = 0;
-            while let Err(e) = chol.factorize(&self.pattern, &self.values) {
-                if shift == 3 || !matches!(e, Error::Factorization { .. }) {
-                    return Err(e);
+            if fresh {
+                let clock = Instant::now();
+                // A tangent that is not positive definite (a non-positive pivot: a softening
+                // material or contact curvature far from equilibrium) is shifted on its free
+                // diagonal by 1e-6, 1e-4, 1e-2 of the largest entry: Newton on the exact residual
+                // with a damped tangent, instead of a cut-back.
+                let mut shift = 0;
+                self.factor_valid = false;
+                while let Err(e) = chol.factorize(&self.pattern, &self.values) {
+                    if shift == 3 || !matches!(e, Error::Factorization { .. }) {
+                        return Err(e);
+                    }
+                    let slots = &self.pattern.diag_slot;
+                    let dmax = (0..n)
+                        .filter(|&d| !self.fixed[d])
+                        .fold(0.0f64, |m, d| m.max(self.values[slots[d]].abs()));
+                    let delta = dmax * 10f64.powi(-6 + 2 * shift);
+                    for d in (0..n).filter(|&d| !self.fixed[d]) {
+                        self.values[slots[d]] += delta;
+                    }
+                    shift += 1;
+                    self.stats.factorizations += 1;
                 }
-                let slots = &self.pattern.diag_slot;
-                let dmax = (0..n)
-                    .filter(|&d| !self.fixed[d])
-                    .fold(0.0f64, |m, d| m.max(self.values[slots[d]].abs()));
-                let delta = dmax * 10f64.powi(-6 + 2 * shift);
-                for d in (0..n).filter(|&d| !self.fixed[d]) {
-                    self.values[slots[d]] += delta;
-                }
-                shift += 1;
                 self.stats.factorizations += 1;
+                self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+                self.factor_valid = true;
             }
-            self.stats.factorizations += 1;
-            self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
             let clock = Instant::now();
             du.copy_from_slice(&self.rhs);
             chol.solve(&mut du)?;
@@ -1379,7 +1421,7 @@ impl Simulation {
                 for ((u, a), d) in self.u.iter_mut().zip(&u0).zip(&du) {
                     *u = a + alpha * d;
                 }
-                match self.assemble(t, dt, true, hook) {
+                match self.assemble(t, dt, false, hook) {
                     Ok((r, f, p)) => {
                         let s1: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
                         let accept = !o.line_search
@@ -1420,6 +1462,14 @@ impl Simulation {
             self.stats.newton_iterations += 1;
             self.stats.line_search_backtracks += backtracks;
             trace.push(rmax);
+            // the next iteration (if any) with the tangent here unless this one contracted well
+            fresh = backtracks > 0
+                || pmax > disp_tol
+                || !self.factor_valid
+                || !(rmax <= o.tangent_reuse_ratio * r0);
+            if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {
+                (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
+            }
             // round-off floor: the increment no longer moves anything
             if alpha == 1.0
                 && dnorm <= 1e-14 * self.length
@@ -1440,6 +1490,7 @@ impl Simulation {
     }
 
     fn restore(&mut self) {
+        self.factor_valid = false;
         self.u.copy_from_slice(&self.u_n);
         self.lambda.copy_from_slice(&self.lambda_n);
     }
