@@ -154,6 +154,9 @@ pub struct ElementOutput {
     pub mean_stress: [f64; 3],
     /// Mixed elements: coefficients of theta - 1 on the pressure modes (projected J - 1).
     pub dilatation: [f64; 3],
+    /// Mixed elements: `G` (3 x 18, um^3 / um = um^2) with the pressure part of `residual`
+    /// equal to `G^T p` (p the mean-stress coefficients, kPa; so nN), `G = d/du int psi J dV`.
+    pub pressure_coupling: SMatrix<f64, 3, NDOF>,
     /// Seconds spent in material updates.
     pub material_seconds: f64,
 }
@@ -166,6 +169,7 @@ impl Default for ElementOutput {
             matrix: ElementMatrix::zeros(),
             mean_stress: [0.0; 3],
             dilatation: [0.0; 3],
+            pressure_coupling: SMatrix::zeros(),
             material_seconds: 0.0,
         }
     }
@@ -314,9 +318,6 @@ pub fn evaluate(
             let psi = nalgebra::Vector3::from(q.psi);
             mm += psi * psi.transpose() * q.weight;
             g += psi * (j * q.weight);
-            if !input.tangent {
-                continue;
-            }
             for a in 0..9 {
                 let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n[a] / q.radius);
                 let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
@@ -403,5 +404,6 @@ pub fn evaluate(
     if mixed && input.tangent {
         out.matrix += gmat.transpose() * vol_block * gmat;
     }
+    out.pressure_coupling = gmat;
     Ok(())
 }

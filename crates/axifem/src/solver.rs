@@ -278,6 +278,8 @@ pub struct Simulation {
     cholesky: Option<Cholesky>,
     /// `cholesky` holds a factorized tangent of the current constraint set.
     factor_valid: bool,
+    /// Per incompressible element, `G` of [`ElementOutput::pressure_coupling`].
+    pressure_coupling: Vec<nalgebra::SMatrix<f64, 3, NDOF>>,
     residual: Vec<f64>,
     external: Vec<f64>,
     rhs: Vec<f64>,
@@ -544,6 +546,7 @@ impl Simulation {
             values,
             cholesky: None,
             factor_valid: false,
+            pressure_coupling: vec![nalgebra::SMatrix::zeros(); n_lambda],
             residual: vec![0.0; 2 * n_nodes],
             external: vec![0.0; 2 * n_nodes],
             rhs: vec![0.0; 2 * n_nodes],
@@ -998,6 +1001,9 @@ impl Simulation {
         let conn = self.mesh.elements[e];
         self.element_mean_stress[e] = out.mean_stress;
         self.element_dilatation[e] = out.dilatation;
+        if self.lambda_index[e] != usize::MAX {
+            self.pressure_coupling[self.lambda_index[e]] = out.pressure_coupling;
+        }
         let g: [usize; NDOF] = std::array::from_fn(|i| 2 * conn[i / 2] + i % 2);
         for i in 0..NDOF {
             self.residual[g[i]] += out.residual[i];
@@ -1182,6 +1188,38 @@ impl Simulation {
             .max(o.absolute_tolerance * self.g_ref * self.length * self.length)
     }
 
+    /// (max free residual, force scale, max pending) and the right-hand side of a
+    /// residual-only pass from the current `residual` (as [`Self::assemble`] computes them).
+    fn residual_norms(&mut self) -> Result<(f64, f64, f64)> {
+        let (mut rmax, mut fscale, mut pmax) = (0.0f64, 0.0f64, 0.0f64);
+        for node in 0..self.mesh.nodes.len() {
+            let (dr, dz) = (2 * node, 2 * node + 1);
+            let (rr, rz) = (self.residual[dr], self.residual[dz]);
+            let (lr, lz) = match self.frame[node] {
+                None => (rr, rz),
+                Some(n) => (n[0] * rr + n[1] * rz, n[1] * rr - n[0] * rz),
+            };
+            fscale = fscale
+                .max(self.external[dr].abs())
+                .max(self.external[dz].abs());
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                if self.fixed[d] {
+                    let pend = self.pending(d);
+                    fscale = fscale.max(l.abs());
+                    pmax = pmax.max(pend.abs());
+                    self.rhs[d] = pend * self.values[self.pattern.diag_slot[d]];
+                } else {
+                    rmax = rmax.max(l.abs());
+                    self.rhs[d] = -l;
+                }
+            }
+        }
+        if !rmax.is_finite() || !fscale.is_finite() {
+            return Err(Error::NonFinite { what: "residual" });
+        }
+        Ok((rmax, fscale, pmax))
+    }
+
     fn pending(&self, d: usize) -> f64 {
         if self.fixed[d] {
             self.target[d] - self.local_value(&self.u, d)
@@ -1192,14 +1230,26 @@ impl Simulation {
 
     /// Newton solve at time `t` (step `dt`) from the current `u`, constraints set.
     /// Returns the iterations made.
-    fn newton(&mut self, t: f64, dt: f64, trace: &mut Vec<f64>) -> Result<usize> {
+    /// With `residual_current`, `residual` already holds the residual at `u` (after a
+    /// multiplier update) and is not assembled again unless a tangent is needed.
+    fn newton(
+        &mut self,
+        t: f64,
+        dt: f64,
+        trace: &mut Vec<f64>,
+        residual_current: bool,
+    ) -> Result<usize> {
         let o = self.options.newton;
         let disp_tol = 1e-13 * self.length;
         // modified Newton: keep the last factorization (same constraints, no pending
         // constrained motion) while it contracts the residual by `tangent_reuse_ratio`
         let pending_max = (0..self.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
         let mut fresh = !self.factor_valid || pending_max > disp_tol;
-        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, fresh)?;
+        let (mut rmax, mut fscale, mut pmax) = if residual_current && !fresh {
+            self.residual_norms()?
+        } else {
+            self.assemble(t, dt, fresh)?
+        };
         let n = self.pattern.n;
         let mut du = vec![0.0; n];
         let mut u0 = vec![0.0; n];
@@ -1407,6 +1457,7 @@ impl Simulation {
         // With incompressible regions, the Newton solves between multiplier updates are only
         // converged loosely (`uzawa_newton_factor` x the tolerance); the last one fully.
         let mut loose = !self.lambda.is_empty();
+        let mut residual_current = false;
         loop {
             let mut scratch = Vec::new();
             let tr = if uzawa == 0 && passes == 0 {
@@ -1415,7 +1466,8 @@ impl Simulation {
                 &mut scratch
             };
             self.tolerance_factor = if loose { fo.uzawa_newton_factor } else { 1.0 };
-            let result = self.newton(t_new, dt, tr);
+            let result = self.newton(t_new, dt, tr, residual_current);
+            residual_current = false;
             self.tolerance_factor = 1.0;
             let it = result?;
             iterations += it;
@@ -1439,9 +1491,20 @@ impl Simulation {
                     }
                     for (e, &li) in self.lambda_index.iter().enumerate() {
                         if li != usize::MAX {
-                            self.lambda[li] = self.element_mean_stress[e];
+                            // the residual is linear in the multipliers: R += G^T dlambda
+                            let p = self.element_mean_stress[e];
+                            let l = self.lambda[li];
+                            let d = nalgebra::Vector3::new(p[0] - l[0], p[1] - l[1], p[2] - l[2]);
+                            let dr = self.pressure_coupling[li].transpose() * d;
+                            let conn = &self.mesh.elements[e];
+                            for (i, x) in dr.iter().enumerate() {
+                                self.residual[2 * conn[i / 2] + i % 2] += x;
+                            }
+                            self.element_mean_stress[e] = std::array::from_fn(|c| p[c] + d[c]);
+                            self.lambda[li] = p;
                         }
                     }
+                    residual_current = true;
                     uzawa += 1;
                     self.stats.uzawa_updates += 1;
                     // near the tolerance, loose solves would limit the attainable |J - 1|

@@ -71,6 +71,13 @@ pub struct Summary {
     pub active_set_passes: usize,
     /// Multiplier (Uzawa) updates of incompressible regions.
     pub uzawa_updates: usize,
+    /// Global assemblies (residual-only and with tangent).
+    #[serde(default)]
+    pub assemblies: usize,
+    /// Numeric factorizations of the tangent (fewer than Newton iterations when the last
+    /// factorization is reused).
+    #[serde(default)]
+    pub factorizations: usize,
     /// Internal variables stored (f64, all quadrature points).
     pub internal_variables: usize,
     /// Stored pressure unknowns.
@@ -310,6 +317,8 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         cutbacks: st.cutbacks,
         active_set_passes: st.active_set_passes,
         uzawa_updates: st.uzawa_updates,
+        assemblies: st.assemblies,
+        factorizations: st.factorizations,
         internal_variables: st.internal_variables,
         pressure_unknowns: st.pressure_unknowns,
         wall_seconds: wall.elapsed().as_secs_f64(),

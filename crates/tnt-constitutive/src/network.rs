@@ -145,8 +145,14 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
     if theta <= 0.0 {
         return *m;
     }
-    let a = (-theta).exp();
-    let one_minus_a3 = -(-3.0 * theta).exp_m1();
+    // one exponential: 1 - a and 1 - a^3 = (1 - a)(1 + a + a^2) without cancellation
+    let one_minus_a = -(-theta).exp_m1();
+    let a = if theta < 0.5 {
+        1.0 - one_minus_a
+    } else {
+        (-theta).exp()
+    };
+    let one_minus_a3 = one_minus_a * (1.0 + a + a * a);
     let (i1, i2, i3) = crate::tensor::invariants(m);
     let c = one_minus_a3 * i3;
     let x = if c <= 0.0 {
@@ -155,7 +161,7 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
         let (b1, b2) = (a * i1, a * a * i2);
         // Upper bounds of the root: (1 - a) I1 / 3 (exact for an isotropic m; by concavity
         // of ln det and I1^3 / 27 >= I3, the cubic is >= 0 there) and c / b2.
-        let mut x = -(-theta).exp_m1() * i1 / 3.0;
+        let mut x = one_minus_a * i1 / 3.0;
         if b2 > 0.0 {
             x = x.min(c / b2);
         }
