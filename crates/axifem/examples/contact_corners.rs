@@ -21,11 +21,14 @@
 //! the softest cytoplasm: Uzawa), gaps and penetrations 0, smallest multiplier 3.9e-6 nN,
 //! equilibrium <= 5.4e-11, F at the ramp end 25.9-2267.7 nN, 1.3-11.1 s each, 191 s in all.
 //!
-//! Sample run (`fast sharp 10`): 61 of 64 converge (gaps <= 2.7e-14 um, no penetration,
-//! multipliers > 0, equilibrium <= 8.5e-11; up to 19 cut-backs, 1283 active-set passes and
-//! 34 s for one corner; 592 s in all). Corners 16, 24 and 28 (soft zona 0.2 + 0.05 kPa on a
-//! stiff slow cytoplasm 1 kPa at 0.01 1/s) fail at 8.5-8.9 um: see
-//! `tests/contact/hard.rs`, `issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget`.
+//! Sample run (`fast sharp 10`, loaded machine, with the frames of the sphere contact
+//! following the nodes inside Newton): 62 of 64 converge, 43 steps each, 0-1 active-set
+//! passes per corner (was up to 1283), gaps <= 2e-12 um, no penetration, multipliers > 0,
+//! equilibrium <= 2.6e-11; 530 s in all. Corner 16 (formerly failing) converges. Corners 24
+//! and 28 (soft zona 0.2 + 0.05 kPa with kappa_z 200 kPa on a stiff slow cytoplasm 1 kPa at
+//! 0.01 1/s) fail at 8.5 and 8.9 um: the tangent loses definiteness at a converged state and
+//! Newton cannot continue even with tiny steps; see `tests/contact/hard.rs`,
+//! `issue5_sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored).
 
 use std::sync::Arc;
 use std::time::Instant;

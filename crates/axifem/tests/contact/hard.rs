@@ -329,3 +329,24 @@ fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
     );
     check("sharp, soft zona on a stiff cytoplasm", &out);
 }
+
+/// Corners 24 and 28 of `contact_corners sharp` (soft zona 0.2 + 0.05 kPa with a large bulk
+/// modulus 200 kPa, stiff slow cytoplasm 1 kPa at 0.01 1/s), Fast mesh: the tangent loses
+/// definiteness at a converged state near 8.5 um (8.9 um for k_z = 2) and Newton cannot
+/// continue from it even with tiny steps. Run with `--ignored`.
+#[test]
+#[ignore = "sharp corners 24 and 28: tangent loses definiteness near 8.5 um (see doc)"]
+fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
+    for k_z in [0.02, 2.0] {
+        let out = oocyte(
+            &oocyte_materials([0.2, 0.05, k_z, 200.0, 1.0, 0.01]),
+            RigidShape::Sphere { radius_um: 5.0 },
+            10.0,
+            1.0,
+            1.0,
+            22,
+            SolverOptions::default(),
+        );
+        check("sharp, soft incompressible zona on a stiff cytoplasm", &out);
+    }
+}
