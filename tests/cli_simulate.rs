@@ -112,9 +112,10 @@ fn bad_scenes_fail_cleanly() {
         ),
         (
             "contact = \"lagrange\"",
-            "contact = \"penalty\"",
-            "solver.contact = penalty: only \"lagrange\"",
+            "contact = \"penalty\"\npenalty_factor = -1",
+            "solver.penalty_factor = -1",
         ),
+        ("contact = \"lagrange\"", "contact = \"fancy\"", "fancy"),
         (
             "shear_kpa = 1.3",
             "shear_kpa = -1.3",

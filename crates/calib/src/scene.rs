@@ -189,6 +189,49 @@ pub enum ContactMethod {
 pub struct SolverSpec {
     /// Contact method (default `lagrange`).
     pub contact: ContactMethod,
+    /// Penalty stiffness of the `penalty` and `augmented` methods as a multiple of
+    /// `G_max / h` (dimensionless, > 0): `eps = penalty_factor x G_max / h` in kPa/um, with
+    /// `G_max` the largest instantaneous shear modulus of the materials (kPa) and `h` the
+    /// shortest side of the outer surface's elements (um). Default
+    /// [`SolverSpec::DEFAULT_PENALTY_FACTOR`] (penalty) or
+    /// [`SolverSpec::DEFAULT_AUGMENTED_FACTOR`] (augmented). Ignored by `lagrange`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub penalty_factor: Option<f64>,
+    /// Largest penetration the `augmented` method accepts before it stops its multiplier
+    /// updates, um (> 0; default [`SolverSpec::DEFAULT_CONTACT_TOLERANCE_UM`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contact_tolerance_um: Option<f64>,
+}
+
+impl SolverSpec {
+    /// Default `penalty_factor` of the `penalty` method: penetrations ~1e-3 of the element
+    /// size, force errors of order 1e-4 to 1e-3 relative on the default oocyte.
+    pub const DEFAULT_PENALTY_FACTOR: f64 = 1e3;
+    /// Default `penalty_factor` of the `augmented` method (its multiplier updates, not the
+    /// penalty, make it exact; a moderate penalty keeps the tangent well conditioned).
+    pub const DEFAULT_AUGMENTED_FACTOR: f64 = 1e2;
+    /// Default `contact_tolerance_um` of the `augmented` method, um.
+    pub const DEFAULT_CONTACT_TOLERANCE_UM: f64 = 1e-9;
+
+    /// The penalty factor in use for the contact method (None for `lagrange`).
+    pub fn penalty_factor_in_use(&self) -> Option<f64> {
+        match self.contact {
+            ContactMethod::Lagrange => None,
+            ContactMethod::Penalty => {
+                Some(self.penalty_factor.unwrap_or(Self::DEFAULT_PENALTY_FACTOR))
+            }
+            ContactMethod::Augmented => Some(
+                self.penalty_factor
+                    .unwrap_or(Self::DEFAULT_AUGMENTED_FACTOR),
+            ),
+        }
+    }
+
+    /// The augmented method's penetration tolerance in use, um.
+    pub fn contact_tolerance_in_use(&self) -> f64 {
+        self.contact_tolerance_um
+            .unwrap_or(Self::DEFAULT_CONTACT_TOLERANCE_UM)
+    }
 }
 
 fn check(key: &str, value: f64, ok: bool, requirement: &str) -> Result<()> {
@@ -419,6 +462,23 @@ impl Scene {
                 p.sample_dt_s,
                 "gives more than 1e6 samples; choose a larger interval",
             ));
+        }
+        // [solver]
+        if let Some(f) = self.solver.penalty_factor {
+            check(
+                "solver.penalty_factor",
+                f,
+                f > 0.0 && f <= 1e12,
+                "must be positive and at most 1e12 (a multiple of G_max / h)",
+            )?;
+        }
+        if let Some(tol) = self.solver.contact_tolerance_um {
+            check(
+                "solver.contact_tolerance_um",
+                tol,
+                tol > 0.0,
+                "must be positive (um)",
+            )?;
         }
         // [output]
         for (i, &t) in self.output.contours_at_s.iter().enumerate() {

@@ -14,7 +14,9 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
-use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
+use axifem::contact::{
+    ContactTolerances, Enforcement, RigidContact, RigidObstacle, RigidShape, Side, tributary_areas,
+};
 use axifem::{Condition, Constitutive, History, Outputs, Parallelism, Simulation, SolverOptions};
 use oocyte_geom::{Body, Section};
 use serde::{Deserialize, Serialize};
@@ -87,9 +89,18 @@ pub struct Summary {
     pub peak_memory_bytes: Option<u64>,
     /// Contact method.
     pub contact: ContactMethod,
-    /// Largest |gap| at an active contact node over the samples, um.
+    /// Penalty stiffness `eps` of the `penalty` and `augmented` methods, kPa/um
+    /// (`solver.penalty_factor x G_max / h`; absent for `lagrange`).
+    #[serde(default)]
+    pub penalty_stiffness_kpa_per_um: Option<f64>,
+    /// Multiplier (Uzawa) updates of the `augmented` contact method (0 for the others).
+    #[serde(default)]
+    pub contact_updates: usize,
+    /// Largest |gap| at a node in contact over the samples, um (Lagrange: round-off; penalty
+    /// and augmented: their penetration).
     pub max_active_gap_um: f64,
-    /// Largest penetration of an inactive node over the samples, um.
+    /// Largest penetration of any surface node into an obstacle over the samples, um
+    /// (Lagrange: round-off, or an inactive node below the gap tolerance).
     pub max_penetration_um: f64,
     /// Smallest contact multiplier over the samples, nN (>= 0).
     pub min_multiplier_nn: f64,
@@ -121,13 +132,6 @@ fn peak_memory_bytes() -> Option<u64> {
 pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<SimulationResult> {
     let wall = Instant::now();
     scene.validate()?;
-    if scene.solver.contact != ContactMethod::Lagrange {
-        return Err(Error::Unsupported {
-            key: "solver.contact".into(),
-            value: format!("{:?}", scene.solver.contact).to_lowercase(),
-            reason: "only \"lagrange\" (exact multipliers) is implemented so far".into(),
-        });
-    }
     let geom_err = |context: &str| {
         let context = context.to_string();
         move |source| Error::Geometry {
@@ -216,7 +220,27 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             History::constant(0.0),
         ));
     }
-    let mut contact = RigidContact::new(obstacles, outer, ContactTolerances::default());
+    let g_max = materials
+        .iter()
+        .map(|(_, m)| m.initial_shear_modulus())
+        .fold(0.0f64, f64::max);
+    let stiffness = scene
+        .solver
+        .penalty_factor_in_use()
+        .map(|factor| factor * g_max / shortest_side(&nodes, &outer));
+    let enforcement = match (scene.solver.contact, stiffness) {
+        (ContactMethod::Penalty, Some(eps)) => Enforcement::Penalty {
+            stiffness_kpa_per_um: eps,
+        },
+        (ContactMethod::Augmented, Some(eps)) => Enforcement::Augmented {
+            stiffness_kpa_per_um: eps,
+            tolerance_um: scene.solver.contact_tolerance_in_use(),
+        },
+        _ => Enforcement::Lagrange,
+    };
+    let areas = tributary_areas(&nodes, &outer);
+    let mut contact = RigidContact::new(obstacles, outer, ContactTolerances::default())
+        .with_enforcement(enforcement, areas)?;
     // sample times, plus contour times and the end of the ramp (kinks are stepped on)
     let n = p.sample_count();
     let samples: Vec<f64> = (1..n).map(|i| i as f64 * p.sample_dt_s).collect();
@@ -269,7 +293,9 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             continue;
         };
         gap = gap.max(rec.max_active_gap);
-        pen = pen.max(rec.max_inactive_penetration);
+        pen = pen
+            .max(rec.max_inactive_penetration)
+            .max(rec.max_penetration);
         if rec.active > 0 {
             min_mult = min_mult.min(rec.min_multiplier);
         }
@@ -318,6 +344,8 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         material_seconds: st.material_seconds,
         peak_memory_bytes: peak_memory_bytes(),
         contact: scene.solver.contact,
+        penalty_stiffness_kpa_per_um: stiffness,
+        contact_updates: contact.multiplier_updates(),
         max_active_gap_um: gap,
         max_penetration_um: pen,
         min_multiplier_nn: if min_mult.is_finite() { min_mult } else { 0.0 },
@@ -333,6 +361,22 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         summary,
         fields,
     })
+}
+
+/// Shortest corner-to-corner side (um) of the quadratic chain `ordered` (reference
+/// coordinates): the element size `h` of the penalty stiffness.
+fn shortest_side(nodes: &[[f64; 2]], ordered: &[usize]) -> f64 {
+    let mut h = f64::INFINITY;
+    let mut i = 0;
+    while i + 2 < ordered.len() {
+        let (a, b) = (nodes[ordered[i]], nodes[ordered[i + 2]]);
+        let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        if d > 0.0 {
+            h = h.min(d);
+        }
+        i += 2;
+    }
+    if h.is_finite() { h } else { 1.0 }
 }
 
 fn format_time(t: f64) -> String {

@@ -136,6 +136,16 @@ fn invalid_scenes_say_what_to_fix() {
             "unknown variant `magic`",
         ),
         (
+            "contact = \"lagrange\"",
+            "contact = \"penalty\"\npenalty_factor = 0.0",
+            "solver.penalty_factor = 0: must be positive",
+        ),
+        (
+            "contact = \"lagrange\"",
+            "contact = \"augmented\"\ncontact_tolerance_um = -1e-9",
+            "solver.contact_tolerance_um = -0.000000001: must be positive (um)",
+        ),
+        (
             "kind = \"oocyte\"",
             "kind = \"mesh\"\nmesh_file = \"missing.msh\"",
             "unknown field `zona_thickness_um`",
