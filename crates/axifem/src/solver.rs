@@ -297,6 +297,9 @@ pub struct Simulation {
     element_loads: Vec<Vec<(usize, usize)>>,
     extra: Vec<NodalConstraint>,
     terms: Vec<NodalTerm>,
+    /// Nodes carrying a nodal stiffness in the last assembled tangent (a change makes a
+    /// reused factorization stale: a penalty node entering or leaving contact).
+    term_nodes: Vec<usize>,
     /// round-off floor of the residual (nN) from the hook's nodal stiffness (penalty)
     term_floor: f64,
     // per step constraint data (local frames)
@@ -572,6 +575,7 @@ impl Simulation {
             element_loads,
             extra: Vec::new(),
             terms: Vec::new(),
+            term_nodes: Vec::new(),
             term_floor: 0.0,
             frame: vec![None; n_nodes],
             fixed: vec![false; 2 * n_nodes],
@@ -1012,6 +1016,22 @@ impl Simulation {
                 converged: false,
             };
             hook.nodal_terms(&view, &mut terms);
+        }
+        // a reused factorization is stale once the nodes carrying stiffness change
+        let stiff = |t: &&NodalTerm| t.stiffness.iter().flatten().any(|k| *k != 0.0);
+        if !terms
+            .iter()
+            .filter(stiff)
+            .map(|t| t.node)
+            .eq(self.term_nodes.iter().copied())
+        {
+            if tangent {
+                self.term_nodes.clear();
+                self.term_nodes
+                    .extend(terms.iter().filter(stiff).map(|t| t.node));
+            } else {
+                self.factor_valid = false;
+            }
         }
         // a nodal stiffness k resolves forces no finer than k x the round-off of positions
         let kmax = terms.iter().fold(0.0f64, |m, t| {
