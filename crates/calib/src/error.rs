@@ -11,6 +11,9 @@ pub enum Error {
     /// Reading, parsing or writing a file.
     #[error(transparent)]
     File(#[from] FileError),
+    /// An experiment file or its metadata is invalid (the message says what to fix).
+    #[error(transparent)]
+    Experiment(#[from] crate::experiment::ExperimentError),
     /// A scene value is out of range or inconsistent with another.
     #[error("{key} = {value}: {requirement}")]
     Invalid {
