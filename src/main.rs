@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod calibrate;
 mod dataset;
+mod demo;
 mod measure;
 mod point;
 mod simulate;
@@ -87,6 +89,73 @@ enum Command {
         #[arg(long, default_value_t = 0)]
         seed: u64,
     },
+    /// Calibrate an experiment (CSV time_s,depth_um,force_nN or time_s,position_um,force_nN,
+    /// optional sidecar <name>.toml): the surrogate's estimate refined by least squares on
+    /// the finite element model; writes DIR/calibration.json and DIR/fit.png. A folder of
+    /// experiments: DIR/<name>/ each and DIR/summary.csv.
+    Calibrate {
+        /// Experiment CSV file, or a folder of them.
+        experiment: PathBuf,
+        /// Trained model directory (e.g. models/oocyte-flat).
+        #[arg(long)]
+        model: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Bright-field image of the oocyte: radius and zona thickness measured from it.
+        #[arg(long)]
+        image: Option<PathBuf>,
+        /// Pixel size of --image, um per pixel.
+        #[arg(long, allow_negative_numbers = true)]
+        pixel_size_um: Option<f64>,
+        /// Skip the finite element refinement.
+        #[arg(long)]
+        surrogate_only: bool,
+        /// Outer radius, um (default 75, or the sidecar's).
+        #[arg(long, allow_negative_numbers = true)]
+        radius_um: Option<f64>,
+        /// Zona thickness, um (default 15, or the sidecar's).
+        #[arg(long, allow_negative_numbers = true)]
+        zona_thickness_um: Option<f64>,
+        /// Indenter of the curve: flat (default) or sharp.
+        #[arg(long)]
+        indenter: Option<String>,
+        /// A sharp-indenter curve of the same oocyte, fitted jointly.
+        #[arg(long)]
+        sharp: Option<PathBuf>,
+        /// Mesh preset of the finite element model: fast, balanced or reference.
+        #[arg(long, default_value = "fast")]
+        mesh: String,
+        /// Parameters to refine, comma separated, or "all" (default: the model's identifiable ones).
+        #[arg(long)]
+        refine: Option<String>,
+        /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
+        #[arg(long)]
+        fix: Option<String>,
+    },
+    /// Calibrate the synthetic experiments embedded in the repository (examples/experiments)
+    /// with the shipped model; prints fitted vs true parameters, writes the plots.
+    Demo {
+        /// Output directory.
+        #[arg(long, default_value = "demo_out")]
+        out: PathBuf,
+        /// Model directory (default: the repository's models/oocyte-flat).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Parameters to refine, comma separated, or "all" ("": the model's identifiable ones).
+        #[arg(long, default_value = demo::DEMO_REFINE)]
+        refine: String,
+        /// Parameters taken as known, name=value, comma separated ("": none).
+        #[arg(long, default_value = demo::DEMO_FIX)]
+        fix: String,
+    },
+    /// Regenerate the demo's synthetic experiments (examples/experiments) with the simulator.
+    #[command(hide = true)]
+    DemoExperiments {
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+    },
 }
 
 /// An error of a command, printed on one line.
@@ -145,6 +214,44 @@ fn main() -> ExitCode {
             preset,
             seed,
         } => dataset::train_model(&dataset, &out, &preset, seed),
+        Command::Calibrate {
+            experiment,
+            model,
+            out,
+            image,
+            pixel_size_um,
+            surrogate_only,
+            radius_um,
+            zona_thickness_um,
+            indenter,
+            sharp,
+            mesh,
+            refine,
+            fix,
+        } => calibrate::run(
+            &experiment,
+            &calibrate::Flags {
+                model,
+                out,
+                image,
+                pixel_size_um,
+                surrogate_only,
+                radius_um,
+                zona_thickness_um,
+                indenter,
+                sharp,
+                mesh,
+                refine,
+                fix,
+            },
+        ),
+        Command::Demo {
+            out,
+            model,
+            refine,
+            fix,
+        } => demo::run(&out, model.as_deref(), refine, fix),
+        Command::DemoExperiments { out } => demo::make_experiments(&out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,206 @@
+//! `oocyte calibrate`: bad experiments are refused on one line with nothing written; the
+//! surrogate-only path writes calibration.json and the plot; batch mode writes a summary.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn oocyte(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_oocyte"))
+        .args(args)
+        .output()
+        .expect("run oocyte")
+}
+
+fn model() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("models/oocyte-flat")
+}
+
+fn demo(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("examples/experiments")
+        .join(name)
+}
+
+/// A good contact-referenced curve with `f(t)` as force.
+fn curve(f: impl Fn(f64) -> f64) -> String {
+    let mut s = String::from("time_s,depth_um,force_nN\n");
+    for i in 0..300 {
+        let t = i as f64 * 0.2;
+        let d = (t - 5.0).min(10.0);
+        s += &format!("{t},{d},{}\n", f(t));
+    }
+    s
+}
+
+fn refused(text: &str, expect: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("bad.csv");
+    std::fs::write(&csv, text).unwrap();
+    let out = dir.path().join("out");
+    let o = oocyte(&[
+        "calibrate",
+        csv.to_str().unwrap(),
+        "--model",
+        model().to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("error: ") && err.contains(expect),
+        "{err} (expected `{expect}`)"
+    );
+    assert!(!out.exists(), "nothing may be written");
+}
+
+#[test]
+fn bad_experiments_exit_1_on_one_line_and_write_nothing() {
+    refused("", "0 data rows");
+    refused("time_s,depth_um,force_nN\n", "0 data rows");
+    refused(
+        "time,depth,force\n1,2,3\n",
+        "expected `time_s,depth_um,force_nN`",
+    );
+    let good = curve(|t| 2.0 + 20.0 * (t - 5.0).clamp(0.0, 10.0));
+    let mut rows: Vec<String> = good.lines().map(String::from).collect();
+    rows[40] = "7.8,2.8,nan".into();
+    refused(&rows.join("\n"), "finite number");
+    let mut rows: Vec<String> = good.lines().map(String::from).collect();
+    rows.swap(10, 11);
+    refused(&rows.join("\n"), "strictly increasing time");
+    // forces in newtons / micronewtons, depth in metres
+    refused(
+        &curve(|t| 2e-9 + 20e-9 * (t - 5.0).clamp(0.0, 10.0)),
+        "newtons",
+    );
+    refused(
+        &curve(|t| 2e-3 + 20e-3 * (t - 5.0).clamp(0.0, 10.0)),
+        "micronewtons",
+    );
+    let metres = good.replace(",depth_um,", ",DEPTH,");
+    refused(&metres, "header");
+    let mut s = String::from("time_s,depth_um,force_nN\n");
+    for i in 0..300 {
+        let t = i as f64 * 0.2;
+        s += &format!(
+            "{t},{:e},{}\n",
+            (t - 5.0).min(10.0) * 1e-6,
+            20.0 * (t - 5.0).clamp(0.0, 10.0)
+        );
+    }
+    refused(&s, "metres");
+    // no contact: the force does not rise
+    let flat = curve(|t| 3.0 + 0.3 * (t * 7.0).sin());
+    refused(&flat, "no contact");
+    // a missing file
+    let o = oocyte(&[
+        "calibrate",
+        "/nonexistent/x.csv",
+        "--model",
+        "m",
+        "--out",
+        "/tmp/never",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("cannot read"), "{err}");
+    // bad geometry flags
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("ok.csv");
+    std::fs::write(&csv, &good).unwrap();
+    let out = dir.path().join("out");
+    let o = oocyte(&[
+        "calibrate",
+        csv.to_str().unwrap(),
+        "--model",
+        model().to_str().unwrap(),
+        "--zona-thickness-um",
+        "80",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8(o.stderr).unwrap();
+    assert!(err.contains("zona_thickness_um = 80"), "{err}");
+    assert!(!out.exists());
+}
+
+/// The surrogate alone on an embedded demo experiment (raw positions, offset, drift):
+/// calibration.json has the contract's keys, the estimate of g_zs is within the model's own
+/// 90 % interval of the truth, and the plot exists.
+#[test]
+fn surrogate_only_writes_calibration_json_and_plot() {
+    if !model().join("model.json").exists() {
+        eprintln!("skipped: no models/oocyte-flat");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = oocyte(&[
+        "calibrate",
+        demo("oocyte2.csv").to_str().unwrap(),
+        "--model",
+        model().to_str().unwrap(),
+        "--surrogate-only",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("calibration.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for key in [
+        "parameters",
+        "uncertainty",
+        "identifiable",
+        "relative_error",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing");
+    }
+    let g = v["parameters"]["g_zs"].as_f64().unwrap();
+    let u = &v["uncertainty"]["g_zs"];
+    assert!(u["surrogate_lower90"].as_f64().unwrap() <= g);
+    assert!(g <= u["surrogate_upper90"].as_f64().unwrap());
+    assert!((g / 1.05 - 1.0).abs() < 0.5, "g_zs {g} vs true 1.05");
+    // the contact was found from the force (raw positions)
+    assert_eq!(v["preprocessing"][0]["contact_method"], "force signal");
+    let tc = v["preprocessing"][0]["contact_time_s"].as_f64().unwrap();
+    assert!((tc - 10.37).abs() < 0.1, "contact {tc} s vs 10.37 s");
+    assert!(out.join("fit.png").metadata().unwrap().len() > 1000);
+}
+
+/// Batch mode over a folder with one good and one bad experiment: exit 1, the good one is
+/// calibrated, summary.csv lists both.
+#[test]
+fn batch_mode_writes_a_summary_with_failures() {
+    if !model().join("model.json").exists() {
+        eprintln!("skipped: no models/oocyte-flat");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let exps = dir.path().join("exps");
+    std::fs::create_dir(&exps).unwrap();
+    std::fs::copy(demo("oocyte1.csv"), exps.join("a.csv")).unwrap();
+    std::fs::write(exps.join("b.csv"), "time_s,depth_um,force_nN\n1,2,3\n").unwrap();
+    let out = dir.path().join("out");
+    let o = oocyte(&[
+        "calibrate",
+        exps.to_str().unwrap(),
+        "--model",
+        model().to_str().unwrap(),
+        "--surrogate-only",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let lines: Vec<&str> = summary.lines().collect();
+    assert_eq!(lines.len(), 3, "{summary}");
+    assert!(lines[0].starts_with("experiment,status,relative_error,g_zs"));
+    assert!(lines[1].starts_with("a,ok,"), "{summary}");
+    assert!(lines[2].starts_with("b,failed,"), "{summary}");
+    assert!(out.join("a/calibration.json").exists());
+    assert!(!out.join("b").exists());
+}
