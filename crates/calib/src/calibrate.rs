@@ -82,7 +82,7 @@ impl Default for CalibrationOptions {
             tolerance: 1e-3,
             target_relative_error: 0.0,
             noise_floor_factor: 0.0,
-            max_simulations: 24,
+            max_simulations: 30,
             fd_step: 0.02,
             sample_dt_s: 1.0,
         }
@@ -337,6 +337,28 @@ impl Problem<'_> {
 
 fn norm2(r: &[f64]) -> f64 {
     r.iter().map(|v| v * v).sum()
+}
+
+/// Forward-difference Jacobian columns at `theta` (residual `r` there), all in parallel;
+/// steps inwards at an upper bound.
+fn fd_jacobian(problem: &Problem, theta: &[f64], r: &[f64], h: f64) -> Result<Vec<Vec<f64>>> {
+    let pts: Vec<Vec<f64>> = (0..theta.len())
+        .map(|j| {
+            let mut t = theta.to_vec();
+            t[j] += if t[j] + h > problem.hi[j] { -h } else { h };
+            t
+        })
+        .collect();
+    problem
+        .residuals(&pts)
+        .into_iter()
+        .enumerate()
+        .map(|(j, res)| {
+            let (rj, _) = res?;
+            let dt = pts[j][j] - theta[j];
+            Ok(rj.iter().zip(r).map(|(a, b)| (a - b) / dt).collect())
+        })
+        .collect()
 }
 
 /// Solves (J^T J + lambda diag(J^T J)) delta = -J^T r; J as columns.
@@ -634,6 +656,20 @@ pub fn calibrate(
                 break;
             }
             let pts: Vec<Vec<f64>> = trials.iter().map(|(_, t)| t.clone()).collect();
+            // the linear model's cost at each trial (before the secant updates)
+            let predicted: Vec<f64> = pts
+                .iter()
+                .map(|t| {
+                    let st: Vec<f64> = t.iter().zip(&theta).map(|(a, b)| a - b).collect();
+                    (0..r.len())
+                        .map(|q| {
+                            let v =
+                                r[q] + jac.iter().zip(&st).map(|(c, sj)| c[q] * sj).sum::<f64>();
+                            v * v
+                        })
+                        .sum()
+                })
+                .collect();
             let results = problem.residuals(&pts);
             diagnostics.simulations += pts.len();
             let mut best: Option<(usize, f64, Evaluation)> = None;
@@ -661,6 +697,7 @@ pub fn calibrate(
                 Some((i, c, (ri, si))) if c < cost => {
                     let improvement = (rel(cost) - rel(c)) / rel(cost);
                     let moved = step_max(&pts[i]);
+                    let gain = (cost - c) / (cost - predicted[i]).max(1e-300);
                     theta = pts[i].clone();
                     r = ri;
                     sims = si;
@@ -679,6 +716,13 @@ pub fn calibrate(
                         stop = "step below 1e-4 in ln p".into();
                         break;
                     }
+                    // a secant Jacobian that predicted the decrease badly: a fresh one
+                    if gain < 0.25 && diagnostics.simulations + k + 2 <= options.max_simulations {
+                        jac = fd_jacobian(&problem, &theta, &r, h)?;
+                        diagnostics.simulations += k;
+                        diagnostics.jacobians += 1;
+                        fresh = true;
+                    }
                 }
                 _ => {
                     if fresh {
@@ -694,21 +738,9 @@ pub fn calibrate(
                                 format!("simulation budget ({}) reached", options.max_simulations);
                             break;
                         }
-                        let pts: Vec<Vec<f64>> = (0..k)
-                            .map(|j| {
-                                let mut t = theta.clone();
-                                t[j] += if t[j] + h > problem.hi[j] { -h } else { h };
-                                t
-                            })
-                            .collect();
-                        let res = problem.residuals(&pts);
+                        jac = fd_jacobian(&problem, &theta, &r, h)?;
                         diagnostics.simulations += k;
                         diagnostics.jacobians += 1;
-                        for (j, rr) in res.into_iter().enumerate() {
-                            let (rj, _) = rr?;
-                            let dt = pts[j][j] - theta[j];
-                            jac[j] = rj.iter().zip(&r).map(|(a, b)| (a - b) / dt).collect();
-                        }
                         fresh = true;
                     }
                 }
