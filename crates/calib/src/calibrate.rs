@@ -32,6 +32,9 @@ use crate::experiment::{Curve, Experiment, Indenter, interp, solve_dense};
 use crate::scene::{GeometrySpec, ProtocolSpec, Scene};
 use crate::simulate::{SimulationOptions, simulate};
 
+/// Largest contact-time correction of [`CalibrationOptions::fit_contact`], s.
+pub const MAX_CONTACT_SHIFT_S: f64 = 0.5;
+
 /// Two-sided 90 % standard normal quantile.
 const Z90: f64 = 1.644_853_626_951_472_2;
 
@@ -62,6 +65,9 @@ pub struct CalibrationOptions {
     /// Largest number of simulations of the refinement (all curves of one parameter point
     /// count as one).
     pub max_simulations: usize,
+    /// Refine the contact time of curves whose contact was found from the force signal as
+    /// one more least-squares unknown (within +-[`MAX_CONTACT_SHIFT_S`]; default true).
+    pub fit_contact: bool,
     /// Forward-difference step in `ln p`.
     pub fd_step: f64,
     /// Simulation time step / sample interval of the finite element model, s (rounded so
@@ -83,6 +89,7 @@ impl Default for CalibrationOptions {
             target_relative_error: 0.0,
             noise_floor_factor: 0.0,
             max_simulations: 30,
+            fit_contact: true,
             fd_step: 0.02,
             sample_dt_s: 1.0,
         }
@@ -260,6 +267,20 @@ pub fn curve_scene(
     Ok(scene)
 }
 
+/// Simulated force of one curve at `params`, at its own sample times.
+pub fn simulate_curve(
+    experiment: &Experiment,
+    curve: &Curve,
+    params: &BTreeMap<String, f64>,
+    options: &CalibrationOptions,
+) -> Result<Vec<f64>> {
+    let scene = curve_scene(experiment, curve, params, options)?;
+    let r = simulate(&scene, &SimulationOptions::default())?;
+    let t: Vec<f64> = r.force.iter().map(|f| f.time_s).collect();
+    let f: Vec<f64> = r.force.iter().map(|f| f.force_nn).collect();
+    Ok(curve.time_s.iter().map(|&ti| interp(&t, &f, ti)).collect())
+}
+
 /// Simulated forces of every curve at `params`, at the curves' own sample times.
 pub fn simulate_curves(
     experiment: &Experiment,
@@ -302,6 +323,8 @@ struct Problem<'a> {
     hi: Vec<f64>,
     /// per curve: 1 / (rms force * sqrt(n))
     weights: Vec<f64>,
+    /// curves whose contact time is refined (theta after the parameters: the shift, s)
+    shifted: Vec<usize>,
 }
 
 impl Problem<'_> {
@@ -321,7 +344,30 @@ impl Problem<'_> {
 
     /// Weighted residual vector and the simulated curves.
     fn residual(&self, theta: &[f64]) -> Result<Evaluation> {
-        let sims = simulate_curves(self.experiment, &self.params(theta), self.options)?;
+        let params = self.params(theta);
+        let sims = self
+            .experiment
+            .curves
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let e = self
+                    .shifted
+                    .iter()
+                    .position(|&j| j == i)
+                    .map_or(0.0, |q| theta[self.names.len() + q]);
+                if e == 0.0 {
+                    return simulate_curve(self.experiment, c, &params, self.options);
+                }
+                // contact earlier by e: times from contact + e, depth + rate e
+                let mut shifted = c.clone();
+                shifted.protocol.depth_um += shifted.protocol.rate_um_per_s * e;
+                for t in &mut shifted.time_s {
+                    *t += e;
+                }
+                simulate_curve(self.experiment, &shifted, &params, self.options)
+            })
+            .collect::<Result<Vec<_>>>()?;
         let mut r = Vec::new();
         for ((c, s), w) in self.experiment.curves.iter().zip(&sims).zip(&self.weights) {
             r.extend(c.force_nn.iter().zip(s).map(|(m, f)| (f - m) * w));
@@ -559,8 +605,26 @@ pub fn calibrate(
             })
             .collect(),
         weights,
+        shifted: if options.fit_contact {
+            experiment
+                .curves
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| c.preprocessing.contact_method == "force signal")
+                .map(|(i, _)| i)
+                .collect()
+        } else {
+            Vec::new()
+        },
     };
+    let mut problem = problem;
+    for _ in &problem.shifted {
+        problem.lo.push(-MAX_CONTACT_SHIFT_S);
+        problem.hi.push(MAX_CONTACT_SHIFT_S);
+    }
+    let problem = problem;
     let mut theta: Vec<f64> = refine.iter().map(|n| base[n].ln()).collect();
+    theta.extend(problem.shifted.iter().map(|_| 0.0));
     problem.clamp(&mut theta);
     let t1 = Instant::now();
     let mut sims: Vec<Vec<f64>> = Vec::new();
@@ -795,6 +859,18 @@ pub fn calibrate(
         diagnostics.stop_reason = "no refinement, not simulated".into();
     }
     diagnostics.refinement_seconds = t1.elapsed().as_secs_f64();
+    for (q, &i) in problem.shifted.iter().enumerate() {
+        if let Some(e) = theta.get(refine.len() + q)
+            && do_fit
+        {
+            notes.push(format!(
+                "contact time of the {} curve refined with the finite element model: {:+.3} s from the force-signal estimate ({})",
+                experiment.curves[i].indenter.name(),
+                -e,
+                if *e > 0.0 { "earlier" } else { "later" }
+            ));
+        }
+    }
     let parameters = problem.params(&theta);
     let curves: Vec<FittedCurve> = experiment
         .curves
