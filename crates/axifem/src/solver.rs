@@ -94,6 +94,12 @@ pub struct NewtonOptions {
     pub line_search: bool,
     /// Maximum halvings of the step (default 8).
     pub max_backtracks: usize,
+    /// Modified Newton: the last factorization is reused (also across Uzawa passes and
+    /// steps, while the constraint set is unchanged) as long as each iteration reduces the
+    /// max residual at least by this factor; otherwise the next iteration gets a fresh
+    /// tangent. 0 gives full Newton (default 0.1). Convergence is checked on the true
+    /// residual either way, so this changes the cost, not the solution.
+    pub tangent_reuse_ratio: f64,
 }
 
 impl Default for NewtonOptions {
@@ -104,6 +110,7 @@ impl Default for NewtonOptions {
             absolute_tolerance: 1e-13,
             line_search: true,
             max_backtracks: 8,
+            tangent_reuse_ratio: 0.1,
         }
     }
 }
@@ -300,6 +307,10 @@ pub struct Simulation {
     pattern: Pattern,
     values: Vec<f64>,
     cholesky: Option<Cholesky>,
+    /// `cholesky` holds a factorized tangent of the current constraint set.
+    factor_valid: bool,
+    /// Per incompressible element, `G` of [`ElementOutput::pressure_coupling`].
+    pressure_coupling: Vec<nalgebra::SMatrix<f64, 3, NDOF>>,
     residual: Vec<f64>,
     external: Vec<f64>,
     rhs: Vec<f64>,
@@ -567,6 +578,8 @@ impl Simulation {
             target: vec![0.0; 2 * n_nodes],
             values,
             cholesky: None,
+            factor_valid: false,
+            pressure_coupling: vec![nalgebra::SMatrix::zeros(); n_lambda],
             residual: vec![0.0; 2 * n_nodes],
             external: vec![0.0; 2 * n_nodes],
             rhs: vec![0.0; 2 * n_nodes],
@@ -726,6 +739,7 @@ impl Simulation {
             self.cholesky = Some(Cholesky::analyse(&self.pattern)?);
             self.stats.symbolic_factorizations += 1;
         }
+        self.factor_valid = false;
         match self.cholesky.as_mut() {
             Some(c) => c.factorize(&self.pattern, &self.values),
             None => Err(Error::Factorization {
@@ -735,6 +749,13 @@ impl Simulation {
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
+        let before = (self.fixed.clone(), self.frame.clone());
+        let r = self.set_constraints_inner(t);
+        self.factor_valid &= r.is_ok() && before == (self.fixed.clone(), self.frame.clone());
+        r
+    }
+
+    fn set_constraints_inner(&mut self, t: f64) -> Result<()> {
         self.fixed.iter_mut().for_each(|x| *x = false);
         self.frame.iter_mut().for_each(|x| *x = None);
         for p in &self.prescribed {
@@ -925,17 +946,22 @@ impl Simulation {
                     rmax = rmax.max(l.abs());
                 }
             }
-            if tangent {
-                for (d, l) in [(dr, lr), (dz, lz)] {
-                    coupling[d] = if self.fixed[d] {
-                        pend[d]
-                    } else {
-                        -l + coupling[d]
-                    };
-                }
+            // (residual-only passes: no coupling terms, the constrained rows as last scaled)
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                coupling[d] = if self.fixed[d] {
+                    pend[d]
+                } else {
+                    -l + coupling[d]
+                };
             }
         }
-        if tangent {
+        if !tangent {
+            for d in 0..self.pattern.n {
+                if self.fixed[d] {
+                    coupling[d] *= self.values[self.pattern.diag_slot[d]];
+                }
+            }
+        } else {
             // constrained dofs: unit rows scaled to the diagonal
             let mut scale: f64 = 0.0;
             for d in 0..self.pattern.n {
@@ -1104,6 +1130,9 @@ impl Simulation {
         let conn = self.mesh.elements[e];
         self.element_mean_stress[e] = out.mean_stress;
         self.element_dilatation[e] = out.dilatation;
+        if self.lambda_index[e] != usize::MAX {
+            self.pressure_coupling[self.lambda_index[e]] = out.pressure_coupling;
+        }
         let g: [usize; NDOF] = std::array::from_fn(|i| 2 * conn[i / 2] + i % 2);
         for i in 0..NDOF {
             self.residual[g[i]] += out.residual[i];
@@ -1213,7 +1242,7 @@ fn pressure_side(
 }
 
 fn check_options(o: &SolverOptions) -> Result<()> {
-    let checks: [(&'static str, f64, bool, &'static str); 8] = [
+    let checks: [(&'static str, f64, bool, &'static str); 9] = [
         (
             "mixed_threshold",
             o.formulation.mixed_threshold,
@@ -1237,6 +1266,12 @@ fn check_options(o: &SolverOptions) -> Result<()> {
             o.newton.relative_tolerance,
             o.newton.relative_tolerance > 0.0,
             "must be > 0",
+        ),
+        (
+            "tangent_reuse_ratio",
+            o.newton.tangent_reuse_ratio,
+            (0.0..1.0).contains(&o.newton.tangent_reuse_ratio),
+            "must be in [0, 1)",
         ),
         (
             "dt_initial",
@@ -1283,6 +1318,38 @@ impl Simulation {
             .max(self.term_floor)
     }
 
+    /// (max free residual, force scale, max pending) and the right-hand side of a
+    /// residual-only pass from the current `residual` (as [`Self::assemble`] computes them).
+    fn residual_norms(&mut self) -> Result<(f64, f64, f64)> {
+        let (mut rmax, mut fscale, mut pmax) = (0.0f64, 0.0f64, 0.0f64);
+        for node in 0..self.mesh.nodes.len() {
+            let (dr, dz) = (2 * node, 2 * node + 1);
+            let (rr, rz) = (self.residual[dr], self.residual[dz]);
+            let (lr, lz) = match self.frame[node] {
+                None => (rr, rz),
+                Some(n) => (n[0] * rr + n[1] * rz, n[1] * rr - n[0] * rz),
+            };
+            fscale = fscale
+                .max(self.external[dr].abs())
+                .max(self.external[dz].abs());
+            for (d, l) in [(dr, lr), (dz, lz)] {
+                if self.fixed[d] {
+                    let pend = self.pending(d);
+                    fscale = fscale.max(l.abs());
+                    pmax = pmax.max(pend.abs());
+                    self.rhs[d] = pend * self.values[self.pattern.diag_slot[d]];
+                } else {
+                    rmax = rmax.max(l.abs());
+                    self.rhs[d] = -l;
+                }
+            }
+        }
+        if !rmax.is_finite() || !fscale.is_finite() {
+            return Err(Error::NonFinite { what: "residual" });
+        }
+        Ok((rmax, fscale, pmax))
+    }
+
     fn pending(&self, d: usize) -> f64 {
         if self.fixed[d] {
             self.target[d] - self.local_value(&self.u, d)
@@ -1293,16 +1360,32 @@ impl Simulation {
 
     /// Newton solve at time `t` (step `dt`) from the current `u`, constraints set.
     /// Returns the iterations made.
+    /// With `residual_current`, `residual` already holds the residual at `u` (after a
+    /// multiplier update) and is not assembled again unless a tangent is needed.
     fn newton(
         &mut self,
         t: f64,
         dt: f64,
         trace: &mut Vec<f64>,
+        residual_current: bool,
         hook: &mut dyn ActiveSet,
     ) -> Result<usize> {
         let o = self.options.newton;
-        let (mut rmax, mut fscale, mut pmax) = self.assemble(t, dt, true, hook)?;
         let disp_tol = 1e-13 * self.length;
+        // modified Newton: keep the last factorization (same constraints, no pending
+        // constrained motion) while it contracts the residual by `tangent_reuse_ratio`
+        let pending_max = (0..self.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
+        let mut fresh = !self.factor_valid || pending_max > disp_tol;
+        let (mut rmax, mut fscale, mut pmax) = if residual_current && !fresh {
+            self.residual_norms()?
+        } else {
+            self.assemble(t, dt, fresh, hook)?
+        };
+        // a constraint that followed its node (curved contact) invalidates the factorization
+        if !self.factor_valid && !fresh {
+            fresh = true;
+            (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
+        }
         let n = self.pattern.n;
         let mut du = vec![0.0; n];
         let mut u0 = vec![0.0; n];
@@ -1323,29 +1406,33 @@ impl Simulation {
                     reason: "no symbolic factorization".into(),
                 });
             };
-            let clock = Instant::now();
-            // A tangent that is not positive definite (a non-positive pivot: a softening
-            // material or contact curvature far from equilibrium) is shifted on its free
-            // diagonal by 1e-6, 1e-4, 1e-2 of the largest entry: Newton on the exact residual
-            // with a damped tangent, instead of a cut-back.
-            let mut shift = 0;
-            while let Err(e) = chol.factorize(&self.pattern, &self.values) {
-                if shift == 3 || !matches!(e, Error::Factorization { .. }) {
-                    return Err(e);
+            if fresh {
+                let clock = Instant::now();
+                // A tangent that is not positive definite (a non-positive pivot: a softening
+                // material or contact curvature far from equilibrium) is shifted on its free
+                // diagonal by 1e-6, 1e-4, 1e-2 of the largest entry: Newton on the exact residual
+                // with a damped tangent, instead of a cut-back.
+                let mut shift = 0;
+                self.factor_valid = false;
+                while let Err(e) = chol.factorize(&self.pattern, &self.values) {
+                    if shift == 3 || !matches!(e, Error::Factorization { .. }) {
+                        return Err(e);
+                    }
+                    let slots = &self.pattern.diag_slot;
+                    let dmax = (0..n)
+                        .filter(|&d| !self.fixed[d])
+                        .fold(0.0f64, |m, d| m.max(self.values[slots[d]].abs()));
+                    let delta = dmax * 10f64.powi(-6 + 2 * shift);
+                    for d in (0..n).filter(|&d| !self.fixed[d]) {
+                        self.values[slots[d]] += delta;
+                    }
+                    shift += 1;
+                    self.stats.factorizations += 1;
                 }
-                let slots = &self.pattern.diag_slot;
-                let dmax = (0..n)
-                    .filter(|&d| !self.fixed[d])
-                    .fold(0.0f64, |m, d| m.max(self.values[slots[d]].abs()));
-                let delta = dmax * 10f64.powi(-6 + 2 * shift);
-                for d in (0..n).filter(|&d| !self.fixed[d]) {
-                    self.values[slots[d]] += delta;
-                }
-                shift += 1;
                 self.stats.factorizations += 1;
+                self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
+                self.factor_valid = true;
             }
-            self.stats.factorizations += 1;
-            self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
             let clock = Instant::now();
             du.copy_from_slice(&self.rhs);
             chol.solve(&mut du)?;
@@ -1379,7 +1466,7 @@ impl Simulation {
                 for ((u, a), d) in self.u.iter_mut().zip(&u0).zip(&du) {
                     *u = a + alpha * d;
                 }
-                match self.assemble(t, dt, true, hook) {
+                match self.assemble(t, dt, false, hook) {
                     Ok((r, f, p)) => {
                         let s1: f64 = du.iter().zip(&self.residual).map(|(a, b)| a * b).sum();
                         let accept = !o.line_search
@@ -1420,6 +1507,14 @@ impl Simulation {
             self.stats.newton_iterations += 1;
             self.stats.line_search_backtracks += backtracks;
             trace.push(rmax);
+            // the next iteration (if any) with the tangent here unless this one contracted well
+            fresh = backtracks > 0
+                || pmax > disp_tol
+                || !self.factor_valid
+                || !(rmax <= o.tangent_reuse_ratio * r0);
+            if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {
+                (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
+            }
             // round-off floor: the increment no longer moves anything
             if alpha == 1.0
                 && dnorm <= 1e-14 * self.length
@@ -1440,6 +1535,7 @@ impl Simulation {
     }
 
     fn restore(&mut self) {
+        self.factor_valid = false;
         self.u.copy_from_slice(&self.u_n);
         self.lambda.copy_from_slice(&self.lambda_n);
     }
@@ -1521,6 +1617,7 @@ impl Simulation {
         // With incompressible regions, the Newton solves between multiplier updates are only
         // converged loosely (`uzawa_newton_factor` x the tolerance); the last one fully.
         let mut loose = !self.lambda.is_empty();
+        let mut residual_current = false;
         loop {
             let mut scratch = Vec::new();
             let tr = if uzawa == 0 && passes == 0 {
@@ -1529,7 +1626,8 @@ impl Simulation {
                 &mut scratch
             };
             self.tolerance_factor = if loose { fo.uzawa_newton_factor } else { 1.0 };
-            let result = self.newton(t_new, dt, tr, hook);
+            let result = self.newton(t_new, dt, tr, residual_current, hook);
+            residual_current = false;
             self.tolerance_factor = 1.0;
             let it = result?;
             iterations += it;
@@ -1553,9 +1651,20 @@ impl Simulation {
                     }
                     for (e, &li) in self.lambda_index.iter().enumerate() {
                         if li != usize::MAX {
-                            self.lambda[li] = self.element_mean_stress[e];
+                            // the residual is linear in the multipliers: R += G^T dlambda
+                            let p = self.element_mean_stress[e];
+                            let l = self.lambda[li];
+                            let d = nalgebra::Vector3::new(p[0] - l[0], p[1] - l[1], p[2] - l[2]);
+                            let dr = self.pressure_coupling[li].transpose() * d;
+                            let conn = &self.mesh.elements[e];
+                            for (i, x) in dr.iter().enumerate() {
+                                self.residual[2 * conn[i / 2] + i % 2] += x;
+                            }
+                            self.element_mean_stress[e] = std::array::from_fn(|c| p[c] + d[c]);
+                            self.lambda[li] = p;
                         }
                     }
+                    residual_current = true;
                     uzawa += 1;
                     pass_uzawa += 1;
                     self.stats.uzawa_updates += 1;
