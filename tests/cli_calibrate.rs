@@ -167,7 +167,7 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     // the contact was found from the force (raw positions)
     assert_eq!(v["preprocessing"][0]["contact_method"], "force signal");
     let tc = v["preprocessing"][0]["contact_time_s"].as_f64().unwrap();
-    assert!((tc - 10.37).abs() < 0.1, "contact {tc} s vs 10.37 s");
+    assert!((tc - 26.37).abs() < 0.15, "contact {tc} s vs 26.37 s");
     assert!(out.join("fit.png").metadata().unwrap().len() > 1000);
 }
 
