@@ -137,7 +137,7 @@ enum Command {
     /// with the shipped model; prints fitted vs true parameters, writes the plots.
     Demo {
         /// Output directory.
-        #[arg(long, default_value = "demo_out")]
+        #[arg(long, default_value = "out/demo")]
         out: PathBuf,
         /// Model directory (default: the repository's models/oocyte-flat).
         #[arg(long)]
