@@ -83,6 +83,39 @@ pub fn create_dir(dir: &Path) -> Result<(), FileError> {
     })
 }
 
+/// Writes `path` atomically with a writer that takes a path (a plotting backend, say):
+/// `write` fills a temporary file `.<name>.<pid>.tmp.<ext>` in the same directory, which is
+/// then renamed over `path`; on any error the temporary file is removed and nothing is left.
+///
+/// # Errors
+/// The writer's error, or [`FileError::Write`] if the rename fails.
+pub fn write_atomic_with<E: From<FileError>>(
+    path: &Path,
+    ext: &str,
+    write: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
+    if let Err(e) = write(&tmp) {
+        let _ = fs::remove_file(&tmp);
+        return Err(e);
+    }
+    fs::rename(&tmp, path).map_err(|source| {
+        let _ = fs::remove_file(&tmp);
+        E::from(FileError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    })
+}
+
 /// Writes `contents` to `path` atomically: a temporary file in the same directory, flushed
 /// and synced, then renamed over `path`.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), FileError> {

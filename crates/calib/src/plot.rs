@@ -5,33 +5,11 @@
 //! drawn without labels.
 
 use std::path::Path;
-use std::sync::OnceLock;
 
 use plotters::prelude::*;
 
 use crate::calibrate::Calibration;
 use crate::error::{Result, invalid};
-use crate::files::FileError;
-
-const FONT_PATHS: [&str; 2] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-fn font_available() -> bool {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    *FONT.get_or_init(|| {
-        for p in FONT_PATHS {
-            if let Ok(bytes) = std::fs::read(p) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
 
 fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = v
@@ -49,33 +27,12 @@ fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Writes the plot of `cal` to `path` (800 x 600 per curve), atomically (temporary name in
 /// the same directory, then rename).
 pub fn write_plot(cal: &Calibration, path: &Path) -> Result<()> {
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    let result = draw(cal, &tmp);
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    std::fs::rename(&tmp, path).map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        FileError::Write {
-            path: path.to_path_buf(),
-            source,
-        }
-    })?;
-    Ok(())
+    crate::files::write_atomic_with(path, "png", |tmp| draw_into(cal, tmp))
 }
 
-fn draw(cal: &Calibration, tmp: &Path) -> Result<()> {
+fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
     let err = |e: String| invalid("plot", tmp.display(), e);
-    let labels = font_available();
+    let labels = surrogate::report::font_available();
     let n = cal.curves.len().max(1) as u32;
     let root = BitMapBackend::new(tmp, (800, 600 * n)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(e.to_string()))?;

@@ -17,7 +17,9 @@ const FONT_PATHS: [&str; 2] = [
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
 ];
 
-fn font_available() -> bool {
+/// Registers the system's DejaVu Sans as plotters' `"sans-serif"` font (once per process);
+/// false when no font file is found (plots are then drawn without text).
+pub fn font_available() -> bool {
     static FONT: OnceLock<bool> = OnceLock::new();
     *FONT.get_or_init(|| {
         for p in FONT_PATHS {
