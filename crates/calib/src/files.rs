@@ -84,7 +84,7 @@ pub fn create_dir(dir: &Path) -> Result<(), FileError> {
 }
 
 /// Writes `path` atomically with a writer that takes a path (a plotting backend, say):
-/// `write` fills a temporary file `.<name>.<pid>.tmp.<ext>` in the same directory, which is
+/// `write` fills a temporary file `.<name>.<pid>.tmp<ext>` in the same directory, which is
 /// then renamed over `path`; on any error the temporary file is removed and nothing is left.
 ///
 /// # Errors
@@ -102,7 +102,7 @@ pub fn write_atomic_with<E: From<FileError>>(
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp.{ext}", std::process::id()));
+    let tmp = dir.join(format!(".{name}.{}.tmp{ext}", std::process::id()));
     if let Err(e) = write(&tmp) {
         let _ = fs::remove_file(&tmp);
         return Err(e);
@@ -119,27 +119,15 @@ pub fn write_atomic_with<E: From<FileError>>(
 /// Writes `contents` to `path` atomically: a temporary file in the same directory, flushed
 /// and synced, then renamed over `path`.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), FileError> {
-    let err = |source| FileError::Write {
-        path: path.to_path_buf(),
-        source,
-    };
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(err)
+    write_atomic_with(path, "", |tmp| {
+        let write = || -> std::io::Result<()> {
+            let mut f = fs::File::create(tmp)?;
+            f.write_all(contents)?;
+            f.sync_all()
+        };
+        write().map_err(|source| FileError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    })
 }

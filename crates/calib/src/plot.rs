@@ -27,7 +27,7 @@ fn span(v: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Writes the plot of `cal` to `path` (800 x 600 per curve), atomically (temporary name in
 /// the same directory, then rename).
 pub fn write_plot(cal: &Calibration, path: &Path) -> Result<()> {
-    crate::files::write_atomic_with(path, "png", |tmp| draw_into(cal, tmp))
+    crate::files::write_atomic_with(path, ".png", |tmp| draw_into(cal, tmp))
 }
 
 fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
