@@ -262,9 +262,14 @@ fn tnt_response(
         stress: r.stress,
         tangent: r.tangent,
     })
-    .map_err(|e| MaterialFailure {
+    .map_err(tnt_failure)
+}
+
+/// A TNT update error as the solver's [`MaterialFailure`].
+fn tnt_failure(e: tnt_constitutive::TntError) -> MaterialFailure {
+    MaterialFailure {
         reason: e.to_string(),
-    })
+    }
 }
 
 impl Constitutive for tnt_constitutive::Material {
@@ -318,11 +323,8 @@ impl Constitutive for tnt_constitutive::Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<Matrix3<f64>, MaterialFailure> {
-        tnt_constitutive::Material::update_stress(self, f_n, f_new, dt, state_n, state_new).map_err(
-            |e| MaterialFailure {
-                reason: e.to_string(),
-            },
-        )
+        tnt_constitutive::Material::update_stress(self, f_n, f_new, dt, state_n, state_new)
+            .map_err(tnt_failure)
     }
     fn update_networks_stress(
         &self,
@@ -333,9 +335,7 @@ impl Constitutive for tnt_constitutive::Material {
         state_new: &mut [f64],
     ) -> Result<Matrix3<f64>, MaterialFailure> {
         tnt_constitutive::Material::update_networks_stress(self, f_n, f_new, dt, state_n, state_new)
-            .map_err(|e| MaterialFailure {
-                reason: e.to_string(),
-            })
+            .map_err(tnt_failure)
     }
     fn has_symmetric_tangent(&self) -> bool {
         tnt_constitutive::Material::has_symmetric_tangent(self)

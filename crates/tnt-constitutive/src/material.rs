@@ -309,8 +309,7 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
     ) -> Result<Matrix3<f64>, TntError> {
-        let mut stress = Matrix3::zeros();
-        self.networks_into(f_n, f_new, dt, state_n, state_new, &mut stress, None)?;
+        let mut stress = self.update_networks_stress(f_n, f_new, dt, state_n, state_new)?;
         if let Volumetric::Compressible { .. } = self.volumetric {
             let p = self.volumetric.mean_stress(f_new.determinant());
             for d in 0..3 {
