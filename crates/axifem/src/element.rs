@@ -136,6 +136,10 @@ pub struct ElementInput<'a> {
     pub dt: f64,
     /// Internal state at t_n: 9 x `state_len` values (empty when the law has none).
     pub state_n: &'a [f64],
+    /// The material's per-step cache ([`Constitutive::prepare_step`] at each quadrature
+    /// point from `u_n`, `state_n` and `dt`): 9 x `step_cache_len` values, or `None` to
+    /// evaluate without it.
+    pub step_cache: Option<&'a [f64]>,
     /// Compute the tangent too.
     pub tangent: bool,
 }
@@ -250,6 +254,7 @@ pub fn evaluate(
     out: &mut ElementOutput,
 ) -> Result<(), ElementFailure> {
     let ns = input.material.state_len();
+    let nc = input.material.step_cache_len();
     let geometry = input.geometry;
     out.residual.fill(0.0);
     out.external.fill(0.0);
@@ -282,7 +287,22 @@ pub fn evaluate(
             (&input.state_n[..0], &mut state_new[..0])
         };
         let m = input.material;
-        if input.tangent {
+        if let Some(cache) = input.step_cache {
+            let c = &cache[k * nc..(k + 1) * nc];
+            if input.tangent {
+                let mut t = SMatrix::<f64, 6, 9>::zeros();
+                let stress = m
+                    .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, Some(&mut t))
+                    .map_err(ElementFailure::Material)?;
+                let resp = crate::material::StressTangent { stress, tangent: t };
+                (p5[k], a5[k]) = piola_reduced(&f, &resp);
+            } else {
+                let sig = m
+                    .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, None)
+                    .map_err(ElementFailure::Material)?;
+                p5[k] = piola_stress_reduced(&f, &sig);
+            }
+        } else if input.tangent {
             let resp = if mixed {
                 m.update_networks(&f_n, &f, input.dt, sn, snew)
             } else {

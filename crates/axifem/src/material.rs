@@ -86,6 +86,55 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         self.update_networks(f_n, f_new, dt, state_n, state_new)
             .map(|r| r.stress)
     }
+    /// Values per quadrature point of the per-step cache of
+    /// [`prepare_step`](Self::prepare_step) (default 0: no cache).
+    fn step_cache_len(&self) -> usize {
+        0
+    }
+    /// Writes into `cache` (length [`step_cache_len`](Self::step_cache_len)) what an update
+    /// over `dt` (s) from `f_n` and `state_n` needs whatever `F_{n+1}` is (computed once per
+    /// step instead of at every Newton iteration). Default: nothing.
+    fn prepare_step(
+        &self,
+        _f_n: &Matrix3<f64>,
+        _dt: f64,
+        _state_n: &[f64],
+        _cache: &mut [f64],
+    ) -> Result<(), MaterialFailure> {
+        Ok(())
+    }
+    /// The update of [`update`](Self::update) (`networks_only` false) or
+    /// [`update_networks`](Self::update_networks) (true), with `cache` from
+    /// [`prepare_step`](Self::prepare_step) for the same `f_n`, `dt` and `state_n`: returns the
+    /// Cauchy stress (kPa) and, with `tangent` (zero on entry), writes its tangent there.
+    /// Default: the plain updates (the cache is not read).
+    #[allow(clippy::too_many_arguments)]
+    fn update_prepared(
+        &self,
+        f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        _cache: &[f64],
+        state_new: &mut [f64],
+        networks_only: bool,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        match (tangent, networks_only) {
+            (Some(t), true) => self
+                .update_networks(f_n, f_new, dt, state_n, state_new)
+                .map(|r| {
+                    *t = r.tangent;
+                    r.stress
+                }),
+            (Some(t), false) => self.update(f_n, f_new, dt, state_n, state_new).map(|r| {
+                *t = r.tangent;
+                r.stress
+            }),
+            (None, true) => self.update_networks_stress(f_n, f_new, dt, state_n, state_new),
+            (None, false) => self.update_stress(f_n, f_new, dt, state_n, state_new),
+        }
+    }
     /// False if the tangent lacks major symmetry (force-dependent kinetics). The global
     /// solve symmetrises the tangent then (Newton loses its quadratic rate).
     fn has_symmetric_tangent(&self) -> bool {
@@ -336,6 +385,40 @@ impl Constitutive for tnt_constitutive::Material {
     ) -> Result<Matrix3<f64>, MaterialFailure> {
         tnt_constitutive::Material::update_networks_stress(self, f_n, f_new, dt, state_n, state_new)
             .map_err(tnt_failure)
+    }
+    fn step_cache_len(&self) -> usize {
+        tnt_constitutive::Material::step_cache_len(self)
+    }
+    fn prepare_step(
+        &self,
+        f_n: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        cache: &mut [f64],
+    ) -> Result<(), MaterialFailure> {
+        tnt_constitutive::Material::prepare_step(self, f_n, dt, state_n, cache).map_err(tnt_failure)
+    }
+    fn update_prepared(
+        &self,
+        _f_n: &Matrix3<f64>,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        _state_n: &[f64],
+        cache: &[f64],
+        state_new: &mut [f64],
+        networks_only: bool,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, MaterialFailure> {
+        tnt_constitutive::Material::update_prepared(
+            self,
+            f_new,
+            dt,
+            cache,
+            state_new,
+            !networks_only,
+            tangent,
+        )
+        .map_err(tnt_failure)
     }
     fn has_symmetric_tangent(&self) -> bool {
         tnt_constitutive::Material::has_symmetric_tangent(self)

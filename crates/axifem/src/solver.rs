@@ -279,6 +279,10 @@ pub struct Simulation {
     state_offset: Vec<usize>,
     state_n: Vec<f64>,
     state_new: Vec<f64>,
+    /// Per-step material cache ([`Constitutive::prepare_step`]), 9 x `step_cache_len` per
+    /// element from `cache_offset[e]`, valid for `state_n`, `u_n` and the step `cache_dt`.
+    cache_offset: Vec<usize>,
+    step_cache: Vec<f64>,
     // multipliers of incompressible elements
     lambda_index: Vec<usize>,
     lambda_n: Vec<[f64; 3]>,
@@ -430,6 +434,13 @@ impl Simulation {
             }
         }
         state_offset.push(off);
+        let mut cache_offset = Vec::with_capacity(mesh.elements.len() + 1);
+        let mut cache_len = 0;
+        for &reg in &mesh.element_regions {
+            cache_offset.push(cache_len);
+            cache_len += 9 * mats[reg].step_cache_len();
+        }
+        cache_offset.push(cache_len);
         let mut state_n = vec![0.0; off];
         for (e, &reg) in mesh.element_regions.iter().enumerate() {
             let ns = mats[reg].state_len();
@@ -560,6 +571,8 @@ impl Simulation {
             state_offset,
             state_n,
             state_new,
+            cache_offset,
+            step_cache: vec![0.0; cache_len],
             lambda_index,
             lambda_n: vec![[0.0; 3]; n_lambda],
             lambda_prev: vec![[0.0; 3]; n_lambda],
@@ -732,6 +745,7 @@ impl Simulation {
     /// For benchmarks and diagnostics; `step` does this internally.
     pub fn assemble_tangent(&mut self, t: f64, dt: f64) -> Result<f64> {
         self.set_constraints(t)?;
+        self.prepare_step_cache(dt)?;
         self.u.copy_from_slice(&self.u_n);
         Ok(self.assemble(t, dt, true, &mut NoActiveSet)?.0)
     }
@@ -750,6 +764,34 @@ impl Simulation {
                 reason: "no symbolic factorization".into(),
             }),
         }
+    }
+
+    /// Fills the material step cache for a step `dt` (s) from the converged state.
+    fn prepare_step_cache(&mut self, dt: f64) -> Result<()> {
+        for (e, conn) in self.mesh.elements.iter().enumerate() {
+            let (c0, c1) = (self.cache_offset[e], self.cache_offset[e + 1]);
+            if c0 == c1 {
+                continue;
+            }
+            let m = &self.materials[self.mesh.element_regions[e]];
+            let (nc, ns) = (m.step_cache_len(), m.state_len());
+            let s0 = self.state_offset[e];
+            let u_n: [f64; NDOF] = std::array::from_fn(|i| self.u_n[2 * conn[i / 2] + i % 2]);
+            for (k, q) in self.geometry[e].qp.iter().enumerate() {
+                let f_n = element::deformation_gradient(q, &u_n);
+                m.prepare_step(
+                    &f_n,
+                    dt,
+                    &self.state_n[s0 + k * ns..s0 + (k + 1) * ns],
+                    &mut self.step_cache[c0 + k * nc..c0 + (k + 1) * nc],
+                )
+                .map_err(|f| Error::Material {
+                    element: e,
+                    reason: f.reason,
+                })?;
+            }
+        }
+        Ok(())
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
@@ -1117,6 +1159,7 @@ impl Simulation {
             u_n: &u_n,
             dt,
             state_n: &self.state_n[s0..s1],
+            step_cache: Some(&self.step_cache[self.cache_offset[e]..self.cache_offset[e + 1]]),
             tangent,
         };
         element::evaluate(&input, state_new, out).map_err(|f| match f {
@@ -1598,6 +1641,7 @@ impl Simulation {
         hook: &mut dyn ActiveSet,
         trace: &mut Vec<f64>,
     ) -> Result<StepReport> {
+        self.prepare_step_cache(dt)?;
         self.u.copy_from_slice(&self.u_n);
         if self.options.steps.extrapolate && self.dt_prev > 0.0 {
             let s = dt / self.dt_prev;

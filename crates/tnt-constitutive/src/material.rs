@@ -10,6 +10,10 @@ use crate::volumetric::Volumetric;
 /// Number of state values per dynamic network (its conformation tensor in Voigt order).
 pub const STATE_PER_DYNAMIC_NETWORK: usize = 6;
 
+/// Number of step-cache values per dynamic network (see [`Material::prepare_step`]): the
+/// reference metric `B` (Voigt, 6), `det(B)^{-5/6}`, `k dt/2` and `G e^{-k dt/2}` (kPa).
+pub const STEP_CACHE_PER_DYNAMIC_NETWORK: usize = 9;
+
 /// The result of one quadrature-point update.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PointResponse {
@@ -104,6 +108,18 @@ fn check(name: String, value: f64, ok: bool, requirement: &'static str) -> Resul
             value,
             requirement,
         })
+    }
+}
+
+/// Adds the tangent `d(p I)/dF = dp F^{-T}` of a mean stress `p` with `dp = J U''(J)` (kPa).
+fn add_volumetric_tangent(tangent: &mut SMatrix<f64, 6, 9>, dp: f64, f_inv: &Matrix3<f64>) {
+    for k in 0..3 {
+        for l in 0..3 {
+            let v = dp * f_inv[(l, k)];
+            for row in 0..3 {
+                tangent[(row, 3 * k + l)] += v;
+            }
+        }
     }
 }
 
@@ -257,14 +273,7 @@ impl Material {
             for d in 0..3 {
                 r.stress[(d, d)] += p;
             }
-            for k in 0..3 {
-                for l in 0..3 {
-                    let v = dp * fi[(l, k)];
-                    for row in 0..3 {
-                        r.tangent[(row, 3 * k + l)] += v;
-                    }
-                }
-            }
+            add_volumetric_tangent(&mut r.tangent, dp, &fi);
         }
         Ok(r)
     }
@@ -337,6 +346,120 @@ impl Material {
         Ok(stress)
     }
 
+    /// Number of values per quadrature point of the step cache of
+    /// [`prepare_step`](Self::prepare_step): [`STEP_CACHE_PER_DYNAMIC_NETWORK`] per dynamic
+    /// network (0 if none).
+    pub fn step_cache_len(&self) -> usize {
+        STEP_CACHE_PER_DYNAMIC_NETWORK * self.n_dynamic
+    }
+
+    /// Everything of an update over `dt` (s) that depends only on the state entering the step:
+    /// for each dynamic network the reference metric `B = F_n^{-1} relax(mu_n, k dt/2)
+    /// F_n^{-T}` (Voigt), `det(B)^{-5/6}`, and for a constant rate the second half relaxation
+    /// `k dt/2` and `G e^{-k dt/2}` (kPa). `cache` has [`step_cache_len`](Self::step_cache_len)
+    /// values; [`update_prepared`](Self::update_prepared) then evaluates any `F_{n+1}` of the
+    /// step with the same result as [`update`](Self::update) (to round-off).
+    ///
+    /// # Errors
+    /// [`TntError::InvalidTimeStep`] if `dt` is negative or not finite,
+    /// [`TntError::InadmissibleDeformation`] if `det F_n` is not positive and finite (only
+    /// read when the material has a dynamic network).
+    ///
+    /// # Panics
+    /// If `state_n` does not have [`state_len`](Self::state_len) values or `cache` not
+    /// [`step_cache_len`](Self::step_cache_len) (programming errors).
+    pub fn prepare_step(
+        &self,
+        f_n: &Matrix3<f64>,
+        dt: f64,
+        state_n: &[f64],
+        cache: &mut [f64],
+    ) -> Result<(), TntError> {
+        assert_eq!(state_n.len(), self.state_len(), "state_n length");
+        assert_eq!(cache.len(), self.step_cache_len(), "step cache length");
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(TntError::InvalidTimeStep { dt });
+        }
+        if self.n_dynamic == 0 {
+            return Ok(());
+        }
+        let jn = f_n.determinant();
+        let fni = f_n
+            .try_inverse()
+            .filter(|_| jn.is_finite() && jn > 0.0)
+            .ok_or(TntError::InadmissibleDeformation { det: jn })?;
+        let dynamic = self.networks.iter().filter_map(|n| match *n {
+            Network::Dynamic {
+                shear_modulus,
+                kinetics,
+            } => Some((shear_modulus, kinetics)),
+            Network::Static { .. } => None,
+        });
+        let chunks = state_n
+            .chunks_exact(STATE_PER_DYNAMIC_NETWORK)
+            .zip(cache.chunks_exact_mut(STEP_CACHE_PER_DYNAMIC_NETWORK));
+        for ((shear_modulus, kinetics), (mu, c)) in dynamic.zip(chunks) {
+            let mu_n = from_voigt(mu);
+            // 1. half relaxation at the rate of the state entering the step
+            let (k1, _) = kinetics.rate(&mu_n);
+            let m_half = relax(&mu_n, 0.5 * k1 * dt);
+            // the reference metric of the affine push-forward M = F B F^T
+            let b_ref = crate::tensor::sym(&(fni * m_half * fni.transpose()));
+            write_voigt(&b_ref, &mut c[..6]);
+            let det_b = b_ref.determinant();
+            c[6] = 1.0 / (det_b.sqrt() * det_b.cbrt());
+            // 3. (constant rate) the second half relaxation does not depend on F_{n+1}
+            let theta = 0.5 * kinetics.base_rate() * dt;
+            c[7] = theta;
+            c[8] = shear_modulus * (-theta).exp();
+        }
+        Ok(())
+    }
+
+    /// The update of [`update`](Self::update) (`volumetric`: with the volumetric term) or of
+    /// [`update_networks`](Self::update_networks) (without), from the step cache that
+    /// [`prepare_step`](Self::prepare_step) wrote for the same quadrature point, state and
+    /// `dt` (s): writes the new state into `state_new`, returns the Cauchy stress (kPa) and,
+    /// if `tangent` is given (zero on entry), adds the exact tangent into it.
+    ///
+    /// # Errors
+    /// [`TntError::InadmissibleDeformation`] if `det F_{n+1}` is not positive and finite.
+    ///
+    /// # Panics
+    /// If a slice has the wrong length (a programming error).
+    pub fn update_prepared(
+        &self,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        cache: &[f64],
+        state_new: &mut [f64],
+        volumetric: bool,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, TntError> {
+        assert_eq!(cache.len(), self.step_cache_len(), "step cache length");
+        let mut stress = Matrix3::zeros();
+        let mut tangent = tangent;
+        let fi = self.networks_prepared(
+            f_new,
+            dt,
+            cache,
+            state_new,
+            &mut stress,
+            tangent.as_deref_mut(),
+        )?;
+        if volumetric && let Volumetric::Compressible { .. } = self.volumetric {
+            let j = f_new.determinant();
+            let p = self.volumetric.mean_stress(j);
+            for d in 0..3 {
+                stress[(d, d)] += p;
+            }
+            if let Some(t) = tangent {
+                add_volumetric_tangent(t, self.volumetric.dmean_stress_dj(j) * j, &fi);
+            }
+        }
+        Ok(stress)
+    }
+
     /// The network update: adds the network stresses to `stress` and, if given, their
     /// tangent to `tangent` (both zero on entry); returns `F_{n+1}^{-1}` for the volumetric
     /// term (zero, not computed, without a tangent).
@@ -349,14 +472,41 @@ impl Material {
         state_n: &[f64],
         state_new: &mut [f64],
         stress: &mut Matrix3<f64>,
-        mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, TntError> {
-        let with_tangent = tangent.is_some();
         assert_eq!(state_n.len(), self.state_len(), "state_n length");
-        assert_eq!(state_new.len(), self.state_len(), "state_new length");
         if !(dt.is_finite() && dt >= 0.0) {
             return Err(TntError::InvalidTimeStep { dt });
         }
+        let j = f_new.determinant();
+        if !(j.is_finite() && j > 0.0) {
+            return Err(TntError::InadmissibleDeformation { det: j });
+        }
+        let len = self.step_cache_len();
+        let mut small = [0.0; 4 * STEP_CACHE_PER_DYNAMIC_NETWORK];
+        let mut large = Vec::new();
+        let cache: &mut [f64] = if len <= small.len() {
+            &mut small[..len]
+        } else {
+            large.resize(len, 0.0);
+            &mut large
+        };
+        self.prepare_step(f_n, dt, state_n, cache)?;
+        self.networks_prepared(f_new, dt, cache, state_new, stress, tangent)
+    }
+
+    /// The network update of a prepared step (see [`networks_into`](Self::networks_into)).
+    fn networks_prepared(
+        &self,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        cache: &[f64],
+        state_new: &mut [f64],
+        stress: &mut Matrix3<f64>,
+        mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, TntError> {
+        let with_tangent = tangent.is_some();
+        assert_eq!(state_new.len(), self.state_len(), "state_new length");
         let j = f_new.determinant();
         if !(j.is_finite() && j > 0.0) {
             return Err(TntError::InadmissibleDeformation { det: j });
@@ -368,8 +518,11 @@ impl Material {
         } else {
             Matrix3::zeros()
         };
-        let mut f_n_inv: Option<Matrix3<f64>> = None;
+        // det(F F^T)^{-5/6} = J^{-5/3} = (J^{-1/3})^2 / J, shared by all networks
+        let y = crate::tensor::inv_cbrt(j);
+        let j53 = y * y / j;
         let mut slot = 0;
+        let mut cslot = 0;
         for network in &self.networks {
             match *network {
                 Network::Static { shear_modulus } => {
@@ -377,6 +530,7 @@ impl Material {
                     accumulate_neo_hookean(
                         shear_modulus,
                         0.0,
+                        j53,
                         &b,
                         f_new,
                         &f_inv,
@@ -390,38 +544,32 @@ impl Material {
                 } => {
                     let range = slot..slot + STATE_PER_DYNAMIC_NETWORK;
                     slot += STATE_PER_DYNAMIC_NETWORK;
-                    let mu_n = from_voigt(&state_n[range.clone()]);
-                    // 1. half relaxation at the rate of the state entering the step
-                    let (k1, _) = kinetics.rate(&mu_n);
-                    let m_half = relax(&mu_n, 0.5 * k1 * dt);
-                    // 2. affine push-forward: M = F B F^T, B = F_n^-1 M_h F_n^-T
-                    let fni = match f_n_inv {
-                        Some(x) => x,
-                        None => {
-                            let jn = f_n.determinant();
-                            let x = f_n
-                                .try_inverse()
-                                .filter(|_| jn.is_finite() && jn > 0.0)
-                                .ok_or(TntError::InadmissibleDeformation { det: jn })?;
-                            f_n_inv = Some(x);
-                            x
-                        }
-                    };
-                    let b_ref = fni * m_half * fni.transpose();
+                    let c = &cache[cslot..cslot + STEP_CACHE_PER_DYNAMIC_NETWORK];
+                    cslot += STEP_CACHE_PER_DYNAMIC_NETWORK;
+                    // 2. affine push-forward: M = F B F^T
+                    let b_ref = from_voigt(&c[..6]);
                     let w = f_new * b_ref;
                     let m = crate::tensor::sym(&(w * f_new.transpose()));
+                    // det(M)^{-5/6} = J^{-5/3} det(B)^{-5/6}
+                    let scale = j53 * c[6];
                     // 3. half relaxation at the rate of the pushed-forward state
-                    let (k2, dk2_dtr) = kinetics.rate(&m);
-                    let theta = 0.5 * k2 * dt;
-                    let g_eff = shear_modulus * (-theta).exp();
-                    let dg_dtr = if g_eff > 0.0 {
-                        -g_eff * 0.5 * dt * dk2_dtr
+                    let (theta, g_eff, dg_dtr) = if kinetics.is_force_dependent() {
+                        let (k2, dk2_dtr) = kinetics.rate(&m);
+                        let theta = 0.5 * k2 * dt;
+                        let g_eff = shear_modulus * (-theta).exp();
+                        let dg_dtr = if g_eff > 0.0 {
+                            -g_eff * 0.5 * dt * dk2_dtr
+                        } else {
+                            0.0
+                        };
+                        (theta, g_eff, dg_dtr)
                     } else {
-                        0.0
+                        (c[7], c[8], 0.0)
                     };
                     accumulate_neo_hookean(
                         g_eff,
                         dg_dtr,
+                        scale,
                         &m,
                         &w,
                         &f_inv,

@@ -192,20 +192,20 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
 ///
 /// `w = F B` (so that `dM = dF w^T... ` column-wise, `dM/dF_kl = e_k (x) w_l + w_l (x) e_k`),
 /// `f_inv = F^{-1}`. `dg_dtr` is `d g_eff / d tr(M)` (non-zero only for Bell kinetics).
+/// `scale` is `det(M)^{-5/6}` (the caller has it from `det F` without a root of `det M`).
 /// With `tangent = None` only the stress is accumulated (`w` and `f_inv` are not read).
 #[inline]
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn accumulate_neo_hookean(
     g_eff: f64,
     dg_dtr: f64,
+    scale: f64,
     m: &Matrix3<f64>,
     w: &Matrix3<f64>,
     f_inv: &Matrix3<f64>,
     stress: &mut Matrix3<f64>,
     tangent: Option<&mut SMatrix<f64, 6, 9>>,
 ) {
-    let det = m.determinant();
-    // det^{-5/6} = 1 / (det^{1/2} det^{1/3}); cheaper and as accurate as powf
-    let scale = 1.0 / (det.sqrt() * det.cbrt());
     let c = g_eff * scale;
     let dev_m = crate::tensor::dev(m);
     *stress += c * dev_m;

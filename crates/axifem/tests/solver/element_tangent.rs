@@ -47,23 +47,52 @@ fn check_at(
     for k in 0..9 {
         material.init_state(&mut state_n[k * ns..(k + 1) * ns]);
     }
+    // the solver's path: the material's per-step cache, prepared once from u_n
+    let nc = material.step_cache_len();
+    let mut cache = vec![f64::NAN; 9 * nc];
+    for (k, q) in g.qp.iter().enumerate() {
+        let f_n = axifem::element::deformation_gradient(q, &u_n);
+        material
+            .prepare_step(
+                &f_n,
+                dt,
+                &state_n[k * ns..(k + 1) * ns],
+                &mut cache[k * nc..(k + 1) * nc],
+            )
+            .unwrap();
+    }
     let mut st = state_n.clone();
-    let eval = |u: &[f64; NDOF], st: &mut [f64], out: &mut ElementOutput, tangent: bool| {
-        let input = ElementInput {
-            geometry: &g,
-            material,
-            volumetric,
-            u,
-            u_n: &u_n,
-            dt,
-            state_n: &state_n,
-            tangent,
+    let eval_with =
+        |u: &[f64; NDOF], st: &mut [f64], out: &mut ElementOutput, tangent: bool, cached: bool| {
+            let input = ElementInput {
+                geometry: &g,
+                material,
+                volumetric,
+                u,
+                u_n: &u_n,
+                dt,
+                state_n: &state_n,
+                step_cache: cached.then_some(&cache[..]),
+                tangent,
+            };
+            evaluate(&input, st, out).unwrap();
         };
-        evaluate(&input, st, out).unwrap();
+    let eval = |u: &[f64; NDOF], st: &mut [f64], out: &mut ElementOutput, tangent: bool| {
+        eval_with(u, st, out, tangent, true)
     };
     let mut out = ElementOutput::default();
     eval(&u, &mut st, &mut out, true);
     let k = out.matrix;
+    // with and without the cache: the same residual, tangent and new state to round-off
+    let mut plain = ElementOutput::default();
+    let mut st_plain = state_n.clone();
+    eval_with(&u, &mut st_plain, &mut plain, true, false);
+    let rs = plain.residual.amax();
+    assert!((plain.residual - out.residual).amax() <= 1e-13 * rs);
+    assert!((plain.matrix - k).amax() <= 1e-13 * k.amax());
+    for (a, b) in st.iter().zip(&st_plain) {
+        assert!((a - b).abs() <= 1e-14 * b.abs().max(1.0));
+    }
     let h = 1e-6;
     let mut worst: f64 = 0.0;
     let scale = k.amax();

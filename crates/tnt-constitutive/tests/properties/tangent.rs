@@ -100,3 +100,52 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(120))]
+
+    /// A step prepared once ([`Material::prepare_step`]) and evaluated at two deformations
+    /// gives the stress, tangent and new state of the plain update at each, to 1e-13 of the
+    /// largest entry, with and without the volumetric term and the tangent.
+    #[test]
+    fn prepared_update_matches_update(
+        material in material(),
+        f_n in deformation_gradient(),
+        inc in increment(),
+        log_dt in -4.0..2.0f64,
+    ) {
+        let dt = 10f64.powf(log_dt);
+        let state = state_at(&material, &f_n, dt);
+        let mut cache = vec![f64::NAN; material.step_cache_len()];
+        material.prepare_step(&f_n, dt, &state, &mut cache).unwrap();
+        for f in [inc * f_n, inc * inc * f_n] {
+            prop_assume!(f.determinant() > 0.3);
+            for volumetric in [true, false] {
+                let mut s_ref = state.clone();
+                let r = if volumetric {
+                    material.update(&f_n, &f, dt, &state, &mut s_ref).unwrap()
+                } else {
+                    material.update_networks(&f_n, &f, dt, &state, &mut s_ref).unwrap()
+                };
+                let mut s_new = vec![f64::NAN; state.len()];
+                let mut t = SMatrix::<f64, 6, 9>::zeros();
+                let sig = material
+                    .update_prepared(&f, dt, &cache, &mut s_new, volumetric, Some(&mut t))
+                    .unwrap();
+                let mut s_new2 = vec![f64::NAN; state.len()];
+                let sig2 = material
+                    .update_prepared(&f, dt, &cache, &mut s_new2, volumetric, None)
+                    .unwrap();
+                let scale = r.stress.abs().max().max(1e-300);
+                prop_assert!((sig - r.stress).abs().max() <= 1e-13 * scale);
+                prop_assert!((sig2 - r.stress).abs().max() <= 1e-13 * scale);
+                let tscale = r.tangent.abs().max();
+                prop_assert!((t - r.tangent).abs().max() <= 1e-13 * tscale);
+                for ((a, b), c) in s_new.iter().zip(&s_new2).zip(&s_ref) {
+                    prop_assert!((a - c).abs() <= 1e-13 * c.abs().max(1.0));
+                    prop_assert!((b - c).abs() <= 1e-13 * c.abs().max(1.0));
+                }
+            }
+        }
+    }
+}
