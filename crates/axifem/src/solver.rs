@@ -95,9 +95,10 @@ pub struct NewtonOptions {
     /// Maximum halvings of the step (default 8).
     pub max_backtracks: usize,
     /// Modified Newton: the last factorization is reused (also across Uzawa passes and
-    /// steps, while the constraint set is unchanged) as long as each iteration reduces the
-    /// max residual at least by this factor; otherwise the next iteration gets a fresh
-    /// tangent. 0 gives full Newton (default 0.1). Convergence is checked on the true
+    /// steps, while the constrained dofs are unchanged, their frames turned by less than
+    /// 1e-2 and their pending motion below 1e-8 of the mesh size) as long as each iteration
+    /// reduces the max residual at least by this factor; otherwise the next iteration gets a
+    /// fresh tangent. 0 gives full Newton (default 0.1). Convergence is checked on the true
     /// residual either way, so this changes the cost, not the solution.
     pub tangent_reuse_ratio: f64,
 }
@@ -316,6 +317,9 @@ pub struct Simulation {
     cholesky: Option<Cholesky>,
     /// `cholesky` holds a factorized tangent of the current constraint set.
     factor_valid: bool,
+    /// The constraint set (fixed dofs, nodal frames) of the factorized tangent.
+    factor_fixed: Vec<bool>,
+    factor_frame: Vec<Option<[f64; 2]>>,
     /// Per incompressible element, `G` of [`ElementOutput::pressure_coupling`].
     pressure_coupling: Vec<nalgebra::SMatrix<f64, 3, NDOF>>,
     residual: Vec<f64>,
@@ -596,6 +600,8 @@ impl Simulation {
             values,
             cholesky: None,
             factor_valid: false,
+            factor_fixed: Vec::new(),
+            factor_frame: Vec::new(),
             pressure_coupling: vec![nalgebra::SMatrix::zeros(); n_lambda],
             residual: vec![0.0; 2 * n_nodes],
             external: vec![0.0; 2 * n_nodes],
@@ -795,9 +801,22 @@ impl Simulation {
     }
 
     fn set_constraints(&mut self, t: f64) -> Result<()> {
-        let before = (self.fixed.clone(), self.frame.clone());
         let r = self.set_constraints_inner(t);
-        self.factor_valid &= r.is_ok() && before == (self.fixed.clone(), self.frame.clone());
+        // a factorization stays usable (modified Newton, checked on the true residual) for the
+        // same constrained dofs in frames turned by at most FRAME_REUSE_TOLERANCE
+        let tol = FRAME_REUSE_TOLERANCE;
+        let close = |a: &Option<[f64; 2]>, b: &Option<[f64; 2]>| match (a, b) {
+            (None, None) => true,
+            (Some(a), Some(b)) => (a[0] - b[0]).abs().max((a[1] - b[1]).abs()) <= tol,
+            _ => false,
+        };
+        self.factor_valid &= r.is_ok()
+            && self.fixed == self.factor_fixed
+            && self
+                .frame
+                .iter()
+                .zip(&self.factor_frame)
+                .all(|(a, b)| close(a, b));
         r
     }
 
@@ -1304,6 +1323,15 @@ fn pressure_side(
     }
 }
 
+/// A factorized tangent stays in use (modified Newton) while every nodal frame's unit normal
+/// differs from the one it was factorized in by at most this (per component, ~0.6 degrees):
+/// a constraint that follows its node on a curved indenter turns its frame at every iterate.
+const FRAME_REUSE_TOLERANCE: f64 = 1e-2;
+
+/// ... and while the pending motion of constrained dofs (which a residual-only assembly
+/// leaves out of the free right-hand side) is at most this times the mesh length scale.
+const PENDING_REUSE_TOLERANCE: f64 = 1e-8;
+
 fn check_options(o: &SolverOptions) -> Result<()> {
     let checks: [(&'static str, f64, bool, &'static str); 9] = [
         (
@@ -1435,10 +1463,12 @@ impl Simulation {
     ) -> Result<usize> {
         let o = self.options.newton;
         let disp_tol = 1e-13 * self.length;
-        // modified Newton: keep the last factorization (same constraints, no pending
-        // constrained motion) while it contracts the residual by `tangent_reuse_ratio`
+        // modified Newton: keep the last factorization (same constrained dofs, frames within
+        // FRAME_REUSE_TOLERANCE, pending constrained motion below PENDING_REUSE_TOLERANCE)
+        // while it contracts the residual by `tangent_reuse_ratio`
         let pending_max = (0..self.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
-        let mut fresh = !self.factor_valid || pending_max > disp_tol;
+        let pend_tol = PENDING_REUSE_TOLERANCE * self.length;
+        let mut fresh = !self.factor_valid || pending_max > pend_tol;
         let (mut rmax, mut fscale, mut pmax) = if residual_current && !fresh {
             self.residual_norms()?
         } else {
@@ -1495,6 +1525,8 @@ impl Simulation {
                 self.stats.factorizations += 1;
                 self.stats.factorization_seconds += clock.elapsed().as_secs_f64();
                 self.factor_valid = true;
+                self.factor_fixed.clone_from(&self.fixed);
+                self.factor_frame.clone_from(&self.frame);
             }
             let clock = Instant::now();
             du.copy_from_slice(&self.rhs);
@@ -1572,7 +1604,7 @@ impl Simulation {
             trace.push(rmax);
             // the next iteration (if any) with the tangent here unless this one contracted well
             fresh = backtracks > 0
-                || pmax > disp_tol
+                || pmax > pend_tol
                 || !self.factor_valid
                 || !(rmax <= o.tangent_reuse_ratio * r0);
             if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {

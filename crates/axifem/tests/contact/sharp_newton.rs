@@ -6,7 +6,8 @@
 //! Scene: the default oocyte (Fast mesh) under the 5 um sphere, 1 um/s. After 2 s (2 um,
 //! several active nodes) one more step of 0.25 s is traced: the relative residuals must fall
 //! quadratically (`e_k+1 <= 50 e_k^2` in the asymptotic range) and the step must need no
-//! active-set pass.
+//! active-set pass. Full Newton (`tangent_reuse_ratio = 0`): the default modified Newton
+//! keeps a factorization while the frames turn by less than 1e-2, which is linear by design.
 
 use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
 use axifem::{Condition, History, Simulation, SolverOptions};
@@ -18,11 +19,13 @@ use crate::common::{default_oocyte_materials, oocyte_mesh};
 fn sphere_contact_newton_is_quadratic() {
     let mesh = oocyte_mesh(Section::Half, MeshPreset::Fast);
     let outer = mesh.ordered_edge_nodes("outer").unwrap();
+    let mut options = SolverOptions::default();
+    options.newton.tangent_reuse_ratio = 0.0;
     let mut sim = Simulation::try_new(
         mesh,
         &default_oocyte_materials(),
         &Condition::pipette(),
-        SolverOptions::default(),
+        options,
     )
     .unwrap();
     let obstacle = RigidObstacle::touching(
