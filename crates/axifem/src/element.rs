@@ -8,7 +8,9 @@
 
 use nalgebra::{Matrix3, SMatrix, SVector};
 
-use crate::material::{Constitutive, MaterialFailure, piola_reduced, piola_stress_reduced};
+use crate::material::{
+    Constitutive, MaterialFailure, piola_reduced_with, piola_stress_reduced_with,
+};
 use crate::shape::{GAUSS3, q9};
 
 /// Element dofs.
@@ -38,6 +40,9 @@ pub struct QuadPoint {
 pub struct ElementGeometry {
     /// The 3 x 3 Gauss points.
     pub qp: [QuadPoint; 9],
+    /// Inverse of the pressure-mode mass matrix `M = sum psi psi^T w` (1/um^3; zeros if
+    /// singular), used by mixed elements to project theta and p.
+    pub mass_inverse: Matrix3<f64>,
 }
 
 impl ElementGeometry {
@@ -98,7 +103,13 @@ impl ElementGeometry {
                 k += 1;
             }
         }
-        Some(ElementGeometry { qp })
+        let mut mm = Matrix3::<f64>::zeros();
+        for q in &qp {
+            let psi = nalgebra::Vector3::from(q.psi);
+            mm += psi * psi.transpose() * q.weight;
+        }
+        let mass_inverse = mm.try_inverse().unwrap_or_else(Matrix3::zeros);
+        Some(ElementGeometry { qp, mass_inverse })
     }
 }
 
@@ -223,10 +234,12 @@ fn b_matrix(q: &QuadPoint) -> SMatrix<f64, 5, NDOF> {
 /// dJ/dF and d2J/dF2 on the reduced components [F_rr, F_rZ, F_zR, F_zZ, F_tt] (the second
 /// derivatives only `with_second`, zeros otherwise).
 #[inline]
-fn jacobian_derivatives(f: &Matrix3<f64>, with_second: bool) -> (f64, [f64; 5], [[f64; 5]; 5]) {
+fn jacobian_derivatives(
+    j: f64,
+    finv: &Matrix3<f64>,
+    with_second: bool,
+) -> ([f64; 5], [[f64; 5]; 5]) {
     const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
-    let j = f.determinant();
-    let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
     let mut dj = [0.0; 5];
     let mut d2j = [[0.0; 5]; 5];
     for (a, &(i, jj)) in IDX.iter().enumerate() {
@@ -238,12 +251,22 @@ fn jacobian_derivatives(f: &Matrix3<f64>, with_second: bool) -> (f64, [f64; 5], 
             d2j[a][b] = j * (finv[(nn, m)] * finv[(jj, i)] - finv[(jj, m)] * finv[(nn, i)]);
         }
     }
-    (j, dj, d2j)
+    (dj, d2j)
 }
 
+/// Determinant and inverse of an axisymmetric deformation gradient (the in-plane 2 x 2
+/// block and the hoop stretch; the other entries are zero). The inverse is zero if `J = 0`.
 #[inline]
-fn solve3(m: &nalgebra::Matrix3<f64>, b: &nalgebra::Vector3<f64>) -> nalgebra::Vector3<f64> {
-    m.lu().solve(b).unwrap_or_else(nalgebra::Vector3::zeros)
+pub fn axisymmetric_inverse(f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
+    let (a, b, c, d, h) = (f[(0, 0)], f[(0, 1)], f[(1, 0)], f[(1, 1)], f[(2, 2)]);
+    let det2 = a * d - b * c;
+    let j = det2 * h;
+    if j == 0.0 {
+        return (j, Matrix3::zeros());
+    }
+    let r = 1.0 / det2;
+    let inv = Matrix3::new(d * r, -b * r, 0.0, -c * r, a * r, 0.0, 0.0, 0.0, 1.0 / h);
+    (j, inv)
 }
 
 /// Evaluates one element: internal force, tangent and (mixed) element pressure data.
@@ -255,6 +278,8 @@ pub fn evaluate(
 ) -> Result<(), ElementFailure> {
     let ns = input.material.state_len();
     let nc = input.material.step_cache_len();
+    // a prepared update that does not read F_n (the TNT law: its cache has all it needs)
+    let skip_step_start = input.step_cache.is_some() && !input.material.prepared_reads_step_start();
     let geometry = input.geometry;
     out.residual.fill(0.0);
     out.external.fill(0.0);
@@ -266,18 +291,24 @@ pub fn evaluate(
     let mixed = !matches!(input.volumetric, Volumetric::Displacement);
     // Pass 1: kinematics and material response at each quadrature point.
     let mut f_q = [Matrix3::zeros(); 9];
+    let mut finv_q = [Matrix3::zeros(); 9];
+    let mut j_q = [0.0; 9];
     let mut p5 = [[0.0; 5]; 9];
     let mut a5 = [[[0.0; 5]; 5]; 9];
     let clock = std::time::Instant::now();
     for (k, q) in geometry.qp.iter().enumerate() {
         let f = deformation_gradient(q, input.u);
-        let det = f.determinant();
+        let (det, finv) = axisymmetric_inverse(&f);
         if !(det > 0.0) || !(f[(2, 2)] > 0.0) {
             return Err(ElementFailure::Inverted {
                 jacobian: det.min(f[(2, 2)]),
             });
         }
-        let f_n = deformation_gradient(q, input.u_n);
+        let f_n = if skip_step_start {
+            Matrix3::identity()
+        } else {
+            deformation_gradient(q, input.u_n)
+        };
         let (sn, snew) = if ns > 0 {
             (
                 &input.state_n[k * ns..(k + 1) * ns],
@@ -295,12 +326,12 @@ pub fn evaluate(
                     .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, Some(&mut t))
                     .map_err(ElementFailure::Material)?;
                 let resp = crate::material::StressTangent { stress, tangent: t };
-                (p5[k], a5[k]) = piola_reduced(&f, &resp);
+                (p5[k], a5[k]) = piola_reduced_with(det, &finv, &resp);
             } else {
                 let sig = m
                     .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, None)
                     .map_err(ElementFailure::Material)?;
-                p5[k] = piola_stress_reduced(&f, &sig);
+                p5[k] = piola_stress_reduced_with(det, &finv, &sig);
             }
         } else if input.tangent {
             let resp = if mixed {
@@ -309,7 +340,7 @@ pub fn evaluate(
                 m.update(&f_n, &f, input.dt, sn, snew)
             }
             .map_err(ElementFailure::Material)?;
-            (p5[k], a5[k]) = piola_reduced(&f, &resp);
+            (p5[k], a5[k]) = piola_reduced_with(det, &finv, &resp);
         } else {
             let sig = if mixed {
                 m.update_networks_stress(&f_n, &f, input.dt, sn, snew)
@@ -317,9 +348,11 @@ pub fn evaluate(
                 m.update_stress(&f_n, &f, input.dt, sn, snew)
             }
             .map_err(ElementFailure::Material)?;
-            p5[k] = piola_stress_reduced(&f, &sig);
+            p5[k] = piola_stress_reduced_with(det, &finv, &sig);
         }
         f_q[k] = f;
+        finv_q[k] = finv;
+        j_q[k] = det;
     }
     out.material_seconds = clock.elapsed().as_secs_f64();
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
@@ -329,14 +362,14 @@ pub fn evaluate(
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
     let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
     if mixed {
-        let mut mm = nalgebra::Matrix3::<f64>::zeros();
+        let minv = geometry.mass_inverse;
         let mut g = nalgebra::Vector3::<f64>::zeros();
         for (k, q) in geometry.qp.iter().enumerate() {
-            let (j, dj, d2j) = jacobian_derivatives(&f_q[k], input.tangent);
+            let j = j_q[k];
+            let (dj, d2j) = jacobian_derivatives(j, &finv_q[k], input.tangent);
             d2jq[k] = d2j;
             djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
-            mm += psi * psi.transpose() * q.weight;
             g += psi * (j * q.weight);
             for a in 0..9 {
                 let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n[a] / q.radius);
@@ -348,14 +381,14 @@ pub fn evaluate(
                 }
             }
         }
-        let theta = solve3(&mm, &g);
+        let theta = minv * g;
         let e0 = nalgebra::Vector3::new(1.0, 0.0, 0.0);
         out.dilatation = (theta - e0).into();
         let p = match input.volumetric {
             Volumetric::Augmented { penalty, lambda } => {
                 // M^-1 H M^-1 = penalty M^-1
                 if input.tangent {
-                    vol_block = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros) * penalty;
+                    vol_block = minv * penalty;
                 }
                 nalgebra::Vector3::from(lambda) + (theta - e0) * penalty
             }
@@ -371,7 +404,6 @@ pub fn evaluate(
                     h += psi * (input.material.mean_stress(th) * q.weight);
                     hh += psi * psi.transpose() * (input.material.dmean_stress_dj(th) * q.weight);
                 }
-                let minv = mm.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
                 vol_block = minv * hh * minv;
                 minv * h
             }
@@ -426,4 +458,22 @@ pub fn evaluate(
     }
     out.pressure_coupling = gmat;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axisymmetric_inverse_matches_the_general_inverse() {
+        let f = Matrix3::new(1.1, 0.23, 0.0, -0.17, 0.93, 0.0, 0.0, 0.0, 1.07);
+        let (j, inv) = axisymmetric_inverse(&f);
+        assert!((j - f.determinant()).abs() <= 1e-15);
+        let general = f.try_inverse().unwrap();
+        assert!((inv - general).amax() <= 1e-15);
+        assert!((f * inv - Matrix3::identity()).amax() <= 1e-15);
+        let (j0, inv0) = axisymmetric_inverse(&Matrix3::zeros());
+        assert_eq!(j0, 0.0);
+        assert_eq!(inv0, Matrix3::zeros());
+    }
 }

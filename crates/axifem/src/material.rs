@@ -103,6 +103,11 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
     ) -> Result<(), MaterialFailure> {
         Ok(())
     }
+    /// Whether [`update_prepared`](Self::update_prepared) reads its `f_n` (default true;
+    /// false lets the element skip computing `F_n` at every iteration and pass the identity).
+    fn prepared_reads_step_start(&self) -> bool {
+        true
+    }
     /// The update of [`update`](Self::update) (`networks_only` false) or
     /// [`update_networks`](Self::update_networks) (true), with `cache` from
     /// [`prepare_step`](Self::prepare_step) for the same `f_n`, `dt` and `state_n`: returns the
@@ -264,9 +269,18 @@ impl Constitutive for NeoHookean {
 /// components of `F`, ordered [F_rr, F_rZ, F_zR, F_zZ, F_tt] (row-major 3D indices
 /// 0, 1, 3, 4, 8): `P = J sigma F^-T`, `A = dP/dF` (kPa).
 pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64; 5]; 5]) {
-    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
-    let j = f.determinant();
     let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+    piola_reduced_with(f.determinant(), &finv, resp)
+}
+
+/// [`piola_reduced`] from `J = det F` and `F^-1` (computed once by the caller).
+#[inline]
+pub fn piola_reduced_with(
+    j: f64,
+    finv: &Matrix3<f64>,
+    resp: &StressTangent,
+) -> ([f64; 5], [[f64; 5]; 5]) {
+    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
     let sig = &resp.stress;
     // S = sigma F^-T: S_iJ = sigma_ik Finv_Jk
     let s = sig * finv.transpose();
@@ -291,9 +305,14 @@ pub fn piola_reduced(f: &Matrix3<f64>, resp: &StressTangent) -> ([f64; 5], [[f64
 /// The reduced first Piola-Kirchhoff stress of [`piola_reduced`] alone, from the Cauchy
 /// stress `sig` (kPa): `P = J sigma F^-T` on [F_rr, F_rZ, F_zR, F_zZ, F_tt].
 pub fn piola_stress_reduced(f: &Matrix3<f64>, sig: &Matrix3<f64>) -> [f64; 5] {
-    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
-    let j = f.determinant();
     let finv = f.try_inverse().unwrap_or_else(Matrix3::zeros);
+    piola_stress_reduced_with(f.determinant(), &finv, sig)
+}
+
+/// [`piola_stress_reduced`] from `J = det F` and `F^-1` (computed once by the caller).
+#[inline]
+pub fn piola_stress_reduced_with(j: f64, finv: &Matrix3<f64>, sig: &Matrix3<f64>) -> [f64; 5] {
+    const IDX: [(usize, usize); 5] = [(0, 0), (0, 1), (1, 0), (1, 1), (2, 2)];
     let s = sig * finv.transpose();
     let mut p = [0.0; 5];
     for (a, &(i, jj)) in IDX.iter().enumerate() {
@@ -397,6 +416,9 @@ impl Constitutive for tnt_constitutive::Material {
         cache: &mut [f64],
     ) -> Result<(), MaterialFailure> {
         tnt_constitutive::Material::prepare_step(self, f_n, dt, state_n, cache).map_err(tnt_failure)
+    }
+    fn prepared_reads_step_start(&self) -> bool {
+        false
     }
     fn update_prepared(
         &self,

@@ -3,7 +3,7 @@
 use nalgebra::{Matrix3, SMatrix};
 
 use crate::TntError;
-use crate::network::{Kinetics, Network, accumulate_neo_hookean, relax};
+use crate::network::{Kinetics, Network, accumulate_neo_hookean, relax, relax_factors, relax_with};
 use crate::tensor::{from_voigt, write_voigt};
 use crate::volumetric::Volumetric;
 
@@ -11,8 +11,9 @@ use crate::volumetric::Volumetric;
 pub const STATE_PER_DYNAMIC_NETWORK: usize = 6;
 
 /// Number of step-cache values per dynamic network (see [`Material::prepare_step`]): the
-/// reference metric `B` (Voigt, 6), `det(B)^{-5/6}`, `k dt/2` and `G e^{-k dt/2}` (kPa).
-pub const STEP_CACHE_PER_DYNAMIC_NETWORK: usize = 9;
+/// reference metric `B` (Voigt, 6), `det(B)^{-5/6}`, `k dt/2`, `G e^{-k dt/2}` (kPa) and the
+/// factors `(a, 1 - a, 1 - a^3)`, `a = e^{-k dt/2}`, of the second half relaxation.
+pub const STEP_CACHE_PER_DYNAMIC_NETWORK: usize = 12;
 
 /// The result of one quadrature-point update.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -412,6 +413,12 @@ impl Material {
             let theta = 0.5 * kinetics.base_rate() * dt;
             c[7] = theta;
             c[8] = shear_modulus * (-theta).exp();
+            let factors = if theta > 0.0 {
+                relax_factors(theta)
+            } else {
+                [1.0, 0.0, 0.0]
+            };
+            c[9..12].copy_from_slice(&factors);
         }
         Ok(())
     }
@@ -553,7 +560,8 @@ impl Material {
                     // det(M)^{-5/6} = J^{-5/3} det(B)^{-5/6}
                     let scale = j53 * c[6];
                     // 3. half relaxation at the rate of the pushed-forward state
-                    let (theta, g_eff, dg_dtr) = if kinetics.is_force_dependent() {
+                    let force_dependent = kinetics.is_force_dependent();
+                    let (theta, g_eff, dg_dtr) = if force_dependent {
                         let (k2, dk2_dtr) = kinetics.rate(&m);
                         let theta = 0.5 * k2 * dt;
                         let g_eff = shear_modulus * (-theta).exp();
@@ -576,7 +584,13 @@ impl Material {
                         stress,
                         tangent.as_deref_mut(),
                     );
-                    let mu_new = relax(&m, theta);
+                    let mu_new = if force_dependent {
+                        relax(&m, theta)
+                    } else if theta > 0.0 {
+                        relax_with(&m, [c[9], c[10], c[11]])
+                    } else {
+                        m
+                    };
                     write_voigt(&mu_new, &mut state_new[range]);
                 }
             }

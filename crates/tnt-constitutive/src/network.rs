@@ -145,14 +145,26 @@ pub fn relax(m: &Matrix3<f64>, theta: f64) -> Matrix3<f64> {
     if theta <= 0.0 {
         return *m;
     }
-    // one exponential: 1 - a and 1 - a^3 = (1 - a)(1 + a + a^2) without cancellation
+    relax_with(m, relax_factors(theta))
+}
+
+/// `(a, 1 - a, 1 - a^3)` with `a = e^{-theta}` (`theta > 0`), the factors of [`relax`] that
+/// depend on `theta` only: one exponential, `1 - a^3 = (1 - a)(1 + a + a^2)` without
+/// cancellation.
+#[inline]
+pub(crate) fn relax_factors(theta: f64) -> [f64; 3] {
     let one_minus_a = -(-theta).exp_m1();
     let a = if theta < 0.5 {
         1.0 - one_minus_a
     } else {
         (-theta).exp()
     };
-    let one_minus_a3 = one_minus_a * (1.0 + a + a * a);
+    [a, one_minus_a, one_minus_a * (1.0 + a + a * a)]
+}
+
+/// [`relax`] from the factors of [`relax_factors`] (`theta > 0`).
+pub(crate) fn relax_with(m: &Matrix3<f64>, factors: [f64; 3]) -> Matrix3<f64> {
+    let [a, one_minus_a, one_minus_a3] = factors;
     let (i1, i2, i3) = crate::tensor::invariants(m);
     let c = one_minus_a3 * i3;
     let x = if c <= 0.0 {
