@@ -29,6 +29,8 @@ pub struct QuadPoint {
     pub dn: [[f64; 2]; 9],
     /// Reference radius R (um).
     pub radius: f64,
+    /// `N / R` (1/um): the hoop row of the strain operator.
+    pub n_over_r: [f64; 9],
     /// Reference volume weight `w_gauss * det(J) * 2 pi R` (um^3).
     pub weight: f64,
     /// Pressure modes [1, (R - Rc)/h, (Z - Zc)/h].
@@ -62,6 +64,7 @@ impl ElementGeometry {
             n: [0.0; 9],
             dn: [[0.0; 2]; 9],
             radius: 0.0,
+            n_over_r: [0.0; 9],
             weight: 0.0,
             psi: [0.0; 3],
         }; 9];
@@ -97,6 +100,7 @@ impl ElementGeometry {
                     n,
                     dn,
                     radius: pos[0],
+                    n_over_r: std::array::from_fn(|a| n[a] / pos[0]),
                     weight: wx * we * det * 2.0 * std::f64::consts::PI * pos[0],
                     psi: [1.0, (pos[0] - centre[0]) / h, (pos[1] - centre[1]) / h],
                 };
@@ -151,6 +155,9 @@ pub struct ElementInput<'a> {
     /// point from `u_n`, `state_n` and `dt`): 9 x `step_cache_len` values, or `None` to
     /// evaluate without it.
     pub step_cache: Option<&'a [f64]>,
+    /// Write the new internal state into `state_new` (false: a trial evaluation whose state
+    /// is not kept; with a step cache the material may then skip it).
+    pub write_state: bool,
     /// Compute the tangent too.
     pub tangent: bool,
 }
@@ -212,7 +219,7 @@ pub fn deformation_gradient(q: &QuadPoint, u: &[f64; NDOF]) -> Matrix3<f64> {
         f[(0, 1)] += ur * q.dn[a][1];
         f[(1, 0)] += uz * q.dn[a][0];
         f[(1, 1)] += uz * q.dn[a][1];
-        f[(2, 2)] += ur * q.n[a] / q.radius;
+        f[(2, 2)] += ur * q.n_over_r[a];
     }
     f
 }
@@ -224,7 +231,7 @@ fn b_matrix(q: &QuadPoint) -> SMatrix<f64, 5, NDOF> {
     for a in 0..9 {
         b[(0, 2 * a)] = q.dn[a][0];
         b[(1, 2 * a)] = q.dn[a][1];
-        b[(4, 2 * a)] = q.n[a] / q.radius;
+        b[(4, 2 * a)] = q.n_over_r[a];
         b[(2, 2 * a + 1)] = q.dn[a][0];
         b[(3, 2 * a + 1)] = q.dn[a][1];
     }
@@ -322,12 +329,14 @@ pub fn evaluate(
             let c = &cache[k * nc..(k + 1) * nc];
             if input.tangent {
                 let mut t = SMatrix::<f64, 6, 9>::zeros();
+                let snew = input.write_state.then_some(snew);
                 let stress = m
                     .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, Some(&mut t))
                     .map_err(ElementFailure::Material)?;
                 let resp = crate::material::StressTangent { stress, tangent: t };
                 (p5[k], a5[k]) = piola_reduced_with(det, &finv, &resp);
             } else {
+                let snew = input.write_state.then_some(snew);
                 let sig = m
                     .update_prepared(&f_n, &f, input.dt, sn, c, snew, mixed, None)
                     .map_err(ElementFailure::Material)?;
@@ -372,7 +381,7 @@ pub fn evaluate(
             let psi = nalgebra::Vector3::from(q.psi);
             g += psi * (j * q.weight);
             for a in 0..9 {
-                let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n[a] / q.radius);
+                let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n_over_r[a]);
                 let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
                 let vz = q.weight * (dj[2] * dr + dj[3] * dz);
                 for c in 0..3 {
@@ -431,7 +440,7 @@ pub fn evaluate(
         let w = q.weight;
         let mut cols = [[0.0; 3]; 9]; // B entries per node: [dN/dR, dN/dZ, N/R]
         for a in 0..9 {
-            cols[a] = [q.dn[a][0], q.dn[a][1], q.n[a] / q.radius];
+            cols[a] = [q.dn[a][0], q.dn[a][1], q.n_over_r[a]];
             let c = cols[a];
             out.residual[2 * a] += w * (c[0] * pk[0] + c[1] * pk[1] + c[2] * pk[4]);
             out.residual[2 * a + 1] += w * (c[0] * pk[2] + c[1] * pk[3]);

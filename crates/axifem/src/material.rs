@@ -112,7 +112,8 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
     /// [`update_networks`](Self::update_networks) (true), with `cache` from
     /// [`prepare_step`](Self::prepare_step) for the same `f_n`, `dt` and `state_n`: returns the
     /// Cauchy stress (kPa) and, with `tangent` (zero on entry), writes its tangent there.
-    /// Default: the plain updates (the cache is not read).
+    /// The new state goes to `state_new` if given (`None`: a trial evaluation whose state is
+    /// not kept). Default: the plain updates (the cache is not read).
     #[allow(clippy::too_many_arguments)]
     fn update_prepared(
         &self,
@@ -121,10 +122,18 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
         dt: f64,
         state_n: &[f64],
         _cache: &[f64],
-        state_new: &mut [f64],
+        state_new: Option<&mut [f64]>,
         networks_only: bool,
         tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, MaterialFailure> {
+        let mut scratch = Vec::new();
+        let state_new = match state_new {
+            Some(s) => s,
+            None => {
+                scratch.resize(self.state_len(), 0.0);
+                &mut scratch[..]
+            }
+        };
         match (tangent, networks_only) {
             (Some(t), true) => self
                 .update_networks(f_n, f_new, dt, state_n, state_new)
@@ -427,7 +436,7 @@ impl Constitutive for tnt_constitutive::Material {
         dt: f64,
         _state_n: &[f64],
         cache: &[f64],
-        state_new: &mut [f64],
+        state_new: Option<&mut [f64]>,
         networks_only: bool,
         tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, MaterialFailure> {

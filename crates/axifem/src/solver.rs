@@ -800,6 +800,48 @@ impl Simulation {
         Ok(())
     }
 
+    /// Writes `state_new` at the current iterate (the accepted solution of a step `dt`, s):
+    /// the assemblies evaluate the material as trials without keeping the new state.
+    fn accept_state(&mut self, dt: f64) -> Result<()> {
+        for (e, conn) in self.mesh.elements.iter().enumerate() {
+            let (s0, s1) = (self.state_offset[e], self.state_offset[e + 1]);
+            if s0 == s1 {
+                continue;
+            }
+            let reg = self.mesh.element_regions[e];
+            let m = &self.materials[reg];
+            let mixed = !matches!(self.formulations[reg], RegionFormulation::Displacement);
+            let (nc, ns) = (m.step_cache_len(), m.state_len());
+            let c0 = self.cache_offset[e];
+            let reads_start = m.prepared_reads_step_start();
+            let u: [f64; NDOF] = std::array::from_fn(|i| self.u[2 * conn[i / 2] + i % 2]);
+            let u_n: [f64; NDOF] = std::array::from_fn(|i| self.u_n[2 * conn[i / 2] + i % 2]);
+            for (k, q) in self.geometry[e].qp.iter().enumerate() {
+                let f = element::deformation_gradient(q, &u);
+                let f_n = if reads_start {
+                    element::deformation_gradient(q, &u_n)
+                } else {
+                    nalgebra::Matrix3::identity()
+                };
+                m.update_prepared(
+                    &f_n,
+                    &f,
+                    dt,
+                    &self.state_n[s0 + k * ns..s0 + (k + 1) * ns],
+                    &self.step_cache[c0 + k * nc..c0 + (k + 1) * nc],
+                    Some(&mut self.state_new[s0 + k * ns..s0 + (k + 1) * ns]),
+                    mixed,
+                    None,
+                )
+                .map_err(|f| Error::Material {
+                    element: e,
+                    reason: f.reason,
+                })?;
+            }
+        }
+        Ok(())
+    }
+
     fn set_constraints(&mut self, t: f64) -> Result<()> {
         let r = self.set_constraints_inner(t);
         // a factorization stays usable (modified Newton, checked on the true residual) for the
@@ -1179,6 +1221,8 @@ impl Simulation {
             dt,
             state_n: &self.state_n[s0..s1],
             step_cache: Some(&self.step_cache[self.cache_offset[e]..self.cache_offset[e + 1]]),
+            // iterates are trials: the state of the accepted one is written by accept_state
+            write_state: false,
             tangent,
         };
         element::evaluate(&input, state_new, out).map_err(|f| match f {
@@ -1801,6 +1845,7 @@ impl Simulation {
             break;
         }
         // accept
+        self.accept_state(dt)?;
         std::mem::swap(&mut self.u_prev, &mut self.u_n);
         self.u_n.copy_from_slice(&self.u);
         std::mem::swap(&mut self.state_n, &mut self.state_new);

@@ -426,7 +426,8 @@ impl Material {
     /// The update of [`update`](Self::update) (`volumetric`: with the volumetric term) or of
     /// [`update_networks`](Self::update_networks) (without), from the step cache that
     /// [`prepare_step`](Self::prepare_step) wrote for the same quadrature point, state and
-    /// `dt` (s): writes the new state into `state_new`, returns the Cauchy stress (kPa) and,
+    /// `dt` (s): writes the new state into `state_new` (if given: a trial evaluation whose
+    /// state is not kept skips the second relaxation), returns the Cauchy stress (kPa) and,
     /// if `tangent` is given (zero on entry), adds the exact tangent into it.
     ///
     /// # Errors
@@ -439,7 +440,7 @@ impl Material {
         f_new: &Matrix3<f64>,
         dt: f64,
         cache: &[f64],
-        state_new: &mut [f64],
+        state_new: Option<&mut [f64]>,
         volumetric: bool,
         tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, TntError> {
@@ -499,7 +500,7 @@ impl Material {
             &mut large
         };
         self.prepare_step(f_n, dt, state_n, cache)?;
-        self.networks_prepared(f_new, dt, cache, state_new, stress, tangent)
+        self.networks_prepared(f_new, dt, cache, Some(state_new), stress, tangent)
     }
 
     /// The network update of a prepared step (see [`networks_into`](Self::networks_into)).
@@ -508,12 +509,14 @@ impl Material {
         f_new: &Matrix3<f64>,
         dt: f64,
         cache: &[f64],
-        state_new: &mut [f64],
+        mut state_new: Option<&mut [f64]>,
         stress: &mut Matrix3<f64>,
         mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, TntError> {
         let with_tangent = tangent.is_some();
-        assert_eq!(state_new.len(), self.state_len(), "state_new length");
+        if let Some(s) = state_new.as_deref() {
+            assert_eq!(s.len(), self.state_len(), "state_new length");
+        }
         let j = f_new.determinant();
         if !(j.is_finite() && j > 0.0) {
             return Err(TntError::InadmissibleDeformation { det: j });
@@ -584,6 +587,9 @@ impl Material {
                         stress,
                         tangent.as_deref_mut(),
                     );
+                    let Some(state_new) = state_new.as_deref_mut() else {
+                        continue;
+                    };
                     let mu_new = if force_dependent {
                         relax(&m, theta)
                     } else if theta > 0.0 {

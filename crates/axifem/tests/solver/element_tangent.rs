@@ -73,6 +73,8 @@ fn check_at(
                 dt,
                 state_n: &state_n,
                 step_cache: cached.then_some(&cache[..]),
+                // the finite-difference residuals as trial evaluations (no state kept)
+                write_state: tangent,
                 tangent,
             };
             evaluate(&input, st, out).unwrap();

@@ -130,12 +130,17 @@ proptest! {
                 let mut s_new = vec![f64::NAN; state.len()];
                 let mut t = SMatrix::<f64, 6, 9>::zeros();
                 let sig = material
-                    .update_prepared(&f, dt, &cache, &mut s_new, volumetric, Some(&mut t))
+                    .update_prepared(&f, dt, &cache, Some(&mut s_new), volumetric, Some(&mut t))
                     .unwrap();
                 let mut s_new2 = vec![f64::NAN; state.len()];
                 let sig2 = material
-                    .update_prepared(&f, dt, &cache, &mut s_new2, volumetric, None)
+                    .update_prepared(&f, dt, &cache, Some(&mut s_new2), volumetric, None)
                     .unwrap();
+                // a trial evaluation (no new state): the same stress
+                let sig3 = material
+                    .update_prepared(&f, dt, &cache, None, volumetric, None)
+                    .unwrap();
+                prop_assert_eq!(sig3, sig2);
                 let scale = r.stress.abs().max().max(1e-300);
                 prop_assert!((sig - r.stress).abs().max() <= 1e-13 * scale);
                 prop_assert!((sig2 - r.stress).abs().max() <= 1e-13 * scale);
