@@ -408,7 +408,7 @@ impl Material {
             let b_ref = crate::tensor::sym(&(fni * m_half * fni.transpose()));
             write_voigt(&b_ref, &mut c[..6]);
             let det_b = b_ref.determinant();
-            c[6] = 1.0 / (det_b.sqrt() * det_b.cbrt());
+            c[6] = crate::tensor::inv_cbrt(det_b) / det_b.sqrt();
             // 3. (constant rate) the second half relaxation does not depend on F_{n+1}
             let theta = 0.5 * kinetics.base_rate() * dt;
             c[7] = theta;
