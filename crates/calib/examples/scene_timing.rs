@@ -7,9 +7,11 @@
 //!    5 um sphere indentation of the default oocyte: 10 um at 1 um/s, 50 s hold, a sample
 //!    every 0.5 s) and sets the mesh preset.
 //! 2. Simulates each scene on one thread, one run after the other.
-//! 3. Prints one row per run: dofs, steps, Newton iterations, global assemblies and
-//!    factorizations, wall seconds, the share of the wall time in assembly (material
-//!    updates included), in the material updates alone and in numeric factorization, and,
+//! 3. Prints one row per run: dofs, steps, Newton iterations, multiplier (Uzawa) updates,
+//!    global assemblies and factorizations, wall and CPU seconds (user + system of this
+//!    process, from `/proc/self/stat`; "-" elsewhere), the share of the wall time in assembly
+//!    (material updates included), in the material updates alone and in numeric
+//!    factorization, and,
 //!    when `reference` is among the presets, the largest relative force error against the
 //!    reference run of the same scene over the samples whose reference force exceeds 1 % of
 //!    its peak.
@@ -37,6 +39,17 @@ fn max_force_error(run: &SimulationResult, reference: &SimulationResult) -> f64 
         .fold(0.0, f64::max)
 }
 
+/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (Linux; the
+/// clock ticks are USER_HZ = 100 there); `None` where that file is unavailable.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
+    Some((ticks(11)? + ticks(12)?) / 100.0)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut presets: Vec<String> = std::env::args().skip(1).collect();
     if presets.is_empty() {
@@ -47,19 +60,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenes");
     println!(
-        "| scene | preset | dofs | steps | Newton its | assemblies | factorizations | wall s | assembly | material | factorization | max force error vs reference |"
+        "| scene | preset | dofs | steps | Newton its | Uzawa updates | assemblies | factorizations | wall s | CPU s | assembly | material | factorization | max force error vs reference |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for name in ["flat", "sharp"] {
         let base = Scene::from_file(&dir.join(format!("oocyte_{name}.toml")))?;
-        let mut runs: Vec<(String, SimulationResult)> = Vec::new();
+        let mut runs: Vec<(String, SimulationResult, Option<f64>)> = Vec::new();
         for p in &presets {
             let mut scene = base.clone();
             scene.mesh.preset = Some(p.clone());
-            runs.push((p.clone(), simulate(&scene, &SimulationOptions::default())?));
+            let cpu0 = cpu_seconds();
+            let r = simulate(&scene, &SimulationOptions::default())?;
+            let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+            runs.push((p.clone(), r, cpu));
         }
-        let reference = runs.iter().find(|(p, _)| p == "reference").map(|(_, r)| r);
-        for (p, r) in &runs {
+        let reference = runs
+            .iter()
+            .find(|(p, _, _)| p == "reference")
+            .map(|(_, r, _)| r);
+        for (p, r, cpu) in &runs {
             let s = &r.summary;
             let share = |x: f64| format!("{:.0} %", 100.0 * x / s.wall_seconds);
             let error = match reference {
@@ -68,11 +87,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
                 _ => "-".into(),
             };
+            let cpu = cpu.map_or("-".into(), |c| format!("{c:.2}"));
             println!(
-                "| {name} | {p} | {} | {} | {} | {} | {} | {:.2} | {} | {} | {} | {error} |",
+                "| {name} | {p} | {} | {} | {} | {} | {} | {} | {:.2} | {cpu} | {} | {} | {} | {error} |",
                 s.dofs,
                 s.steps,
                 s.newton_iterations,
+                s.uzawa_updates,
                 s.assemblies,
                 s.factorizations,
                 s.wall_seconds,
