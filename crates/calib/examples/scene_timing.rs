@@ -16,10 +16,27 @@
 //!    reference run of the same scene over the samples whose reference force exceeds 1 % of
 //!    its peak.
 //!
-//! Expected on this machine (2 cores, unloaded, one thread): flat balanced about 5.7k dofs,
-//! 123 steps, a few seconds; sharp several times more Newton iterations; balanced within
-//! 1 % of reference on the flat scene. Wall times depend on the machine's load (the shares
-//! much less).
+//! Measured on this machine (2 cores shared with other jobs, load average 4-6, one thread;
+//! `cargo run --release -p calib --example scene_timing -- fast balanced`, the second of two
+//! interleaved rounds of the solver before and after the speed work of issue 5; CPU s is
+//! the whole `simulate` call, mesh generation included; the shares are of the wall time):
+//!
+//! | scene | preset | dofs | Newton its | Uzawa | assemblies | factorizations | wall s | CPU s | assembly | material | factorization |
+//! |---|---|---|---|---|---|---|---|---|---|---|---|
+//! | flat, before | fast | 2198 | 559 | 204 | 707 | 40 | 1.37 | 1.25 | 81 % | 54 % | 8 % |
+//! | flat, after | fast | 2198 | 559 | 204 | 707 | 40 | 0.93 | 0.91 | 62 % | 31 % | 9 % |
+//! | flat, before | balanced | 5658 | 518 | 201 | 671 | 49 | 3.33 | 3.27 | 78 % | 53 % | 10 % |
+//! | flat, after | balanced | 5658 | 517 | 201 | 670 | 49 | 2.14 | 2.10 | 58 % | 30 % | 12 % |
+//! | sharp, before | fast | 2198 | 376 | 172 | 749 | 373 | 2.26 | 2.23 | 70 % | 40 % | 27 % |
+//! | sharp, after | fast | 2198 | 548 | 172 | 706 | 62 | 1.28 | 0.88 | 59 % | 30 % | 15 % |
+//! | sharp, before | balanced | 5658 | 366 | 170 | 732 | 366 | 6.80 | 6.52 | 65 % | 37 % | 31 % |
+//! | sharp, after | balanced | 5658 | 520 | 175 | 682 | 65 | 3.66 | 2.52 | 58 % | 28 % | 15 % |
+//!
+//! 123 steps everywhere. The balanced forces after the change (`oocyte simulate`'s
+//! force.csv) agree with those before to 1e-9 relative at every sample. On a quieter
+//! moment of the same session flat balanced took 2.47 s CPU before and 1.93 s after, sharp
+//! balanced 6.12 s and 1.92 s. Wall times depend on the machine's load (the shares much
+//! less).
 
 use std::path::Path;
 
