@@ -10,6 +10,8 @@ pub mod tensor;
 mod volumetric;
 
 pub use error::TntError;
-pub use material::{Material, PointResponse, STATE_PER_DYNAMIC_NETWORK};
+pub use material::{
+    Material, PointResponse, STATE_PER_DYNAMIC_NETWORK, STEP_CACHE_PER_DYNAMIC_NETWORK,
+};
 pub use network::{Kinetics, Network};
 pub use volumetric::{Volumetric, VolumetricEnergy};
