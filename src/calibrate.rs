@@ -9,12 +9,12 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::time::Instant;
 
+use calib::surrogate::TrainedModel;
 use oocyte::calib::calibrate::{Calibration, CalibrationOptions, calibrate, load_model};
 use oocyte::calib::experiment::{Experiment, Indenter, Metadata};
 use oocyte::calib::files::{create_dir, write_atomic};
 use oocyte::calib::plot::write_plot;
 use rayon::prelude::*;
-use surrogate::TrainedModel;
 
 use crate::CliError;
 
@@ -33,6 +33,7 @@ pub struct Flags {
     pub mesh: String,
     pub refine: Option<String>,
     pub fix: Option<String>,
+    pub max_simulations: Option<usize>,
 }
 
 fn calib_err(file: &Path) -> impl Fn(oocyte::calib::Error) -> CliError + '_ {
@@ -108,6 +109,15 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
                 .filter(|p| !p.is_empty())
                 .collect()
         }),
+        max_simulations: match flags.max_simulations {
+            Some(0) => {
+                return Err(CliError::Usage(
+                    "--max-simulations 0: use at least 1".into(),
+                ));
+            }
+            Some(n) => n,
+            None => CalibrationOptions::default().max_simulations,
+        },
         ..CalibrationOptions::default()
     })
 }

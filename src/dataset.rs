@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use oocyte::calib::dataset::{Template, forward, template};
-use surrogate::{
+use calib::surrogate::{
     Dataset, DatasetSpec, Preset, RunOptions, Shard, TrainConfig, run_dataset, train, write_report,
 };
+use oocyte::calib::dataset::{Template, forward, template};
 
 use crate::CliError;
 

@@ -7,14 +7,14 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+use calib::surrogate::ParameterPoint;
+use calib::surrogate::rng::Rng;
 use oocyte::calib::Scene;
 use oocyte::calib::calibrate::load_model;
 use oocyte::calib::dataset::apply;
 use oocyte::calib::files::{create_dir, write_atomic};
 use oocyte::calib::scene::IndenterSpec;
 use oocyte::calib::simulate::{SimulationOptions, simulate};
-use surrogate::ParameterPoint;
-use surrogate::rng::Rng;
 
 use crate::CliError;
 use crate::calibrate::{Flags, experiments_in, options, run_batch};

@@ -20,4 +20,4 @@
 
 pub use calib;
 pub use calib::files;
-pub use tnt_constitutive as constitutive;
+pub use calib::tnt_constitutive as constitutive;

@@ -132,6 +132,9 @@ enum Command {
         /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
         #[arg(long)]
         fix: Option<String>,
+        /// Largest number of simulations of the refinement (default 30).
+        #[arg(long)]
+        max_simulations: Option<usize>,
     },
     /// Calibrate the synthetic experiments embedded in the repository (examples/experiments)
     /// with the shipped model; prints fitted vs true parameters, writes the plots.
@@ -166,12 +169,12 @@ enum CliError {
     #[error("{file}: {source}")]
     Measure {
         file: PathBuf,
-        source: oocyte_geom::GeomError,
+        source: calib::oocyte_geom::GeomError,
     },
     #[error("{file}: {source}")]
     Surrogate {
         file: PathBuf,
-        source: surrogate::Error,
+        source: calib::surrogate::Error,
     },
     #[error("{0}")]
     Usage(String),
@@ -228,6 +231,7 @@ fn main() -> ExitCode {
             mesh,
             refine,
             fix,
+            max_simulations,
         } => calibrate::run(
             &experiment,
             &calibrate::Flags {
@@ -243,6 +247,7 @@ fn main() -> ExitCode {
                 mesh,
                 refine,
                 fix,
+                max_simulations,
             },
         ),
         Command::Demo {

@@ -13,9 +13,9 @@ pub fn run(scene_file: &Path, out: &Path, threads: usize) -> Result<(), CliError
     };
     let scene = Scene::from_file(scene_file).map_err(err)?;
     let parallelism = if threads <= 1 {
-        axifem::Parallelism::Serial
+        calib::axifem::Parallelism::Serial
     } else {
-        axifem::Parallelism::Rayon { threads }
+        calib::axifem::Parallelism::Rayon { threads }
     };
     let result = simulate(&scene, &SimulationOptions { parallelism }).map_err(err)?;
     result.write(out).map_err(err)?;

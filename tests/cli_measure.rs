@@ -3,7 +3,7 @@
 use std::path::Path;
 use std::process::Command;
 
-use oocyte_geom::image::{ImageBuffer, Luma};
+use calib::oocyte_geom::image::{ImageBuffer, Luma};
 
 fn oocyte(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_oocyte"))

@@ -11,7 +11,13 @@ pub mod scene;
 pub mod simulate;
 
 pub use calibrate::{Calibration, CalibrationOptions, calibrate};
+
+// The layers below, re-exported so that users (and the `oocyte` CLI) depend on calib alone.
+pub use axifem;
 pub use error::{Error, Result};
 pub use experiment::Experiment;
+pub use oocyte_geom;
 pub use scene::Scene;
 pub use simulate::{SimulationOptions, SimulationResult, simulate};
+pub use surrogate;
+pub use tnt_constitutive;
