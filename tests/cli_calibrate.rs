@@ -204,3 +204,64 @@ fn batch_mode_writes_a_summary_with_failures() {
     assert!(out.join("a/calibration.json").exists());
     assert!(!out.join("b").exists());
 }
+
+/// The joint flat + sharp path: the default oocyte's two curves, simulated by `oocyte
+/// simulate` (fast mesh), calibrated with `--sharp` and the shipped flat + sharp model
+/// (surrogate only). Its estimates of g_zs and g_zd (1.3 and 0.51 kPa) are within 15 % and
+/// inside their own 90 % intervals; the calibration records both curves.
+#[test]
+fn flat_and_sharp_curves_are_read_jointly() {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/oocyte-flat-sharp");
+    let dir = tempfile::tempdir().unwrap();
+    let mut csv = Vec::new();
+    for name in ["flat", "sharp"] {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("examples/scenes/oocyte_{name}.toml"));
+        let text = std::fs::read_to_string(scene)
+            .unwrap()
+            .replace("preset = \"balanced\"", "preset = \"fast\"");
+        let path = dir.path().join(format!("scene_{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let out = dir.path().join(name);
+        let o = oocyte(&[
+            "simulate",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let c = dir.path().join(format!("{name}.csv"));
+        std::fs::copy(out.join("force.csv"), &c).unwrap();
+        csv.push(c);
+    }
+    let out = dir.path().join("cal");
+    let o = oocyte(&[
+        "calibrate",
+        csv[0].to_str().unwrap(),
+        "--sharp",
+        csv[1].to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--surrogate-only",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
+            .unwrap();
+    assert_eq!(v["curves"].as_array().unwrap().len(), 2);
+    for (name, truth) in [("g_zs", 1.3), ("g_zd", 0.51)] {
+        let g = v["parameters"][name].as_f64().unwrap();
+        let u = &v["uncertainty"][name];
+        assert!((g / truth - 1.0).abs() < 0.15, "{name} {g} vs true {truth}");
+        assert!(
+            u["surrogate_lower90"].as_f64().unwrap() <= truth,
+            "{name}: {u}"
+        );
+        assert!(
+            truth <= u["surrogate_upper90"].as_f64().unwrap(),
+            "{name}: {u}"
+        );
+    }
+}
