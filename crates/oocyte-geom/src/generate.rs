@@ -10,7 +10,9 @@
 //!
 //! Grading: along the outer surface the element size grows from
 //! [`MeshOptions::size_at_pole_um`] at the top pole `(0, R)` geometrically with ratio
-//! [`MeshOptions::growth`] up to [`MeshOptions::size_far_um`]; through the thickness the
+//! [`MeshOptions::growth`] up to [`MeshOptions::size_far_um`] (with ratio
+//! [`MeshOptions::refine_growth`] inside an optional refined zone of extent
+//! [`MeshOptions::refine_radius_um`] around the pole); through the thickness the
 //! same size law applies with depth below the top pole, blended toward a uniform layer
 //! spacing away from the pole. The core boundary is divided uniformly, so the ring relaxes
 //! the surface grading inward.
@@ -122,7 +124,9 @@ impl Body {
 pub enum MeshPreset {
     /// Coarse, for smoke tests and quick looks.
     Fast,
-    /// Default: a few thousand dofs for the default oocyte.
+    /// Default: within 1 % of `Reference` on the default flat scene with 3738 dofs for the
+    /// default oocyte (pole 1 um, far 12 um, growth 1.3, 3 zona layers). For a sphere
+    /// indenter calib adds a contact-zone refinement (`calib::Scene::mesh_options`).
     Balanced,
     /// Several times `Balanced`, for convergence checks.
     Reference,
@@ -171,22 +175,36 @@ impl MeshPreset {
             size_far_um: o.size_far_um * s,
             far_cap_radius_um: o.far_cap_radius_um * s,
             top_cap_radius_um: o.top_cap_radius_um * s,
+            refine_radius_um: o.refine_radius_um * s,
             ..o
         }
     }
 }
 
-/// Mesh size and topology controls. `Default` is the `balanced` preset.
+/// Mesh size and topology controls. `Default` is the `balanced` preset (no refined zone).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MeshOptions {
     /// Element size (um) at the top pole, along the surface and through the thickness.
     /// Default 1.0.
     pub size_at_pole_um: f64,
-    /// Largest element size (um) away from the pole. Default 8.0. Must be >= the pole size.
+    /// Largest element size (um) away from the pole. Default 12.0. Must be >= the pole size.
     pub size_far_um: f64,
-    /// Geometric growth ratio of consecutive element sizes, in [1, 3]. Default 1.25.
+    /// Geometric growth ratio of consecutive element sizes, in [1, 3], outside the refined
+    /// zone. Default 1.3.
     pub growth: f64,
+    /// Extent (um, arc length from the top pole along the outer surface) of the refined
+    /// zone: within it the surface element sizes grow from the pole size with
+    /// [`MeshOptions::refine_growth`] instead of [`MeshOptions::growth`] (1 keeps the pole
+    /// size), then with `growth` up to the far size. Through the thickness the sizes follow
+    /// the pole size and `growth` as without a zone. 0 (default) means no refined zone. Set
+    /// it to about the largest contact radius of a small indenter. With a zone the side
+    /// block may have half as many elements as the top block (O-grid core cells of aspect up
+    /// to 4 instead of 2), so that the zone does not refine the whole side and core.
+    pub refine_radius_um: f64,
+    /// Growth ratio inside the refined zone, in [1, 3]. Default 1.15. Unused when
+    /// [`MeshOptions::refine_radius_um`] is 0.
+    pub refine_growth: f64,
     /// Minimum number of elements through the zona (outer shell); more are used when the
     /// grading asks. Default 3.
     pub zona_layers: usize,
@@ -209,8 +227,10 @@ impl Default for MeshOptions {
     fn default() -> Self {
         Self {
             size_at_pole_um: 1.0,
-            size_far_um: 8.0,
-            growth: 1.25,
+            size_far_um: 12.0,
+            growth: 1.3,
+            refine_radius_um: 0.0,
+            refine_growth: 1.15,
             zona_layers: 3,
             far_cap_radius_um: 20.0,
             top_cap_radius_um: 20.0,
@@ -242,13 +262,18 @@ impl MeshOptions {
                 expected: format!("must be >= size_at_pole_um = {pole}"),
             });
         }
-        let g = finite("growth", self.growth)?;
-        if !(1.0..=3.0).contains(&g) {
-            return Err(GeomError::OutOfRange {
-                name: "growth",
-                value: g,
-                expected: "must be in [1, 3] (1.1 to 1.4 is typical)".into(),
-            });
+        for (name, g) in [
+            ("growth", self.growth),
+            ("refine_growth", self.refine_growth),
+        ] {
+            let g = finite(name, g)?;
+            if !(1.0..=3.0).contains(&g) {
+                return Err(GeomError::OutOfRange {
+                    name,
+                    value: g,
+                    expected: "must be in [1, 3] (1.1 to 1.4 is typical)".into(),
+                });
+            }
         }
         if self.zona_layers == 0 || self.zona_layers > 100 {
             return Err(GeomError::OutOfRange {
@@ -258,6 +283,7 @@ impl MeshOptions {
             });
         }
         for (name, v) in [
+            ("refine_radius_um", self.refine_radius_um),
             ("far_cap_radius_um", self.far_cap_radius_um),
             ("top_cap_radius_um", self.top_cap_radius_um),
         ] {
@@ -306,6 +332,10 @@ pub struct MeshSpec {
     pub growth: Option<f64>,
     /// Overrides [`MeshOptions::zona_layers`].
     pub zona_layers: Option<usize>,
+    /// Overrides [`MeshOptions::refine_radius_um`].
+    pub refine_radius_um: Option<f64>,
+    /// Overrides [`MeshOptions::refine_growth`].
+    pub refine_growth: Option<f64>,
     /// Overrides [`MeshOptions::far_cap_radius_um`].
     pub far_cap_radius_um: Option<f64>,
     /// Overrides [`MeshOptions::top_cap_radius_um`].
@@ -343,6 +373,12 @@ impl MeshSpec {
         if let Some(v) = self.zona_layers {
             o.zona_layers = v;
         }
+        if let Some(v) = self.refine_radius_um {
+            o.refine_radius_um = v;
+        }
+        if let Some(v) = self.refine_growth {
+            o.refine_growth = v;
+        }
         if let Some(v) = self.far_cap_radius_um {
             o.far_cap_radius_um = v;
         }
@@ -354,65 +390,97 @@ impl MeshSpec {
     }
 }
 
-/// Size law `h(x) = min(s0 + (g - 1) x, s1)` (geometric growth with ratio g, capped) and
-/// its element-count function `phi(x) = integral_0^x dt / h(t)`.
-#[derive(Debug, Clone, Copy)]
+/// Size law along the distance `x` from the top pole (arc length on the surface, depth
+/// through the thickness): `h(x) = s0 + k1 x` inside the refined zone `x <= xr` (`k1 =
+/// refine_growth - 1`), then `h(xr) + k (x - xr)` (`k = growth - 1`), capped at `s1`
+/// everywhere (piecewise geometric growth of consecutive element sizes); and its
+/// element-count function `phi(x) = integral_0^x dt / h(t)`.
+#[derive(Debug, Clone)]
 struct SizeLaw {
     s0: f64,
-    s1: f64,
-    k: f64,
+    /// Linear pieces `(x_start, h_start, slope)`, in order, the last one of slope 0 (`s1`).
+    pieces: Vec<(f64, f64, f64)>,
 }
 
 impl SizeLaw {
     fn new(o: &MeshOptions) -> Self {
-        Self {
-            s0: o.size_at_pole_um,
-            s1: o.size_far_um,
-            k: o.growth - 1.0,
+        let (s0, s1) = (o.size_at_pole_um, o.size_far_um);
+        let mut pieces = Vec::new();
+        let (mut x, mut h) = (0.0, s0);
+        let mut push = |len: f64, k: f64, x: &mut f64, h: &mut f64| {
+            if *h >= s1 || len <= 0.0 {
+                return;
+            }
+            let to_cap = if k < 1e-12 {
+                f64::INFINITY
+            } else {
+                (s1 - *h) / k
+            };
+            pieces.push((*x, *h, k));
+            let l = len.min(to_cap);
+            if l.is_infinite() {
+                *x = f64::INFINITY;
+                return;
+            }
+            *x += l;
+            *h = if l == to_cap { s1 } else { *h + k * l };
+        };
+        push(o.refine_radius_um, o.refine_growth - 1.0, &mut x, &mut h);
+        push(f64::INFINITY, o.growth - 1.0, &mut x, &mut h);
+        if h >= s1 {
+            pieces.push((x, s1, 0.0));
         }
+        Self { s0, pieces }
+    }
+
+    /// Index of the piece holding `x`.
+    fn piece(&self, x: f64) -> usize {
+        self.pieces.iter().rposition(|p| p.0 <= x).unwrap_or(0)
     }
 
     /// Local size h(x), um.
     fn size(&self, x: f64) -> f64 {
-        (self.s0 + self.k * x).min(self.s1)
+        let (x0, h0, k) = self.pieces[self.piece(x)];
+        h0 + k * (x - x0)
     }
 
-    fn x_cap(&self) -> f64 {
-        if self.k < 1e-12 {
-            f64::INFINITY
+    /// `integral_{x0}^{x} dt / (h0 + k (t - x0))`.
+    fn piece_phi(&(x0, h0, k): &(f64, f64, f64), x: f64) -> f64 {
+        if k < 1e-12 {
+            (x - x0) / h0
         } else {
-            (self.s1 - self.s0) / self.k
+            (k * (x - x0) / h0).ln_1p() / k
         }
     }
 
     fn phi(&self, x: f64) -> f64 {
-        let xc = self.x_cap();
-        let lin = |x: f64| {
-            if self.k < 1e-12 {
-                x / self.s0
-            } else {
-                (self.k * x / self.s0).ln_1p() / self.k
-            }
-        };
-        if x <= xc {
-            lin(x)
-        } else {
-            lin(xc) + (x - xc) / self.s1
+        let i = self.piece(x);
+        let mut p = 0.0;
+        for w in self.pieces[..=i].windows(2) {
+            p += Self::piece_phi(&w[0], w[1].0);
         }
+        p + Self::piece_phi(&self.pieces[i], x)
     }
 
     fn phi_inv(&self, p: f64) -> f64 {
-        let xc = self.x_cap();
-        let pc = self.phi(xc.min(1e300));
-        if p <= pc || !xc.is_finite() {
-            if self.k < 1e-12 {
-                p * self.s0
-            } else {
-                self.s0 * (self.k * p).exp_m1() / self.k
+        let mut acc = 0.0;
+        for (i, piece) in self.pieces.iter().enumerate() {
+            let full = match self.pieces.get(i + 1) {
+                Some(next) => Self::piece_phi(piece, next.0),
+                None => f64::INFINITY,
+            };
+            if p - acc <= full {
+                let (x0, h0, k) = *piece;
+                let q = p - acc;
+                return if k < 1e-12 {
+                    x0 + q * h0
+                } else {
+                    x0 + h0 * (k * q).exp_m1() / k
+                };
             }
-        } else {
-            xc + (p - pc) * self.s1
+            acc += full;
         }
+        f64::INFINITY
     }
 
     /// Element count for `[x0, x1]`, at least `min`.
@@ -540,6 +608,12 @@ pub fn generate(body: &Body, section: Section, options: &MeshOptions) -> Result<
         });
     }
     let law = SizeLaw::new(options);
+    // Through the thickness the refined zone does not apply (it is a surface resolution for
+    // the contact edge; depth grading follows the pole size and `growth`).
+    let dlaw = SizeLaw::new(&MeshOptions {
+        refine_radius_um: 0.0,
+        ..*options
+    });
     let (outer_name, inner_name) = body.region_names();
     let regions: Vec<String> = if outer_name == inner_name {
         vec![outer_name.to_string()]
@@ -562,9 +636,17 @@ pub fn generate(body: &Body, section: Section, options: &MeshOptions) -> Result<
         .into_iter()
         .map(|x| x / radius)
         .collect();
+    // The side block has at least as many elements as the top block (core cells of aspect
+    // <= 2), or half as many with a refined zone (aspect <= 4: the zone's many top-block
+    // elements would otherwise refine the whole side and core).
+    let side_min = if options.refine_radius_um > 0.0 {
+        n1.div_ceil(2)
+    } else {
+        n1
+    };
     let n2 = match section {
-        Section::Half => law.count(arc(FRAC_PI_4), arc(3.0 * FRAC_PI_4), n1),
-        Section::Quarter => law.count(arc(FRAC_PI_4), arc(FRAC_PI_2), n1.div_ceil(2)),
+        Section::Half => law.count(arc(FRAC_PI_4), arc(3.0 * FRAC_PI_4), side_min),
+        Section::Quarter => law.count(arc(FRAC_PI_4), arc(FRAC_PI_2), side_min.div_ceil(2)),
     };
     let side_end = match section {
         Section::Half => 3.0 * FRAC_PI_4,
@@ -615,8 +697,8 @@ pub fn generate(body: &Body, section: Section, options: &MeshOptions) -> Result<
     let depth_total = radius - a;
     match interface {
         None => {
-            let n = law.count(0.0, depth_total, 2);
-            let d = law.distribute(0.0, depth_total, n);
+            let n = dlaw.count(0.0, depth_total, 2);
+            let d = dlaw.distribute(0.0, depth_total, n);
             layers.push(Layer {
                 n,
                 pole: d.iter().rev().map(|&x| 1.0 - x / depth_total).collect(),
@@ -628,9 +710,9 @@ pub fn generate(body: &Body, section: Section, options: &MeshOptions) -> Result<
         }
         Some(ri) => {
             let h = radius - ri;
-            let n_out = law.count(0.0, h, options.zona_layers);
-            let n_in = law.count(h, depth_total, 2);
-            let d_in = law.distribute(h, depth_total, n_in);
+            let n_out = dlaw.count(0.0, h, options.zona_layers);
+            let n_in = dlaw.count(h, depth_total, 2);
+            let d_in = dlaw.distribute(h, depth_total, n_in);
             layers.push(Layer {
                 n: n_in,
                 pole: d_in
@@ -643,7 +725,7 @@ pub fn generate(body: &Body, section: Section, options: &MeshOptions) -> Result<
                 inner_radius: None,
                 region: inner_region,
             });
-            let d_out = law.distribute(0.0, h, n_out);
+            let d_out = dlaw.distribute(0.0, h, n_out);
             layers.push(Layer {
                 n: n_out,
                 pole: d_out.iter().rev().map(|&x| 1.0 - x / h).collect(),
@@ -883,4 +965,47 @@ pub fn two_layer(
         section,
         options,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn size_law_pieces_count_and_invert() {
+        let o = MeshOptions {
+            size_at_pole_um: 0.3,
+            size_far_um: 12.0,
+            growth: 1.3,
+            refine_radius_um: 6.0,
+            refine_growth: 1.1,
+            ..MeshOptions::default()
+        };
+        let law = SizeLaw::new(&o);
+        // h: 0.3 + 0.1 x up to 6 um (0.9 um), then 0.9 + 0.3 (x - 6) up to 12 um at 43 um.
+        assert!((law.size(0.0) - 0.3).abs() < 1e-12);
+        assert!((law.size(6.0) - 0.9).abs() < 1e-12);
+        assert!((law.size(10.0) - 2.1).abs() < 1e-12);
+        assert!((law.size(100.0) - 12.0).abs() < 1e-12);
+        // phi' = 1 / h (central differences) and phi_inv inverts phi.
+        for x in [0.5, 3.0, 5.9, 6.1, 20.0, 42.9, 43.1, 80.0] {
+            let d = 1e-6;
+            let dphi = (law.phi(x + d) - law.phi(x - d)) / (2.0 * d);
+            assert!((dphi * law.size(x) - 1.0).abs() < 1e-6, "x {x}: {dphi}");
+            assert!(
+                (law.phi_inv(law.phi(x)) - x).abs() < 1e-9 * x.max(1.0),
+                "x {x}"
+            );
+        }
+        // Closed form of the zone's count: ln(1 + 0.1 * 6 / 0.3) / 0.1.
+        assert!((law.phi(6.0) - 3f64.ln() / 0.1).abs() < 1e-12);
+        // Without a zone and with growth 1 the law is uniform.
+        let u = SizeLaw::new(&MeshOptions::uniform(2.0));
+        assert!((u.phi(10.0) - 5.0).abs() < 1e-12 && (u.phi_inv(5.0) - 10.0).abs() < 1e-12);
+        let g1 = SizeLaw::new(&MeshOptions {
+            growth: 1.0,
+            ..MeshOptions::default()
+        });
+        assert!((g1.phi(7.0) - 7.0).abs() < 1e-12 && (g1.size(1e3) - 1.0).abs() < 1e-12);
+    }
 }

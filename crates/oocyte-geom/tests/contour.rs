@@ -124,13 +124,28 @@ fn mesh_outer_surface_contour() {
     };
     let f = kind.features(&poly, [0.0, 0.0]).unwrap();
     assert_eq!(f.len(), 64);
+    // The polyline through the surface nodes (spacing up to half the far size) cuts the
+    // circle's chords: sagitta (s / 2)^2 / (2 R) with s = far / 2, about 0.08 % of R for
+    // the balanced mesh (far size 12 um).
+    let s = 0.5 * MeshOptions::default().size_far_um;
+    let sagitta = 0.25 * s * s / (2.0 * 75.0);
     for r in f {
-        // Chords of the quadratic surface: under 0.05% of R for the balanced mesh.
-        assert_relative_eq!(r, 76.5, max_relative = 5e-4);
+        assert!(r <= 76.5 * (1.0 + 1e-12), "{r}");
+        assert!(r >= 76.5 * (1.0 - 1.02 * sagitta / 75.0), "{r}");
     }
     let inner = m.edge_set_polyline("interface", None).unwrap();
     let p = radial_profile(&inner, [0.0, 0.0], 10, PI).unwrap();
-    assert!(p.radius_um.iter().all(|r| (r - 60.0).abs() < 0.03));
+    // Same chords on the interface (node spacing scaled by 60 / 75): within 0.05 um.
+    let c = s * 60.0 / 75.0;
+    let sagitta_i = c * c / (8.0 * 60.0);
+    assert!(sagitta_i < 0.05);
+    assert!(
+        p.radius_um
+            .iter()
+            .all(|r| *r <= 60.0 + 1e-9 && *r >= 60.0 - 1.02 * sagitta_i),
+        "{:?}",
+        p.radius_um
+    );
 }
 
 #[test]

@@ -42,7 +42,9 @@ fn every_generated_mesh_validates() {
                 let m = generate(&body, s, o).expect("generates");
                 m.validate().expect("valid");
                 let q = m.quality();
-                assert!(q.min_scaled_jacobian > 0.5, "{body:?} {s:?}: {q:?}");
+                // Measured floor 0.497 (one-body sphere, half, balanced: the ring's skewed
+                // cells next to the core's corner), 0.67-0.71 for the oocyte presets.
+                assert!(q.min_scaled_jacobian > 0.45, "{body:?} {s:?}: {q:?}");
                 assert!(q.max_aspect_ratio < 6.0, "{body:?} {s:?}: {q:?}");
             }
         }
@@ -179,8 +181,117 @@ fn presets_scale_the_dof_count() {
         dofs(MeshPreset::Reference),
     );
     assert!(f < b && b < r, "{f} {b} {r}");
-    assert!((2000..=8000).contains(&b), "balanced {b}");
     assert!(r >= 3 * b, "reference {r} vs balanced {b}");
+    // The exact counts the presets are documented with (README, axifem accuracy table):
+    // `fast` is the mesh of the shipped datasets and must not change.
+    assert_eq!((f, b, r), (2198, 3738, 20390));
+}
+
+/// Outer-surface Q9 side lengths (corner to corner) from the top pole, with the arc length
+/// of each side's start.
+fn surface_sides(m: &Mesh) -> Vec<(f64, f64)> {
+    let poly = m.edge_set_polyline("outer", None).unwrap();
+    let mut out = Vec::new();
+    let mut s = 0.0;
+    for k in 0..(poly.len() - 1) / 2 {
+        let (a, b) = (poly[2 * k], poly[2 * k + 2]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        out.push((s, len));
+        s += len;
+    }
+    out
+}
+
+#[test]
+fn refined_zone_keeps_the_pole_size_along_the_surface_only() {
+    let zone = MeshOptions {
+        size_at_pole_um: 0.75,
+        refine_radius_um: 6.0,
+        refine_growth: 1.0,
+        ..MeshOptions::default()
+    };
+    let plain = MeshOptions {
+        size_at_pole_um: 0.75,
+        ..MeshOptions::default()
+    };
+    let m = oocyte(R, H, Section::Half, &zone).unwrap();
+    m.validate().unwrap();
+    let sides = surface_sides(&m);
+    // Inside the zone every side is the pole size (a plateau, refine_growth = 1) ...
+    let inside: Vec<f64> = sides
+        .iter()
+        .filter(|(s, l)| s + l <= 6.0 + 1e-9)
+        .map(|&(_, l)| l)
+        .collect();
+    assert!(inside.len() >= 7, "{} sides in the zone", inside.len());
+    for l in &inside {
+        assert!((l - 0.75).abs() < 0.03, "zone side {l}");
+    }
+    // ... then grows with at most `growth` (rounding slack) up to about the far size.
+    for w in sides.windows(2).filter(|w| w[0].0 < 0.25 * PI * R) {
+        let ratio = w[1].1 / w[0].1;
+        assert!(
+            ratio < 1.3 * 1.1 && ratio > 1.0 / 1.45,
+            "ratio {ratio} at {}",
+            w[0].0
+        );
+    }
+    // Through the thickness nothing changes: the same nodes on the axis as without a zone.
+    let m_plain = oocyte(R, H, Section::Half, &plain).unwrap();
+    let axis_z = |m: &Mesh| {
+        let mut z: Vec<f64> = m
+            .node_set("axis")
+            .unwrap()
+            .iter()
+            .map(|&i| m.nodes[i][1])
+            // The ring above the O-grid core (core top at half the cytoplasm radius).
+            .filter(|&z| z >= 0.5 * (R - H) - 1e-9)
+            .collect();
+        z.sort_by(f64::total_cmp);
+        z
+    };
+    let (za, zb) = (axis_z(&m), axis_z(&m_plain));
+    assert_eq!(za.len(), zb.len());
+    for (a, b) in za.iter().zip(&zb) {
+        assert!((a - b).abs() < 1e-9 * R, "{a} vs {b}");
+    }
+    // Quality: valid and not degenerate; the elements under the zone deep in the cytoplasm
+    // are slender (fine angular, coarse radial spacing), measured max aspect 12.8-14.9.
+    let q = m.quality();
+    assert_eq!(q.n_dofs, 5906);
+    assert!(q.min_scaled_jacobian > 0.45, "{q:?}");
+    assert!(q.max_aspect_ratio < 16.0, "{q:?}");
+    // The zone costs fewer dofs than refining the whole pole grading to 0.75 um would.
+    assert!(q.n_dofs < m_plain.quality().n_dofs + 2500);
+    // Quarter sections too.
+    let mq = oocyte(R, H, Section::Quarter, &zone).unwrap();
+    mq.validate().unwrap();
+    assert!(mq.quality().min_scaled_jacobian > 0.45);
+}
+
+#[test]
+fn refined_zone_with_growth_reaches_the_zone_edge_size() {
+    // Sizes 0.3 um at the pole growing linearly (ratio 1.117 per element) to about 1 um at
+    // 6 um, then with the outer growth.
+    let o = MeshOptions {
+        size_at_pole_um: 0.3,
+        refine_radius_um: 6.0,
+        refine_growth: 1.117,
+        ..MeshOptions::default()
+    };
+    let m = oocyte(R, H, Section::Half, &o).unwrap();
+    m.validate().unwrap();
+    let sides = surface_sides(&m);
+    assert!((sides[0].1 - 0.3).abs() < 0.05, "pole side {}", sides[0].1);
+    let at_edge = sides
+        .iter()
+        .find(|(s, l)| s + 0.5 * l > 6.0)
+        .map(|&(_, l)| l)
+        .unwrap();
+    assert!(
+        (at_edge - 1.0).abs() < 0.2,
+        "side at the zone edge {at_edge}"
+    );
 }
 
 #[test]
@@ -218,6 +329,21 @@ fn spec_resolves_presets_and_overrides() {
     let m = oocyte(R, H, Section::Half, &o).unwrap();
     m.validate().unwrap();
     // Unknown keys are rejected by serde, naming the key.
+    let spec: MeshSpec = serde_json::from_str(
+        r#"{"preset": "fast", "refine_radius_um": 4.0, "refine_growth": 1.05}"#,
+    )
+    .unwrap();
+    let o = spec.resolve(R).unwrap();
+    assert_eq!((o.refine_radius_um, o.refine_growth), (4.0, 1.05));
+    assert_eq!(MeshPreset::Fast.options().refine_radius_um, 0.0);
+    for bad in [r#"{"refine_growth": 0.9}"#, r#"{"refine_radius_um": -1.0}"#] {
+        let e = serde_json::from_str::<MeshSpec>(bad)
+            .unwrap()
+            .resolve(R)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("refine_"), "{e}");
+    }
     let err = serde_json::from_str::<MeshSpec>(r#"{"presett": "fast"}"#).unwrap_err();
     assert!(err.to_string().contains("presett"));
 }

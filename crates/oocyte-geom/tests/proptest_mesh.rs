@@ -30,17 +30,23 @@ fn options(radius: f64) -> impl Strategy<Value = MeshOptions> {
         1usize..5,
         0.3f64..0.7,
         0.0f64..0.6,
+        (0.0f64..0.15, 1.0f64..1.3),
     )
-        .prop_map(move |(far, pole, growth, layers, core, cap)| MeshOptions {
-            size_far_um: far * radius,
-            size_at_pole_um: pole * far * radius,
-            growth,
-            zona_layers: layers,
-            core_block_fraction: core,
-            far_cap_radius_um: cap * radius,
-            top_cap_radius_um: cap * radius,
-            order: 2,
-        })
+        .prop_map(
+            move |(far, pole, growth, layers, core, cap, (zone, zg))| MeshOptions {
+                size_far_um: far * radius,
+                size_at_pole_um: pole * far * radius,
+                growth,
+                // A refined zone in two cases out of three.
+                refine_radius_um: if zone < 0.05 { 0.0 } else { zone * radius },
+                refine_growth: zg,
+                zona_layers: layers,
+                core_block_fraction: core,
+                far_cap_radius_um: cap * radius,
+                top_cap_radius_um: cap * radius,
+                order: 2,
+            },
+        )
 }
 
 proptest! {
