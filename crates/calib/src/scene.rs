@@ -15,7 +15,7 @@
 
 use std::path::{Path, PathBuf};
 
-use oocyte_geom::MeshSpec;
+use oocyte_geom::{MeshOptions, MeshSpec};
 use serde::{Deserialize, Serialize};
 use tnt_constitutive::spec::{MaterialSpec, NetworkSpec, VolumetricSpec};
 
@@ -24,6 +24,13 @@ use crate::files::{parse_toml, read_toml};
 
 /// Radius of the paper's "sharp" indenter tip, um.
 pub const SHARP_TIP_RADIUS_UM: f64 = 5.0;
+
+/// Largest surface element size in the contact zone of a sphere indenter, over the tip
+/// radius, for the `balanced` preset (0.75 um for the 5 um tip). See [`Scene::mesh_options`].
+pub const TIP_SIZE_FRACTION_BALANCED: f64 = 0.15;
+
+/// As [`TIP_SIZE_FRACTION_BALANCED`] for the `reference` preset: half of it.
+pub const TIP_SIZE_FRACTION_REFERENCE: f64 = 0.075;
 
 /// A whole scene file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -334,6 +341,64 @@ impl Scene {
         }
     }
 
+    /// The mesh options this scene's cell is meshed with: `[mesh]` resolved for the cell
+    /// radius ([`MeshSpec::resolve`]), the far-cap radius set to the pipette's inner radius,
+    /// and, for a sphere indenter, the contact-zone refinement below.
+    ///
+    /// **Contact-zone refinement** (sphere indenter of radius `r_tip`, preset `balanced` or
+    /// `reference`, default `balanced`): the contact radius grows to about `a_max = min(r_tip,
+    /// sqrt(2 r_tip depth))`, and the force is exact to 1 % only if the surface elements in
+    /// contact are small against the tip, so the outer surface gets a refined zone of extent
+    /// `refine_radius_um = 1.2 a_max` (arc length from the top pole) with elements of at most
+    /// `h_tip = f r_tip` (`f` = [`TIP_SIZE_FRACTION_BALANCED`] or
+    /// [`TIP_SIZE_FRACTION_REFERENCE`]): `size_at_pole_um = min(preset pole size, h_tip)`,
+    /// and the sizes grow inside the zone only up to `h_tip` (`refine_growth = 1 + (h_tip -
+    /// pole) / refine_radius_um`, at most the preset growth). Applied only when the preset's
+    /// own grading is coarser than `h_tip` at the zone's edge. The preset `fast` is never
+    /// refined (it is the datasets' mesh).
+    ///
+    /// **Explicit keys win**: a `[mesh]` key the scene sets is never changed. Setting
+    /// `size_um` turns the refinement off; setting `size_at_pole_um`, `refine_radius_um` or
+    /// `refine_growth` keeps that value and fills in only the others.
+    pub fn mesh_options(&self) -> std::result::Result<MeshOptions, oocyte_geom::GeomError> {
+        let radius = self.radius_um().unwrap_or(75.0);
+        let mut o = self.mesh.resolve(radius)?;
+        if let SupportSpec::Pipette { inner_radius_um } = self.support {
+            o.far_cap_radius_um = inner_radius_um;
+        }
+        let fraction = match self.mesh.preset.as_deref().unwrap_or("balanced") {
+            "balanced" => TIP_SIZE_FRACTION_BALANCED,
+            "reference" => TIP_SIZE_FRACTION_REFERENCE,
+            _ => return Ok(o),
+        };
+        let IndenterSpec::Sphere { radius_um: tip } = self.indenter else {
+            return Ok(o);
+        };
+        if self.mesh.size_um.is_some() || tip.is_nan() || tip <= 0.0 {
+            return Ok(o);
+        }
+        let depth = self.protocol.depth_um.max(0.0);
+        let zone = self
+            .mesh
+            .refine_radius_um
+            .unwrap_or(1.2 * tip.min((2.0 * tip * depth).sqrt()));
+        let h_tip = fraction * tip;
+        if zone.is_nan() || zone <= 0.0 || o.size_at_pole_um + (o.growth - 1.0) * zone <= h_tip {
+            // No contact or the preset is already fine enough over the zone.
+            return Ok(o);
+        }
+        if self.mesh.size_at_pole_um.is_none() {
+            o.size_at_pole_um = o.size_at_pole_um.min(h_tip);
+        }
+        o.refine_radius_um = zone;
+        if self.mesh.refine_growth.is_none() {
+            let g = 1.0 + ((h_tip - o.size_at_pole_um) / zone).max(0.0);
+            o.refine_growth = g.min(o.growth);
+        }
+        o.validate()?;
+        Ok(o)
+    }
+
     /// The regions the geometry has, for generated geometries (`None` for a mesh file,
     /// whose regions are known once it is read).
     pub fn expected_regions(&self) -> Option<Vec<&'static str>> {
@@ -393,12 +458,10 @@ impl Scene {
         }
         let radius = self.radius_um();
         // [mesh]
-        self.mesh
-            .resolve(radius.unwrap_or(75.0))
-            .map_err(|source| Error::Geometry {
-                context: "mesh".into(),
-                source,
-            })?;
+        self.mesh_options().map_err(|source| Error::Geometry {
+            context: "mesh".into(),
+            source,
+        })?;
         // [[material]]
         self.validate_materials()?;
         // [indenter]

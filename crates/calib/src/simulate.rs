@@ -151,14 +151,7 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         _ => Section::Half,
     };
     // [geometry] + [mesh]
-    let radius = scene.radius_um();
-    let mut mesh_options = scene
-        .mesh
-        .resolve(radius.unwrap_or(75.0))
-        .map_err(geom_err("mesh"))?;
-    if let SupportSpec::Pipette { inner_radius_um } = scene.support {
-        mesh_options.far_cap_radius_um = inner_radius_um;
-    }
+    let mesh_options = scene.mesh_options().map_err(geom_err("mesh"))?;
     let geom_mesh = match &scene.geometry {
         GeometrySpec::Oocyte {
             radius_um,

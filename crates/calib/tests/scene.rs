@@ -212,3 +212,78 @@ fn invalid_scenes_say_what_to_fix() {
         "{err}"
     );
 }
+
+/// The mesh a scene gets (DESIGN.md `[mesh]`, `Scene::mesh_options`): the preset for a flat
+/// indenter; a refined surface zone under a sphere for `balanced` and `reference`; never
+/// for `fast`; explicit keys always win.
+#[test]
+fn sphere_indenters_get_a_contact_zone_and_explicit_keys_win() {
+    use oocyte_geom::{MeshOptions, MeshPreset};
+    let flat = Scene::default_oocyte(IndenterSpec::Flat);
+    let o = flat.mesh_options().unwrap();
+    assert_eq!(o, MeshPreset::Balanced.options());
+    assert_eq!(o.refine_radius_um, 0.0);
+
+    // Default sharp scene: 5 um tip to 10 um: zone 1.2 * min(5, sqrt(2 * 5 * 10)) = 6 um,
+    // elements 0.15 * 5 = 0.75 um all over it (below the preset's 1 um pole size).
+    let sharp = Scene::default_oocyte(IndenterSpec::Sphere { radius_um: 5.0 });
+    let o = sharp.mesh_options().unwrap();
+    let b = MeshPreset::Balanced.options();
+    assert_eq!(
+        (o.size_at_pole_um, o.refine_radius_um, o.refine_growth),
+        (0.75, 6.0, 1.0)
+    );
+    assert_eq!(
+        (o.size_far_um, o.growth, o.zona_layers),
+        (b.size_far_um, b.growth, 3)
+    );
+    assert_eq!(o.far_cap_radius_um, 20.0);
+
+    // Reference: half the balanced tip size.
+    let mut s = sharp.clone();
+    s.mesh.preset = Some("reference".into());
+    let o = s.mesh_options().unwrap();
+    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (0.375, 6.0));
+
+    // Fast is the datasets' mesh: unchanged.
+    s.mesh.preset = Some("fast".into());
+    assert_eq!(
+        s.mesh_options().unwrap(),
+        MeshOptions {
+            far_cap_radius_um: 20.0,
+            ..MeshPreset::Fast.options()
+        }
+    );
+
+    // A shallow indentation needs a smaller zone: 1.2 * sqrt(2 * 5 * 1) um.
+    let mut s = sharp.clone();
+    s.protocol.depth_um = 1.0;
+    let o = s.mesh_options().unwrap();
+    assert!((o.refine_radius_um - 1.2 * 10f64.sqrt()).abs() < 1e-12);
+
+    // Explicit keys win, key by key.
+    let mut s = sharp.clone();
+    s.mesh.size_at_pole_um = Some(0.5);
+    let o = s.mesh_options().unwrap();
+    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (0.5, 6.0));
+    // sizes grow from the pole's 0.5 um to the tip size 0.75 um at the zone's edge
+    assert!((o.refine_growth - (1.0 + 0.25 / 6.0)).abs() < 1e-12);
+    let mut s = sharp.clone();
+    s.mesh.refine_radius_um = Some(0.0);
+    assert_eq!(s.mesh_options().unwrap().refine_radius_um, 0.0);
+    assert_eq!(s.mesh_options().unwrap().size_at_pole_um, 1.0);
+    let mut s = sharp.clone();
+    s.mesh.size_um = Some(2.0);
+    let o = s.mesh_options().unwrap();
+    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (2.0, 0.0));
+
+    // A large tip (section 6.1: R / 2 into R = 75 um to depth R): tip size 5.6 um is coarser
+    // than the pole size, so the pole stays and the zone (45 um) only slows the growth.
+    let mut s = sharp.clone();
+    s.indenter = IndenterSpec::Sphere { radius_um: 37.5 };
+    s.protocol.depth_um = 75.0;
+    let o = s.mesh_options().unwrap();
+    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (1.0, 45.0));
+    assert!((o.refine_growth - (1.0 + (5.625 - 1.0) / 45.0)).abs() < 1e-12);
+    assert!(o.refine_growth < b.growth);
+}
