@@ -32,6 +32,10 @@ pub const TIP_SIZE_FRACTION_BALANCED: f64 = 0.15;
 /// As [`TIP_SIZE_FRACTION_BALANCED`] for the `reference` preset: half of it.
 pub const TIP_SIZE_FRACTION_REFERENCE: f64 = 0.075;
 
+/// Sphere indenters of radius up to this fraction of the cell radius get the contact-zone
+/// refinement of [`Scene::mesh_options`] (the paper's 5 um tip on a 75 um cell: 0.067).
+pub const SMALL_TIP_FRACTION: f64 = 0.2;
+
 /// A whole scene file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -354,8 +358,10 @@ impl Scene {
     /// [`TIP_SIZE_FRACTION_REFERENCE`]): `size_at_pole_um = min(preset pole size, h_tip)`,
     /// and the sizes grow inside the zone only up to `h_tip` (`refine_growth = 1 + (h_tip -
     /// pole) / refine_radius_um`, at most the preset growth). Applied only when the preset's
-    /// own grading is coarser than `h_tip` at the zone's edge. The preset `fast` is never
-    /// refined (it is the datasets' mesh).
+    /// own grading is coarser than `h_tip` at the zone's edge, and only for a small tip,
+    /// `r_tip <= `[`SMALL_TIP_FRACTION`]` R` (a larger tip's contact, like the flat punch's,
+    /// is resolved by the preset's grading). The preset `fast` is never refined (it is the
+    /// datasets' mesh).
     ///
     /// **Explicit keys win**: a `[mesh]` key the scene sets is never changed. Setting
     /// `size_um` turns the refinement off; setting `size_at_pole_um`, `refine_radius_um` or
@@ -374,7 +380,11 @@ impl Scene {
         let IndenterSpec::Sphere { radius_um: tip } = self.indenter else {
             return Ok(o);
         };
-        if self.mesh.size_um.is_some() || tip.is_nan() || tip <= 0.0 {
+        if self.mesh.size_um.is_some()
+            || tip.is_nan()
+            || tip <= 0.0
+            || tip > SMALL_TIP_FRACTION * radius
+        {
             return Ok(o);
         }
         let depth = self.protocol.depth_um.max(0.0);

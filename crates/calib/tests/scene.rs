@@ -277,13 +277,28 @@ fn sphere_indenters_get_a_contact_zone_and_explicit_keys_win() {
     let o = s.mesh_options().unwrap();
     assert_eq!((o.size_at_pole_um, o.refine_radius_um), (2.0, 0.0));
 
-    // A large tip (section 6.1: R / 2 into R = 75 um to depth R): tip size 5.6 um is coarser
-    // than the pole size, so the pole stays and the zone (45 um) only slows the growth.
+    // A small tip on a small cell: 5 um on R = 30 um (the tip is 1/6 of R): zone as above.
+    let mut s = sharp.clone();
+    s.geometry = GeometrySpec::Oocyte {
+        radius_um: 30.0,
+        zona_thickness_um: 6.0,
+    };
+    s.support = SupportSpec::Pipette {
+        inner_radius_um: 8.0,
+    };
+    let o = s.mesh_options().unwrap();
+    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (0.4, 6.0));
+    // A large tip (section 6.1: R / 2 into R to depth R): no zone, the preset's grading
+    // resolves its contact like the flat punch's.
     let mut s = sharp.clone();
     s.indenter = IndenterSpec::Sphere { radius_um: 37.5 };
     s.protocol.depth_um = 75.0;
     let o = s.mesh_options().unwrap();
-    assert_eq!((o.size_at_pole_um, o.refine_radius_um), (1.0, 45.0));
-    assert!((o.refine_growth - (1.0 + (5.625 - 1.0) / 45.0)).abs() < 1e-12);
-    assert!(o.refine_growth < b.growth);
+    assert_eq!(
+        o,
+        MeshOptions {
+            far_cap_radius_um: 20.0,
+            ..b
+        }
+    );
 }
