@@ -239,6 +239,16 @@ fn sphere_indenters_get_a_contact_zone_and_explicit_keys_win() {
     );
     assert_eq!(o.far_cap_radius_um, 20.0);
 
+    // The mesh it makes: the documented counts and quality (oocyte-geom README).
+    let m = oocyte_geom::oocyte(75.0, 15.0, oocyte_geom::Section::Half, &o).unwrap();
+    m.validate().unwrap();
+    let q = m.quality();
+    assert_eq!(q.n_dofs, 5906);
+    assert!(
+        q.min_scaled_jacobian > 0.45 && q.max_aspect_ratio < 16.0,
+        "{q:?}"
+    );
+
     // Reference: half the balanced tip size.
     let mut s = sharp.clone();
     s.mesh.preset = Some("reference".into());
