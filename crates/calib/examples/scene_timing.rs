@@ -1,11 +1,14 @@
 //! Cost and accuracy of the default indentation scenes (issue 5, Benchmarks).
 //!
-//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET ...]`
-//! (presets `fast`, `balanced`, `reference`; default `balanced reference`).
+//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET ...] [--save DIR]`
+//! (presets `fast`, `balanced`, `reference`; default `balanced reference`; `--save DIR`
+//! writes each run's force history to `DIR/<scene>-<preset>.csv`, `time_s,depth_um,force_nN`,
+//! for comparisons against other runs).
 //!
 //! 1. Loads `examples/scenes/oocyte_flat.toml` and `oocyte_sharp.toml` (the paper's flat and
 //!    5 um sphere indentation of the default oocyte: 10 um at 1 um/s, 50 s hold, a sample
-//!    every 0.5 s) and sets the mesh preset.
+//!    every 0.5 s) and sets the mesh preset (the sharp scene's `balanced` and `reference`
+//!    get calib's contact-zone refinement, `Scene::mesh_options`).
 //! 2. Simulates each scene on one thread, one run after the other.
 //! 3. Prints one row per run: dofs, steps, Newton iterations, multiplier (Uzawa) updates,
 //!    global assemblies and factorizations, wall and CPU seconds (user + system of this
@@ -16,7 +19,11 @@
 //!    reference run of the same scene over the samples whose reference force exceeds 1 % of
 //!    its peak.
 //!
-//! Measured on this machine (2 cores shared with other jobs, load average 4-6, one thread;
+//! Expected on this machine (2 cores, unloaded, one thread): flat balanced 3738 dofs, sharp
+//! balanced 5906 dofs, 123 steps; balanced within 1 % of reference on both scenes.
+//!
+//! The speed work of issue 5, measured on the meshes before the mesh-preset change (2 cores
+//! shared with other jobs, load average 4-6, one thread;
 //! `cargo run --release -p calib --example scene_timing -- fast balanced`, the second of two
 //! interleaved rounds of the solver before and after the speed work of issue 5; CPU s is
 //! the whole `simulate` call, mesh generation included; the shares are of the wall time):
@@ -35,8 +42,17 @@
 //! 123 steps everywhere. The balanced forces after the change (`oocyte simulate`'s
 //! force.csv) agree with those before to 1e-9 relative at every sample. On a quieter
 //! moment of the same session flat balanced took 2.47 s CPU before and 1.93 s after, sharp
-//! balanced 6.12 s and 1.92 s. Wall times depend on the machine's load (the shares much
-//! less).
+//! balanced 6.12 s and 1.92 s. After the merge with the new presets (same session, load
+//! average 3-4):
+//!
+//! | scene | preset | dofs | Newton its | Uzawa | assemblies | factorizations | wall s | CPU s | assembly | material | factorization |
+//! |---|---|---|---|---|---|---|---|---|---|---|---|
+//! | flat | fast | 2198 | 559 | 204 | 707 | 40 | 0.93 | 0.86 | 62 % | 31 % | 9 % |
+//! | flat | balanced | 3738 | 613 | 216 | 762 | 44 | 1.99 | 1.87 | 61 % | 30 % | 10 % |
+//! | sharp | fast | 2198 | 548 | 172 | 706 | 62 | 1.15 | 1.05 | 60 % | 29 % | 14 % |
+//! | sharp | balanced | 5906 | 540 | 178 | 718 | 82 | 2.98 | 2.86 | 56 % | 27 % | 17 % |
+//!
+//! Wall times depend on the machine's load (the shares much less).
 
 use std::path::Path;
 
@@ -68,7 +84,18 @@ fn cpu_seconds() -> Option<f64> {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut presets: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let save = match args.iter().position(|a| a == "--save") {
+        Some(i) if i + 1 < args.len() => {
+            let dir = std::path::PathBuf::from(args.remove(i + 1));
+            args.remove(i);
+            std::fs::create_dir_all(&dir)?;
+            Some(dir)
+        }
+        Some(_) => return Err("--save needs a directory".into()),
+        None => None,
+    };
+    let mut presets = args;
     if presets.is_empty() {
         presets = vec!["balanced".into(), "reference".into()];
     }
@@ -87,9 +114,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut scene = base.clone();
             scene.mesh.preset = Some(p.clone());
             let cpu0 = cpu_seconds();
-            let r = simulate(&scene, &SimulationOptions::default())?;
+            let run = simulate(&scene, &SimulationOptions::default())?;
             let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
-            runs.push((p.clone(), r, cpu));
+            if let Some(dir) = &save {
+                let mut csv = String::from("time_s,depth_um,force_nN\n");
+                for f in &run.force {
+                    csv.push_str(&format!("{},{},{}\n", f.time_s, f.depth_um, f.force_nn));
+                }
+                std::fs::write(dir.join(format!("{name}-{p}.csv")), csv)?;
+            }
+            runs.push((p.clone(), run, cpu));
         }
         let reference = runs
             .iter()
