@@ -56,7 +56,9 @@ pub struct FormulationOptions {
     /// instantaneous shear modulus (default 1e3).
     pub penalty_factor: f64,
     /// Uzawa stops when every element's projected |J - 1| (P1 coefficients) is below this
-    /// (default 1e-10).
+    /// (default 1e-8: on the default oocyte scenes, balanced mesh, the forces differ from
+    /// those at 1e-10 by at most 1.4e-7 relative; flat: 88 instead of 216 multiplier updates,
+    /// about 10 % less CPU time; sharp: unchanged time).
     pub constraint_tolerance: f64,
     /// Maximum Uzawa (multiplier) updates per Newton solve sequence of one active set, i.e.
     /// per step and contact pass (default 25).
@@ -72,7 +74,7 @@ impl Default for FormulationOptions {
             mixed_threshold: 2.0,
             choice: ElementChoice::Auto,
             penalty_factor: 1e3,
-            constraint_tolerance: 1e-10,
+            constraint_tolerance: 1e-8,
             max_uzawa: 25,
             uzawa_newton_factor: 1e4,
         }

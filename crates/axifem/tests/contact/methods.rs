@@ -213,7 +213,7 @@ fn penalty_and_augmented_vs_lagrange_hertz() {
 #[test]
 fn penalty_and_augmented_vs_lagrange_default_oocyte_flat() {
     // (a factor of 1e6 here fails: the conditioning keeps the cytoplasm's Uzawa loop from
-    // reaching |J - 1| < 1e-10 right after the ramp; 1e4 is the largest asserted)
+    // reaching its |J - 1| tolerance right after the ramp; 1e4 is the largest asserted)
     compare(&oocyte_scene(), None);
 }
 

@@ -16,15 +16,10 @@ fn pressure_of_stretch(a: f64, b: f64, g: f64, la: f64) -> f64 {
 #[test]
 fn incompressible_inflation_matches_closed_form() {
     let (a, b, g, p) = (1.0, 2.0, 1.0, 0.6);
-    let (sim, ui, _) = pressurised_sphere(
-        a,
-        b,
-        4,
-        8,
-        neo_hookean(g, None),
-        p,
-        SolverOptions::default(),
-    );
+    // tighter than the default 1e-8: the Uzawa loop reaches |J - 1| < 1e-10 when asked
+    let mut options = SolverOptions::default();
+    options.formulation.constraint_tolerance = 1e-10;
+    let (sim, ui, _) = pressurised_sphere(a, b, 4, 8, neo_hookean(g, None), p, options);
     let la = 1.0 + ui / a;
     let pc = pressure_of_stretch(a, b, g, la);
     let st = sim.stats();
