@@ -164,6 +164,13 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     assert!(u["surrogate_lower90"].as_f64().unwrap() <= g);
     assert!(g <= u["surrogate_upper90"].as_f64().unwrap());
     assert!((g / 1.05 - 1.0).abs() < 0.5, "g_zs {g} vs true 1.05");
+    // nothing was refined on the finite element model
+    assert_eq!(
+        v["refined"].as_array().map(Vec::len),
+        Some(0),
+        "{}",
+        v["refined"]
+    );
     // the contact was found from the force (raw positions)
     assert_eq!(v["preprocessing"][0]["contact_method"], "force signal");
     let tc = v["preprocessing"][0]["contact_time_s"].as_f64().unwrap();

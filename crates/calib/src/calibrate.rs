@@ -915,7 +915,7 @@ pub fn calibrate(
         units,
         uncertainty,
         identifiable,
-        refined: refine,
+        refined: if do_fit { refine } else { Vec::new() },
         fixed: options.fixed.clone(),
         relative_error,
         correlation,
