@@ -160,7 +160,14 @@ pub struct ElementInput<'a> {
     pub write_state: bool,
     /// Compute the tangent too.
     pub tangent: bool,
+    /// Time the material updates into [`ElementOutput::material_seconds`] (two clock reads
+    /// per element; the solver samples one element in [`MATERIAL_TIMING_STRIDE`]).
+    pub time_material: bool,
 }
+
+/// The solver times the material updates of one element in this many (every assembly) and
+/// scales the sum: the clock reads of every element would cost about 2 % of a run.
+pub const MATERIAL_TIMING_STRIDE: usize = 8;
 
 /// Outputs of one element evaluation.
 #[derive(Debug, Clone)]
@@ -179,7 +186,7 @@ pub struct ElementOutput {
     /// Mixed elements: `G` (3 x 18, um^3 / um = um^2) with the pressure part of `residual`
     /// equal to `G^T p` (p the mean-stress coefficients, kPa; so nN), `G = d/du int psi J dV`.
     pub pressure_coupling: SMatrix<f64, 3, NDOF>,
-    /// Seconds spent in material updates.
+    /// Seconds spent in material updates (0 unless [`ElementInput::time_material`]).
     pub material_seconds: f64,
 }
 
@@ -302,7 +309,7 @@ pub fn evaluate(
     let mut j_q = [0.0; 9];
     let mut p5 = [[0.0; 5]; 9];
     let mut a5 = [[[0.0; 5]; 5]; 9];
-    let clock = std::time::Instant::now();
+    let clock = input.time_material.then(std::time::Instant::now);
     for (k, q) in geometry.qp.iter().enumerate() {
         let f = deformation_gradient(q, input.u);
         let (det, finv) = axisymmetric_inverse(&f);
@@ -363,7 +370,7 @@ pub fn evaluate(
         finv_q[k] = finv;
         j_q[k] = det;
     }
-    out.material_seconds = clock.elapsed().as_secs_f64();
+    out.material_seconds = clock.map_or(0.0, |c| c.elapsed().as_secs_f64());
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
     let mut pq = [0.0; 9];
     let mut d2jq = [[[0.0; 5]; 5]; 9];

@@ -87,7 +87,9 @@ pub struct NewtonOptions {
     /// Iteration limit per solve (default 25).
     pub max_iterations: usize,
     /// Converged when max |residual| over free dofs <= `relative_tolerance` x the largest
-    /// nodal force (internal, external or reaction) (default 1e-10) ...
+    /// nodal force (internal, external or reaction) (default 1e-9: on the default flat and
+    /// sharp scenes 1e-10 changes the forces by at most 8e-8 relative and takes 17-20 % more
+    /// Newton iterations; `accuracy_cost` in calib measures it) ...
     pub relative_tolerance: f64,
     /// ... or below this absolute floor in units of G_max L^2 (default 1e-13), or below the
     /// round-off floor `10 eps_machine L k_max` of a contact hook's largest nodal stiffness.
@@ -109,7 +111,7 @@ impl Default for NewtonOptions {
     fn default() -> Self {
         NewtonOptions {
             max_iterations: 25,
-            relative_tolerance: 1e-10,
+            relative_tolerance: 1e-9,
             absolute_tolerance: 1e-13,
             line_search: true,
             max_backtracks: 8,
@@ -1094,7 +1096,9 @@ impl Simulation {
             return Err(Error::NonFinite { what: "residual" });
         }
         self.stats.assembly_seconds += clock.elapsed().as_secs_f64();
-        self.stats.material_seconds += material_seconds;
+        // one element in MATERIAL_TIMING_STRIDE was timed
+        let timed = n_el.div_ceil(element::MATERIAL_TIMING_STRIDE).max(1);
+        self.stats.material_seconds += material_seconds * n_el as f64 / timed as f64;
         self.stats.assemblies += 1;
         Ok((rmax, fscale, pmax))
     }
@@ -1226,6 +1230,7 @@ impl Simulation {
             // iterates are trials: the state of the accepted one is written by accept_state
             write_state: false,
             tangent,
+            time_material: e.is_multiple_of(element::MATERIAL_TIMING_STRIDE),
         };
         element::evaluate(&input, state_new, out).map_err(|f| match f {
             element::ElementFailure::Inverted { jacobian } => Error::ElementInverted {

@@ -7,8 +7,8 @@
 //!
 //! Knobs: the mesh (the three presets and a sweep of the element size at the pole, the far
 //! size and grading following it), the time step (the sample interval, which bounds the
-//! step), and the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
-//! factors). Each row prints the force error against the finest run of its knob, as the
+//! step), the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
+//! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the force error against the finest run of its knob, as the
 //! largest relative error over the samples carrying more than 1% of the peak force and as
 //! the largest absolute error over the peak, the wall time (one thread) and the work done.
 //! `--quick` skips the reference-size runs (then the finest run of the mesh sweep is
@@ -174,4 +174,13 @@ fn main() {
     s.solver.contact = ContactMethod::Penalty;
     contact_rows.push(run("contact", "penalty (default factor)".into(), &s));
     print_group(&contact_rows, 0);
+
+    // Newton's relative tolerance (balanced mesh), against the tightest.
+    let mut newton_rows = Vec::new();
+    for tol in [1e-7, 1e-8, 1e-9, 1e-10, 1e-12] {
+        let mut s = base.clone();
+        s.solver.newton_tolerance = Some(tol);
+        newton_rows.push(run("newton", format!("tolerance {tol:e}"), &s));
+    }
+    print_group(&newton_rows, newton_rows.len() - 1);
 }

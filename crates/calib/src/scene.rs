@@ -212,6 +212,13 @@ pub struct SolverSpec {
     /// updates, um (> 0; default [`SolverSpec::DEFAULT_CONTACT_TOLERANCE_UM`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub contact_tolerance_um: Option<f64>,
+    /// Newton's relative tolerance: a step is converged when the largest free nodal residual
+    /// is at most this times the largest nodal force (dimensionless, in (0, 1e-3]; default
+    /// [`axifem::NewtonOptions`]'s 1e-9). 1e-10 changes the default scenes' forces by less
+    /// than 1e-7 relative for about 20 % more iterations; the `accuracy_cost` example
+    /// measures the knob.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub newton_tolerance: Option<f64>,
 }
 
 impl SolverSpec {
@@ -551,6 +558,14 @@ impl Scene {
                 tol,
                 tol > 0.0,
                 "must be positive (um)",
+            )?;
+        }
+        if let Some(tol) = self.solver.newton_tolerance {
+            check(
+                "solver.newton_tolerance",
+                tol,
+                tol > 0.0 && tol <= 1e-3,
+                "must be in (0, 1e-3] (relative to the largest nodal force)",
             )?;
         }
         // [output]

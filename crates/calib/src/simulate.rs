@@ -191,10 +191,13 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     };
     let mesh: axifem::Mesh = geom_mesh.clone().into();
     let outer = mesh.ordered_edge_nodes("outer")?;
-    let solver_options = SolverOptions {
+    let mut solver_options = SolverOptions {
         parallelism: options.parallelism,
         ..SolverOptions::default()
     };
+    if let Some(tol) = scene.solver.newton_tolerance {
+        solver_options.newton.relative_tolerance = tol;
+    }
     let mut sim = Simulation::try_new(mesh, &material_refs, &conditions, solver_options)?;
     // [indenter] + [protocol]
     let p = &scene.protocol;

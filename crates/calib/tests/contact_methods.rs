@@ -61,3 +61,30 @@ fn penalty_and_augmented_through_simulate() {
     assert!(augmented.summary.contact_updates > 0);
     assert!(penalty.force.iter().all(|f| f.force_nn.is_finite()));
 }
+
+/// `solver.newton_tolerance` reaches the solver: a loose tolerance takes fewer Newton
+/// iterations, and the forces stay within a few times it of the default's (relative to the
+/// peak), while a tighter one moves them by less than 1e-7.
+#[test]
+fn newton_tolerance_trades_iterations_for_round_off() {
+    let o = SimulationOptions::default();
+    let run = |tol: Option<f64>| {
+        let mut s = scene(ContactMethod::Lagrange);
+        s.solver.newton_tolerance = tol;
+        simulate(&s, &o).unwrap()
+    };
+    let default = run(None);
+    let loose = run(Some(1e-6));
+    let tight = run(Some(1e-11));
+    let (n_loose, n_default, n_tight) = (
+        loose.summary.newton_iterations,
+        default.summary.newton_iterations,
+        tight.summary.newton_iterations,
+    );
+    println!("Newton iterations: 1e-6 {n_loose}, default {n_default}, 1e-11 {n_tight}");
+    assert!(n_loose < n_default && n_default < n_tight);
+    let (e_loose, e_tight) = (max_error(&loose, &tight), max_error(&default, &tight));
+    println!("max relative force change vs 1e-11: 1e-6 {e_loose:.2e}, default {e_tight:.2e}");
+    assert!(e_tight < 1e-7, "default vs 1e-11: {e_tight}");
+    assert!(e_loose < 1e-5, "1e-6 vs 1e-11: {e_loose}");
+}

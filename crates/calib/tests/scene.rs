@@ -146,6 +146,11 @@ fn invalid_scenes_say_what_to_fix() {
             "solver.contact_tolerance_um = -0.000000001: must be positive (um)",
         ),
         (
+            "contact = \"lagrange\"",
+            "contact = \"lagrange\"\nnewton_tolerance = 0.01",
+            "solver.newton_tolerance = 0.01: must be in (0, 1e-3]",
+        ),
+        (
             "kind = \"oocyte\"",
             "kind = \"mesh\"\nmesh_file = \"missing.msh\"",
             "unknown field `zona_thickness_um`",

@@ -76,6 +76,7 @@ fn check_at(
                 // the finite-difference residuals as trial evaluations (no state kept)
                 write_state: tangent,
                 tangent,
+                time_material: false,
             };
             evaluate(&input, st, out).unwrap();
         };

@@ -24,6 +24,8 @@ fn trace(material: Material, p: f64) -> Vec<f64> {
             // factorization once the residual contracts fast, which is linear convergence)
             newton: NewtonOptions {
                 tangent_reuse_ratio: 0.0,
+                // converge to round-off, to see the whole quadratic range
+                relative_tolerance: 1e-12,
                 ..NewtonOptions::default()
             },
             ..SolverOptions::default()
