@@ -185,9 +185,21 @@ pub struct ElementOutput {
     pub dilatation: [f64; 3],
     /// Mixed elements: `G` (3 x 18, um^3 / um = um^2) with the pressure part of `residual`
     /// equal to `G^T p` (p the mean-stress coefficients, kPa; so nN), `G = d/du int psi J dV`.
+    /// Computed for [`Volumetric::Augmented`] elements and for every tangent evaluation;
+    /// zeros otherwise.
     pub pressure_coupling: SMatrix<f64, 3, NDOF>,
     /// Seconds spent in material updates (0 unless [`ElementInput::time_material`]).
     pub material_seconds: f64,
+    /// Per quadrature point: the reduced material tangent and d2J/dF2 (tangent evaluations
+    /// only; kept here so residual evaluations do not clear them).
+    scratch: Box<TangentScratch>,
+}
+
+/// Per-quadrature-point tangent data of one evaluation (overwritten before use).
+#[derive(Debug, Clone)]
+struct TangentScratch {
+    a5: [[[f64; 5]; 5]; 9],
+    d2j: [[[f64; 5]; 5]; 9],
 }
 
 impl Default for ElementOutput {
@@ -200,6 +212,10 @@ impl Default for ElementOutput {
             dilatation: [0.0; 3],
             pressure_coupling: SMatrix::zeros(),
             material_seconds: 0.0,
+            scratch: Box::new(TangentScratch {
+                a5: [[[0.0; 5]; 5]; 9],
+                d2j: [[[0.0; 5]; 5]; 9],
+            }),
         }
     }
 }
@@ -308,7 +324,7 @@ pub fn evaluate(
     let mut finv_q = [Matrix3::zeros(); 9];
     let mut j_q = [0.0; 9];
     let mut p5 = [[0.0; 5]; 9];
-    let mut a5 = [[[0.0; 5]; 5]; 9];
+    let TangentScratch { a5, d2j: d2jq } = &mut *out.scratch;
     let clock = input.time_material.then(std::time::Instant::now);
     for (k, q) in geometry.qp.iter().enumerate() {
         let f = deformation_gradient(q, input.u);
@@ -373,9 +389,10 @@ pub fn evaluate(
     out.material_seconds = clock.map_or(0.0, |c| c.elapsed().as_secs_f64());
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
     let mut pq = [0.0; 9];
-    let mut d2jq = [[[0.0; 5]; 5]; 9];
     let mut djq = [[0.0; 5]; 9];
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
+    // G is needed by the tangent, and by the multiplier updates of augmented elements
+    let with_coupling = input.tangent || matches!(input.volumetric, Volumetric::Augmented { .. });
     let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
     if mixed {
         let minv = geometry.mass_inverse;
@@ -383,10 +400,15 @@ pub fn evaluate(
         for (k, q) in geometry.qp.iter().enumerate() {
             let j = j_q[k];
             let (dj, d2j) = jacobian_derivatives(j, &finv_q[k], input.tangent);
-            d2jq[k] = d2j;
+            if input.tangent {
+                d2jq[k] = d2j;
+            }
             djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
             g += psi * (j * q.weight);
+            if !with_coupling {
+                continue;
+            }
             for a in 0..9 {
                 let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n_over_r[a]);
                 let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
