@@ -795,10 +795,7 @@ impl Simulation {
                     &self.state_n[s0 + k * ns..s0 + (k + 1) * ns],
                     &mut self.step_cache[c0 + k * nc..c0 + (k + 1) * nc],
                 )
-                .map_err(|f| Error::Material {
-                    element: e,
-                    reason: f.reason,
-                })?;
+                .map_err(material_error(e))?;
             }
         }
         Ok(())
@@ -837,10 +834,7 @@ impl Simulation {
                     mixed,
                     None,
                 )
-                .map_err(|f| Error::Material {
-                    element: e,
-                    reason: f.reason,
-                })?;
+                .map_err(material_error(e))?;
             }
         }
         Ok(())
@@ -1382,6 +1376,14 @@ const FRAME_REUSE_TOLERANCE: f64 = 1e-2;
 /// ... and while the pending motion of constrained dofs (which a residual-only assembly
 /// leaves out of the free right-hand side) is at most this times the mesh length scale.
 const PENDING_REUSE_TOLERANCE: f64 = 1e-8;
+
+/// The error of a failed material update in element `e`.
+fn material_error(e: usize) -> impl Fn(crate::material::MaterialFailure) -> Error {
+    move |f| Error::Material {
+        element: e,
+        reason: f.reason,
+    }
+}
 
 fn check_options(o: &SolverOptions) -> Result<()> {
     let checks: [(&'static str, f64, bool, &'static str); 9] = [
