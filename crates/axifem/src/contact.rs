@@ -269,8 +269,20 @@ pub struct RigidContact {
     active: Vec<Vec<bool>>,
     normals: Vec<Vec<[f64; 2]>>,
     flips: Vec<Vec<u8>>,
+    /// the active set, normals and augmented multipliers of the last accepted step (saved
+    /// in `record`): a step attempt starts from them, so a failed attempt (cut back by the
+    /// solver, which restores its own state) leaves no trace in the contact state
+    accepted: Accepted,
     tolerances: ContactTolerances,
     records: Vec<Vec<ContactRecord>>,
+}
+
+/// Contact state of the last accepted step (see [`RigidContact`]).
+#[derive(Debug, Clone)]
+struct Accepted {
+    active: Vec<Vec<bool>>,
+    normals: Vec<Vec<[f64; 2]>>,
+    multipliers: Vec<Vec<f64>>,
 }
 
 impl RigidContact {
@@ -292,6 +304,11 @@ impl RigidContact {
             active: vec![vec![false; n]; m],
             normals: vec![vec![[0.0, 0.0]; n]; m],
             flips: vec![vec![0; n]; m],
+            accepted: Accepted {
+                active: vec![vec![false; n]; m],
+                normals: vec![vec![[0.0, 0.0]; n]; m],
+                multipliers: vec![vec![0.0; n]; m],
+            },
             tolerances,
             records: vec![Vec::new(); m],
         }
@@ -468,7 +485,19 @@ impl RigidContact {
         false
     }
 
+    /// Back to the state of the last accepted step (the start of a step attempt).
+    fn rewind(&mut self) {
+        self.active.clone_from(&self.accepted.active);
+        self.normals.clone_from(&self.accepted.normals);
+        self.multipliers.clone_from(&self.accepted.multipliers);
+    }
+
+    /// Records the converged state of a step (it is accepted next) and saves it for
+    /// [`Self::rewind`].
     fn record(&mut self, view: &StateView<'_>) {
+        self.accepted.active.clone_from(&self.active);
+        self.accepted.normals.clone_from(&self.normals);
+        self.accepted.multipliers.clone_from(&self.multipliers);
         for (k, ob) in self.obstacles.iter().enumerate() {
             let mut rec = ContactRecord {
                 time: view.time,
@@ -522,6 +551,10 @@ impl RigidContact {
 
 impl ActiveSet for RigidContact {
     fn update(&mut self, view: &StateView<'_>, constraints: &mut Vec<NodalConstraint>) -> bool {
+        if !view.converged {
+            // a new step attempt: forget what a failed attempt did to the contact state
+            self.rewind();
+        }
         if self.stiffness().is_some() {
             constraints.clear();
             return view.converged && self.update_penalty(view);

@@ -10,4 +10,5 @@ mod hertz;
 mod lee_radok;
 mod methods;
 mod plate;
+mod rewind;
 mod sharp_newton;

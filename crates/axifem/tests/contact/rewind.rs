@@ -1,0 +1,91 @@
+//! A failed step attempt leaves no trace in the contact state (issue 5, sharp corners 24 and
+//! 28): the solver restores its displacements and multipliers after a failed step and cuts
+//! the step back; the contact hook must start the retry from the active set, normals and
+//! multipliers of the last accepted step, not from those of the failed attempt (a node
+//! activated by a diverging iterate would otherwise stay active, be pulled onto the indenter
+//! by the retry and spoil every smaller step as well).
+
+use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
+use axifem::{ActiveSet, History, StateView};
+
+/// Two surface nodes under a flat top indenter moving down 1 um in 1 s.
+fn setup() -> (RigidContact, Vec<[f64; 2]>) {
+    let reference = vec![[0.0, 10.0], [1.0, 9.5]];
+    let candidates = vec![0, 1];
+    let obstacle = RigidObstacle::touching(
+        RigidShape::Flat,
+        Side::Top,
+        &reference,
+        &candidates,
+        History::ramp_hold(1.0, 1.0).unwrap(),
+    );
+    (
+        RigidContact::new(vec![obstacle], candidates, ContactTolerances::default()),
+        reference,
+    )
+}
+
+fn update(
+    contact: &mut RigidContact,
+    reference: &[[f64; 2]],
+    time: f64,
+    displacement: &[f64],
+    residual: &[f64],
+    converged: bool,
+) -> bool {
+    let mut constraints = Vec::new();
+    contact.update(
+        &StateView {
+            time,
+            reference,
+            displacement,
+            residual,
+            converged,
+        },
+        &mut constraints,
+    )
+}
+
+#[test]
+fn failed_attempt_does_not_leak_into_the_retry() {
+    let (mut contact, reference) = setup();
+    let zero = [0.0; 4];
+    // attempt to t = 0.5 s: the indenter is at z = 9.5, node 0 (z = 10) penetrates 0.5 um
+    update(&mut contact, &reference, 0.5, &zero, &zero, false);
+    assert_eq!(contact.active_nodes(0), vec![0]);
+    // ... and a (diverging) iterate also pushes node 1 through the indenter: activated
+    let u_bad = [0.0, -0.5, 0.0, 0.3];
+    let residual = [0.0, -1.0, 0.0, -1.0];
+    assert!(update(
+        &mut contact,
+        &reference,
+        0.5,
+        &u_bad,
+        &residual,
+        true
+    ));
+    assert_eq!(contact.active_nodes(0), vec![0, 1]);
+    // the attempt fails; the retry to t = 0.125 s starts from the accepted (initial) state:
+    // node 0 penetrates 0.125 um and is active again, node 1 (0.375 um below the indenter)
+    // is not
+    update(&mut contact, &reference, 0.125, &zero, &zero, false);
+    assert_eq!(contact.active_nodes(0), vec![0]);
+    // the retry converges with node 0 on the indenter (multiplier 1 nN): accepted
+    let u_ok = [0.0, -0.125, 0.0, 0.0];
+    let residual = [0.0, -1.0, 0.0, 0.0];
+    assert!(!update(
+        &mut contact,
+        &reference,
+        0.125,
+        &u_ok,
+        &residual,
+        true
+    ));
+    let rec = contact.record_at(0, 0.125).unwrap();
+    assert_eq!(rec.active, 1);
+    assert!((rec.force - 1.0).abs() <= 1e-15, "force {}", rec.force);
+    // the next step starts from the accepted set: node 0 stays active although the
+    // predictor leaves it 0.125 um below the indenter (a converged solve releases it)
+    update(&mut contact, &reference, 0.25, &u_ok, &zero, false);
+    assert_eq!(contact.active_nodes(0), vec![0]);
+}
