@@ -26,9 +26,14 @@
 //! passes per corner (was up to 1283), gaps <= 2e-12 um, no penetration, multipliers > 0,
 //! equilibrium <= 2.6e-11; 530 s in all. Corner 16 (formerly failing) converges. Corners 24
 //! and 28 (soft zona 0.2 + 0.05 kPa with kappa_z 200 kPa on a stiff slow cytoplasm 1 kPa at
-//! 0.01 1/s) fail at 8.5 and 8.9 um: the tangent loses definiteness at a converged state and
-//! Newton cannot continue even with tiny steps; see `tests/contact/hard.rs`,
-//! `issue5_sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored).
+//! 0.01 1/s) fail. A failed attempt no longer leaks its contact active set into the cut-backs
+//! (corner 24 then failed at 8.5 um with a 385 nN residual); they now fail at 8.65 um (k_z =
+//! 0.02) and 8.88 um (k_z = 2) with residuals of ~2e-7 nN: the surface elements under the
+//! 5 um tip are inverted between their Gauss points (the first surface edge wraps from the
+//! apex to the sphere's equator), the tangent has a negative eigenvalue (-4.6 nN/um) living
+//! on them, and Newton on the shifted tangent stalls. A mesh-resolution artefact, not a
+//! round-off floor and not creasing; see `tests/contact/hard.rs`,
+//! `issue5_sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored), for the numbers.
 
 use std::sync::Arc;
 use std::time::Instant;

@@ -331,11 +331,42 @@ fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
 }
 
 /// Corners 24 and 28 of `contact_corners sharp` (soft zona 0.2 + 0.05 kPa with a large bulk
-/// modulus 200 kPa, stiff slow cytoplasm 1 kPa at 0.01 1/s), Fast mesh: the tangent loses
-/// definiteness at a converged state near 8.5 um (8.9 um for k_z = 2) and Newton cannot
-/// continue from it even with tiny steps. Run with `--ignored`.
+/// modulus 200 kPa, stiff slow cytoplasm 1 kPa at 0.01 1/s), Fast mesh. Still failing; the
+/// diagnosis (measured with `oocyte simulate` on scenes of these corners, 2 s hold):
+///
+/// - Fixed: a failed step attempt used to leak its contact active set into every cut-back
+///   (`tests/contact/rewind.rs`): corner 24, Fast, failed at t = 8.5 s with a residual of
+///   385 nN (each retry, down to dt = 7e-9 s, started 4.2 nN out of equilibrium); now it
+///   fails at t = 8.6515 s with 2.5e-7 nN (tolerance ~6e-9 nN). Corner 28 (k_z = 2): Fast
+///   8.876 s, Balanced 9.662 s; corner 24 Balanced: 8.6795 s, 1.3e-8 nN (unchanged).
+/// - Cause: the surface elements under the tip are inverted between their Gauss points. The
+///   in-plane Jacobian ratio det(dx/dxi) / det(dX/dxi) is >= 0.22 at the 3 x 3 Gauss points
+///   (so no `ElementInverted`) but down to -0.39 on a 21 x 21 grid (Fast, the two top zona
+///   elements at the axis; Balanced: >= 0.175 at Gauss points, -0.85 on the grid). Fast: the
+///   first surface edge spans from the apex to the sphere's equator (its end node, reference
+///   r = 2.6 um, at (4.98, 70.87) um, the centre at z = 71.35 um) and the next surface node
+///   lies on the sphere's upper half. Balanced: two consecutive surface nodes (reference
+///   r = 0.73, 1.10 um) have swapped order along the sphere (r = 2.524, 2.492 um): a fold.
+/// - Tangent at the last near-converged iterates (free dofs, dense eigenvalues): Fast
+///   (residual 9e-6 nN) lowest eigenvalue -4.57 nN/um (next +0.099), -2.32 without the
+///   contact curvature term `-(lambda / rho)(I - n n)`: the inverted elements themselves.
+///   Balanced (residual 4.6e-8 nN) -1.2e-4 (next +0.048), +0.048 without the curvature term:
+///   the fold's soft mode, tipped over by the curvature of the contact (multipliers 2.5-14 nN
+///   at rho = 5 um). Both modes live on the few surface nodes under the tip.
+/// - Newton: the shifted tangent (1e-6 of the largest diagonal, which is the cytoplasm
+///   penalty: 1.65 nN/um against the soft zona's lowest eigenvalues 0.05) stalls: the slope
+///   along the step changes by only 2-5 %, the line search backtracks to alpha = 1e-8, the
+///   residual stays at 1.3e-8 nN (5.6 x the tolerance) with a correction of 4e-9 um
+///   (4e-10 of |u| = 9.3 um). Not a round-off floor (the residual's round-off is ~1e-14 nN
+///   and the correction is far above 1e-12 |u|), so a stagnation acceptance would only hide
+///   a wrong discrete state. An expanding line search was tried and does not help.
+/// - Not a physical instability (creasing): the unstable mode is one element (Fast) or one
+///   surface edge (Balanced) and moves with the mesh. The honest fix is a finer surface mesh
+///   under the sphere (or contact on the element edges and a Jacobian check between the
+///   Gauss points), which changes the mesh presets and so the default scenes' forces: not
+///   done. Run with `--ignored`.
 #[test]
-#[ignore = "sharp corners 24 and 28: tangent loses definiteness near 8.5 um (see doc)"]
+#[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
     for k_z in [0.02, 2.0] {
         let out = oocyte(
