@@ -31,8 +31,9 @@
 //! 0.02) and 8.88 um (k_z = 2) with residuals of ~2e-7 nN: the surface elements under the
 //! 5 um tip are inverted between their Gauss points (the first surface edge wraps from the
 //! apex to the sphere's equator), the tangent has a negative eigenvalue (-4.6 nN/um) living
-//! on them, and Newton on the shifted tangent stalls. A mesh-resolution artefact, not a
-//! round-off floor and not creasing; see `tests/contact/hard.rs`,
+//! on them, and Newton on the shifted tangent stalls. The onset moves with the mesh (corner
+//! 24: 8.65, 8.68, 9.76 um on Fast, Balanced, Reference): a discretisation artefact, not a
+//! round-off floor; see `tests/contact/hard.rs`,
 //! `issue5_sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored), for the numbers.
 
 use std::sync::Arc;

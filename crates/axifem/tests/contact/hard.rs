@@ -360,11 +360,16 @@ fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
 ///   (4e-10 of |u| = 9.3 um). Not a round-off floor (the residual's round-off is ~1e-14 nN
 ///   and the correction is far above 1e-12 |u|), so a stagnation acceptance would only hide
 ///   a wrong discrete state. An expanding line search was tried and does not help.
-/// - Not a physical instability (creasing): the unstable mode is one element (Fast) or one
-///   surface edge (Balanced) and moves with the mesh. The honest fix is a finer surface mesh
-///   under the sphere (or contact on the element edges and a Jacobian check between the
-///   Gauss points), which changes the mesh presets and so the default scenes' forces: not
-///   done. Run with `--ignored`.
+/// - Mesh dependence: corner 24 fails at 8.65 um (Fast), 8.68 um (Balanced) and 9.76 um
+///   (Reference, residual 1.8e-8 nN), each time with a surface element at the tip inverted
+///   between its Gauss points (Reference: >= 0.12 at Gauss points, -0.99 on the grid). The
+///   unstable mode is one element (Fast) or one surface edge (Balanced) and its onset moves
+///   with the mesh, so this is a discretisation artefact of node-on-sphere contact with
+///   quadratic surface edges wrapping a 5 um tip, not (shown) a physical creasing. An honest
+///   fix needs the surface under the sphere resolved much finer than even Reference (or
+///   contact on the element edges and a Jacobian check between the Gauss points), which
+///   changes the mesh presets and so the default scenes' forces: not done. Run with
+///   `--ignored`.
 #[test]
 #[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
