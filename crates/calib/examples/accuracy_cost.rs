@@ -8,9 +8,10 @@
 //! Knobs: the mesh (the three presets and a sweep of the element size at the pole, the far
 //! size and grading following it), the time step (the sample interval, which bounds the
 //! step), the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
-//! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the force error against the finest run of its knob, as the
-//! largest relative error over the samples carrying more than 1% of the peak force and as
-//! the largest absolute error over the peak, the wall time (one thread) and the work done.
+//! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the
+//! force error against the finest run of its knob (fractions, not percent), as the largest
+//! relative error over the samples carrying more than 1% of the peak force and as the
+//! largest absolute error over the peak, the wall time (one thread) and the work done.
 //! `--quick` skips the reference-size runs (then the finest run of the mesh sweep is
 //! `balanced`).
 
@@ -81,15 +82,15 @@ fn print_group(rows: &[Row], finest: usize) {
                     (None, false) => (f64::NAN, f64::NAN),
                 };
                 println!(
-                    "{:<9} {:<28} {:>6} {:>5} {:>6} {:>10.4} {:>9.3}% {:>9.3}% {:>9.2e} {:>8.2}{}",
+                    "{:<9} {:<28} {:>6} {:>5} {:>6} {:>10.4} {:>10.2e} {:>10.2e} {:>9.2e} {:>8.2}{}",
                     row.knob,
                     row.variant,
                     s.dofs,
                     s.steps,
                     s.newton_iterations,
                     peak,
-                    100.0 * rel,
-                    100.0 * abs,
+                    rel,
+                    abs,
                     s.max_penetration_um,
                     row.wall,
                     if i == finest { "  <- finest" } else { "" }
