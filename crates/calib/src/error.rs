@@ -35,6 +35,23 @@ pub enum Error {
     /// The finite element solver failed (the message says where and why).
     #[error("simulation failed: {0}")]
     Solver(#[from] axifem::Error),
+    /// The solver failed with a small sphere indenter pressed deeper than about twice its
+    /// radius, where the surface mesh folds under the tip (node-to-surface contact; see the
+    /// axifem README, "Non-goals and limits").
+    #[error(
+        "simulation failed: {source}; the sphere indenter (radius_um = {radius_um}) was \
+         {depth_um:.3} um deep, more than about twice its radius, where the surface mesh \
+         folds under the tip: use a smaller protocol.depth_um or a larger radius (a finer \
+         [mesh] reaches somewhat deeper)"
+    )]
+    DeepSphere {
+        /// The solver's error.
+        source: axifem::Error,
+        /// Indenter radius, um.
+        radius_um: f64,
+        /// Depth at the last converged state, um.
+        depth_um: f64,
+    },
     /// The scene asks for something this version cannot simulate yet.
     #[error("{key} = {value}: {reason}")]
     Unsupported {

@@ -283,7 +283,9 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             })
             .collect(),
     };
-    let run = sim.run_with(&outputs, &mut contact)?;
+    let run = sim
+        .run_with(&outputs, &mut contact)
+        .map_err(|e| deep_sphere(e, scene))?;
     // force history
     let mut force = vec![ForceSample {
         time_s: 0.0,
@@ -368,6 +370,32 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     })
 }
 
+/// The solver's error, with the deep-sphere hint ([`Error::DeepSphere`]) when a sphere
+/// indenter failed more than 1.8 radii deep.
+fn deep_sphere(e: axifem::Error, scene: &Scene) -> Error {
+    let p = &scene.protocol;
+    match (scene.indenter, &e) {
+        (IndenterSpec::Sphere { radius_um }, axifem::Error::StepFailed { time, .. }) => {
+            let ramp = p.ramp_s();
+            let depth_um = if ramp > 0.0 {
+                p.depth_um * (time / ramp).min(1.0)
+            } else {
+                p.depth_um
+            };
+            if depth_um > 1.8 * radius_um {
+                Error::DeepSphere {
+                    source: e,
+                    radius_um,
+                    depth_um,
+                }
+            } else {
+                Error::Solver(e)
+            }
+        }
+        _ => Error::Solver(e),
+    }
+}
+
 /// Shortest corner-to-corner side (um) of the quadratic chain `ordered` (reference
 /// coordinates): the element size `h` of the penalty stiffness.
 fn shortest_side(nodes: &[[f64; 2]], ordered: &[usize]) -> f64 {
@@ -432,5 +460,52 @@ impl SimulationResult {
             .map_err(|e| crate::error::invalid("summary", "(json)", e.to_string()))?;
         write_atomic(&dir.join("summary.json"), json.as_bytes())?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn step_failed(time: f64) -> axifem::Error {
+        axifem::Error::StepFailed {
+            time,
+            dt: 1e-9,
+            reason: "Newton did not converge".into(),
+        }
+    }
+
+    /// The deep-sphere hint names the depth of the failure, and only for a sphere deeper
+    /// than 1.8 radii (the default sharp scene: 5 um sphere, 10 um at 1 um/s).
+    #[test]
+    fn deep_sphere_hint_only_beyond_twice_the_radius() {
+        let sharp = Scene::default_oocyte(IndenterSpec::Sphere { radius_um: 5.0 });
+        match deep_sphere(step_failed(9.5), &sharp) {
+            Error::DeepSphere {
+                radius_um,
+                depth_um,
+                ..
+            } => {
+                assert_eq!(radius_um, 5.0);
+                assert!((depth_um - 9.5).abs() < 1e-12, "{depth_um}");
+            }
+            e => panic!("expected the hint: {e}"),
+        }
+        // in the hold: the full depth
+        match deep_sphere(step_failed(30.0), &sharp) {
+            Error::DeepSphere { depth_um, .. } => assert!((depth_um - 10.0).abs() < 1e-12),
+            e => panic!("expected the hint: {e}"),
+        }
+        assert!(matches!(
+            deep_sphere(step_failed(8.5), &sharp),
+            Error::Solver(_)
+        ));
+        let flat = Scene::default_oocyte(IndenterSpec::Flat);
+        assert!(matches!(
+            deep_sphere(step_failed(9.5), &flat),
+            Error::Solver(_)
+        ));
+        let other = axifem::Error::NonFinite { what: "residual" };
+        assert!(matches!(deep_sphere(other, &sharp), Error::Solver(_)));
     }
 }

@@ -1,0 +1,54 @@
+//! A known limit, pinned (axifem README, "Non-goals and limits"): a small full sphere
+//! pressed deeper than about twice its radius into a one-body sphere folds the surface mesh
+//! under the tip, and the run stops with the deep-sphere hint rather than a bare solver
+//! error. Fast mesh, 5 um sphere into R = 75 um, G = 1 kPa, nu = 0.45, to 12 um: measured to
+//! stop at 11.04 um (balanced 12.9 um, reference 14.1 um). Should node-to-surface contact
+//! get a fix, the run converges and this test says so.
+
+use std::path::Path;
+
+use calib::{Error, Scene, SimulationOptions, simulate};
+
+const SCENE: &str = r#"
+[geometry]
+kind = "sphere"
+radius_um = 75.0
+[mesh]
+preset = "fast"
+[[material]]
+region = "body"
+volumetric = { kind = "compressible", bulk_kpa = 9.666666666666666 }
+networks = [ { kind = "static", shear_kpa = 1.0 } ]
+[indenter]
+kind = "sphere"
+radius_um = 5.0
+[support]
+kind = "plate"
+[protocol]
+depth_um = 12.0
+rate_um_per_s = 1.0
+hold_s = 0.0
+sample_dt_s = 1.0
+"#;
+
+#[test]
+fn a_sphere_deeper_than_twice_its_radius_stops_with_the_hint() {
+    let scene = Scene::from_toml_str(SCENE, Path::new("deep.toml")).unwrap();
+    match simulate(&scene, &SimulationOptions::default()) {
+        Ok(r) => println!(
+            "converged to 12 um (peak {:.3} nN): the limit is lifted; update the README",
+            r.force.last().map_or(0.0, |s| s.force_nn)
+        ),
+        Err(Error::DeepSphere {
+            radius_um,
+            depth_um,
+            ..
+        }) => {
+            println!("stopped at {depth_um:.3} um with the deep-sphere hint");
+            assert_eq!(radius_um, 5.0);
+            // beyond twice the radius, and not before the measured 11.04 um minus a margin
+            assert!(depth_um > 10.0 && depth_um < 12.0, "{depth_um}");
+        }
+        Err(e) => panic!("expected convergence or the deep-sphere hint: {e}"),
+    }
+}
