@@ -87,9 +87,9 @@ pub struct NewtonOptions {
     /// Iteration limit per solve (default 25).
     pub max_iterations: usize,
     /// Converged when max |residual| over free dofs <= `relative_tolerance` x the largest
-    /// nodal force (internal, external or reaction) (default 1e-9: on the default flat and
-    /// sharp scenes 1e-10 changes the forces by at most 8e-8 relative and takes 17-20 % more
-    /// Newton iterations; `accuracy_cost` in calib measures it) ...
+    /// nodal force (internal, external or reaction) (default 1e-8: the default flat and sharp
+    /// scenes' forces are within 1.1e-7 and 5e-9 relative of those at 1e-12, which takes
+    /// 44-51 % more Newton iterations; `accuracy_cost` in calib measures the knob) ...
     pub relative_tolerance: f64,
     /// ... or below this absolute floor in units of G_max L^2 (default 1e-13), or below the
     /// round-off floor `10 eps_machine L k_max` of a contact hook's largest nodal stiffness.
@@ -111,7 +111,7 @@ impl Default for NewtonOptions {
     fn default() -> Self {
         NewtonOptions {
             max_iterations: 25,
-            relative_tolerance: 1e-9,
+            relative_tolerance: 1e-8,
             absolute_tolerance: 1e-13,
             line_search: true,
             max_backtracks: 8,

@@ -214,8 +214,8 @@ pub struct SolverSpec {
     pub contact_tolerance_um: Option<f64>,
     /// Newton's relative tolerance: a step is converged when the largest free nodal residual
     /// is at most this times the largest nodal force (dimensionless, in (0, 1e-3]; default
-    /// [`axifem::NewtonOptions`]'s 1e-9). 1e-10 changes the default scenes' forces by less
-    /// than 1e-7 relative for about 20 % more iterations; the `accuracy_cost` example
+    /// [`axifem::NewtonOptions`]'s 1e-8). 1e-12 changes the default scenes' forces by less
+    /// than 1.1e-7 relative for 44-51 % more iterations; the `accuracy_cost` example
     /// measures the knob.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub newton_tolerance: Option<f64>,
