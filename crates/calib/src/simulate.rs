@@ -202,6 +202,8 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     // [indenter] + [protocol]
     let p = &scene.protocol;
     let travel = History::try_new(&[(0.0, 0.0), (p.ramp_s(), p.depth_um)])?;
+    // the depth at a failure, for the deep-sphere hint
+    let travel_at = travel.clone();
     let shape = match scene.indenter {
         IndenterSpec::Flat => RigidShape::Flat,
         IndenterSpec::Sphere { radius_um } => RigidShape::Sphere { radius_um },
@@ -285,7 +287,7 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     };
     let run = sim
         .run_with(&outputs, &mut contact)
-        .map_err(|e| deep_sphere(e, scene))?;
+        .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
     // force history
     let mut force = vec![ForceSample {
         time_s: 0.0,
@@ -371,17 +373,11 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
 }
 
 /// The solver's error, with the deep-sphere hint ([`Error::DeepSphere`]) when a sphere
-/// indenter failed more than 1.8 radii deep.
-fn deep_sphere(e: axifem::Error, scene: &Scene) -> Error {
-    let p = &scene.protocol;
-    match (scene.indenter, &e) {
+/// indenter (moved by `travel`, um over s) failed more than 1.8 radii deep.
+fn deep_sphere(e: axifem::Error, indenter: IndenterSpec, travel: &History) -> Error {
+    match (indenter, &e) {
         (IndenterSpec::Sphere { radius_um }, axifem::Error::StepFailed { time, .. }) => {
-            let ramp = p.ramp_s();
-            let depth_um = if ramp > 0.0 {
-                p.depth_um * (time / ramp).min(1.0)
-            } else {
-                p.depth_um
-            };
+            let depth_um = travel.at(*time);
             if depth_um > 1.8 * radius_um {
                 Error::DeepSphere {
                     source: e,
@@ -467,6 +463,12 @@ impl SimulationResult {
 mod tests {
     use super::*;
 
+    /// The default scenes' indenter travel: 10 um at 1 um/s, then the hold.
+    fn hint(e: axifem::Error, indenter: IndenterSpec) -> Error {
+        let travel = History::try_new(&[(0.0, 0.0), (10.0, 10.0)]).unwrap();
+        deep_sphere(e, indenter, &travel)
+    }
+
     fn step_failed(time: f64) -> axifem::Error {
         axifem::Error::StepFailed {
             time,
@@ -479,8 +481,8 @@ mod tests {
     /// than 1.8 radii (the default sharp scene: 5 um sphere, 10 um at 1 um/s).
     #[test]
     fn deep_sphere_hint_only_beyond_twice_the_radius() {
-        let sharp = Scene::default_oocyte(IndenterSpec::Sphere { radius_um: 5.0 });
-        match deep_sphere(step_failed(9.5), &sharp) {
+        let sharp = IndenterSpec::Sphere { radius_um: 5.0 };
+        match hint(step_failed(9.5), sharp) {
             Error::DeepSphere {
                 radius_um,
                 depth_um,
@@ -492,20 +494,16 @@ mod tests {
             e => panic!("expected the hint: {e}"),
         }
         // in the hold: the full depth
-        match deep_sphere(step_failed(30.0), &sharp) {
+        match hint(step_failed(30.0), sharp) {
             Error::DeepSphere { depth_um, .. } => assert!((depth_um - 10.0).abs() < 1e-12),
             e => panic!("expected the hint: {e}"),
         }
+        assert!(matches!(hint(step_failed(8.5), sharp), Error::Solver(_)));
         assert!(matches!(
-            deep_sphere(step_failed(8.5), &sharp),
-            Error::Solver(_)
-        ));
-        let flat = Scene::default_oocyte(IndenterSpec::Flat);
-        assert!(matches!(
-            deep_sphere(step_failed(9.5), &flat),
+            hint(step_failed(9.5), IndenterSpec::Flat),
             Error::Solver(_)
         ));
         let other = axifem::Error::NonFinite { what: "residual" };
-        assert!(matches!(deep_sphere(other, &sharp), Error::Solver(_)));
+        assert!(matches!(hint(other, sharp), Error::Solver(_)));
     }
 }
