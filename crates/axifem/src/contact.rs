@@ -200,7 +200,9 @@ impl RigidObstacle {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactTolerances {
     /// Largest penetration (um) accepted at an inactive node, and largest gap error at an
-    /// active node on a curved surface before its normal is updated. Default 1e-11.
+    /// active node on a curved surface before its normal is updated (at least twice the
+    /// solver's [`StateView::constraint_tolerance`], which a repeated solve cannot beat).
+    /// Default 1e-11.
     pub gap: f64,
     /// A multiplier below `-force * max(multiplier)` releases its node. Default 1e-9.
     pub force: f64,
@@ -560,6 +562,9 @@ impl ActiveSet for RigidContact {
             return view.converged && self.update_penalty(view);
         }
         let tol = self.tolerances;
+        // an active node off the surface by less than the solver holds its constraints to
+        // would get the same solve again (an endless repeat)
+        let gap_tol = tol.gap.max(2.0 * view.constraint_tolerance);
         let mut changed = false;
         if !view.converged {
             // Start of a step: keep the active set, move it with the obstacles, and activate
@@ -601,7 +606,7 @@ impl ActiveSet for RigidContact {
                         self.active[k][j] = false;
                         self.flips[k][j] += 1;
                         changed = true;
-                    } else if g.abs() > tol.gap
+                    } else if g.abs() > gap_tol
                         || (n[0] - m[0]).abs() + (n[1] - m[1]).abs() > tol.normal
                     {
                         // curved surface: the frame follows the node in the Newton loop

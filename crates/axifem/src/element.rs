@@ -45,6 +45,25 @@ pub struct ElementGeometry {
     /// Inverse of the pressure-mode mass matrix `M = sum psi psi^T w` (1/um^3; zeros if
     /// singular), used by mixed elements to project theta and p.
     pub mass_inverse: Matrix3<f64>,
+    /// Reference nodal coordinates (r, z), um.
+    pub nodes: [[f64; 2]; 9],
+    /// Reference Jacobian determinants at the nodes ([`crate::shape::nodal_jacobians`]).
+    pub node_jacobians: [f64; 9],
+}
+
+impl ElementGeometry {
+    /// The smallest ratio of the current to the reference Jacobian determinant at the
+    /// nodes under the displacements `u` (um), over the nodes whose reference value is
+    /// positive: not positive when the element folds between its Gauss points.
+    pub fn min_nodal_jacobian_ratio(&self, u: &[f64; NDOF]) -> f64 {
+        let x: [[f64; 2]; 9] =
+            std::array::from_fn(|a| [self.nodes[a][0] + u[2 * a], self.nodes[a][1] + u[2 * a + 1]]);
+        let det = crate::shape::nodal_jacobians(&x);
+        det.iter()
+            .zip(&self.node_jacobians)
+            .filter(|(_, r)| **r > 0.0)
+            .fold(f64::INFINITY, |m, (d, r)| m.min(d / r))
+    }
 }
 
 impl ElementGeometry {
@@ -113,7 +132,12 @@ impl ElementGeometry {
             mm += psi * psi.transpose() * q.weight;
         }
         let mass_inverse = mm.try_inverse().unwrap_or_else(Matrix3::zeros);
-        Some(ElementGeometry { qp, mass_inverse })
+        Some(ElementGeometry {
+            qp,
+            mass_inverse,
+            nodes: *x,
+            node_jacobians: crate::shape::nodal_jacobians(x),
+        })
     }
 }
 
@@ -134,6 +158,16 @@ pub enum Volumetric {
         lambda: [f64; 3],
     },
 }
+
+/// An element whose current-to-reference Jacobian ratio at one of its nodes
+/// ([`ElementGeometry::min_nodal_jacobian_ratio`]) is at or below this is folded, and is
+/// reported as inverted like a non-positive Jacobian at a Gauss point (the line search then
+/// backtracks, and a step that cannot avoid it is cut back). Small negative ratios are
+/// harmless: a surface corner flattened past 180 degrees under a small sphere gives -1e-9 to
+/// -0.1 in runs whose forces match the reference mesh to 0.3 %. A node pushed past its
+/// neighbour along the surface gives -0.4 to -1; unchecked, the fast mesh under a 5 um sphere
+/// then snaps onto such a folded branch beyond 11 um and returns forces 60 % low.
+pub const FOLD_RATIO: f64 = -0.5;
 
 /// Inputs of one element evaluation.
 pub struct ElementInput<'a> {
@@ -319,6 +353,12 @@ pub fn evaluate(
     out.mean_stress = [0.0; 3];
     out.dilatation = [0.0; 3];
     let mixed = !matches!(input.volumetric, Volumetric::Displacement);
+    // an element folded between its Gauss points (a node pushed past its neighbour) is as
+    // inverted as one with a negative Jacobian at a Gauss point (see FOLD_RATIO)
+    let fold = geometry.min_nodal_jacobian_ratio(input.u);
+    if !(fold > FOLD_RATIO) {
+        return Err(ElementFailure::Inverted { jacobian: fold });
+    }
     // Pass 1: kinematics and material response at each quadrature point.
     let mut f_q = [Matrix3::zeros(); 9];
     let mut finv_q = [Matrix3::zeros(); 9];

@@ -190,6 +190,11 @@ pub struct StateView<'a> {
     pub residual: &'a [f64],
     /// True after a converged Newton solve, false at the start of a step.
     pub converged: bool,
+    /// Largest constrained motion (um) a converged Newton solve may leave pending: the
+    /// accuracy to which it holds the constraints (`1e-13` of the mesh length scale). A
+    /// hook that checks its constraints after a solve must not ask for less, or it would
+    /// repeat the same solve for ever.
+    pub constraint_tolerance: f64,
 }
 
 /// A force, and its stiffness, that an [`ActiveSet`] adds at one node at every assembly
@@ -940,6 +945,7 @@ impl Simulation {
                 displacement: &self.u,
                 residual: &self.residual,
                 converged: false,
+                constraint_tolerance: self.constraint_tolerance(),
             };
             hook.refresh(&view, &mut self.extra)
         };
@@ -1117,6 +1123,7 @@ impl Simulation {
                 displacement: &self.u,
                 residual: &self.residual,
                 converged: false,
+                constraint_tolerance: self.constraint_tolerance(),
             };
             hook.nodal_terms(&view, &mut terms);
         }
@@ -1455,6 +1462,11 @@ fn check_options(o: &SolverOptions) -> Result<()> {
 }
 
 impl Simulation {
+    /// Largest pending constrained motion (um) at a converged solve.
+    fn constraint_tolerance(&self) -> f64 {
+        1e-13 * self.length
+    }
+
     fn force_tolerance(&self, fscale: f64) -> f64 {
         let o = self.options.newton;
         (self.tolerance_factor * o.relative_tolerance * fscale)
@@ -1515,7 +1527,7 @@ impl Simulation {
         hook: &mut dyn ActiveSet,
     ) -> Result<usize> {
         let o = self.options.newton;
-        let disp_tol = 1e-13 * self.length;
+        let disp_tol = self.constraint_tolerance();
         // modified Newton: keep the last factorization (same constrained dofs, frames within
         // FRAME_REUSE_TOLERANCE, pending constrained motion below PENDING_REUSE_TOLERANCE)
         // while it contracts the residual by `tangent_reuse_ratio`
@@ -1755,6 +1767,7 @@ impl Simulation {
                 displacement: &self.u,
                 residual: &self.residual,
                 converged: false,
+                constraint_tolerance: self.constraint_tolerance(),
             };
             hook.update(&view, &mut self.extra);
         }
@@ -1835,6 +1848,7 @@ impl Simulation {
                     displacement: &self.u,
                     residual: &self.residual,
                     converged: true,
+                    constraint_tolerance: self.constraint_tolerance(),
                 };
                 hook.update(&view, &mut self.extra)
             };

@@ -71,6 +71,9 @@ pub struct Run {
     pub rows: Vec<Row>,
     pub stats: SolverStats,
     pub wall: f64,
+    /// The last sample time (s) at which some obstacle has moved since the sample before:
+    /// the end of the ramp.
+    pub ramp_end: f64,
 }
 
 impl Run {
@@ -189,10 +192,21 @@ pub fn run_enforced(
             reactions: s.reactions.clone(),
         })
         .collect();
+    let mut ramp_end = 0.0;
+    for w in times.windows(2) {
+        if contact
+            .obstacles()
+            .iter()
+            .any(|o| o.travel.at(w[1]) > o.travel.at(w[0]) + 1e-12)
+        {
+            ramp_end = w[1];
+        }
+    }
     Ok(Run {
         rows,
         stats: out.stats,
         wall,
+        ramp_end,
     })
 }
 

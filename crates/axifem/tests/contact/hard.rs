@@ -49,6 +49,20 @@ fn check(name: &str, out: &Run) {
         forces.iter().all(|f| f.is_finite() && *f > 0.0),
         "{forces:?}"
     );
+    // a ramp at a constant rate into a viscoelastic body with a positive relaxation modulus
+    // cannot lose force while the indenter still goes down (a run that snapped onto a
+    // folded mesh loses 60 % between two samples)
+    for w in out.rows.windows(2).zip(forces.windows(2)) {
+        let ((a, b), (fa, fb)) = ((&w.0[0], &w.0[1]), (w.1[0], w.1[1]));
+        if b.time <= out.ramp_end + 1e-9 && a.time > 0.0 {
+            assert!(
+                fb >= fa,
+                "{name}: force fell in the ramp, {fa} nN at {} s to {fb} nN at {} s",
+                a.time,
+                b.time
+            );
+        }
+    }
     assert!(gap < 1e-10, "{name}: gap {gap:e}");
     assert!(pen < 1e-10, "{name}: penetration {pen:e}");
     assert!(lmin >= 0.0, "{name}: multiplier {lmin:e}");
@@ -308,26 +322,44 @@ fn corner_stiff_compressible_zona_stiff_fast_cytoplasm() {
     corner([8.0, 4.0, 0.02, 2.0, 1.0, 10.0]);
 }
 
-/// Formerly a known failure: the sharp indenter on a soft zona (0.2 + 0.05 kPa) over a
-/// stiff, nearly elastic cytoplasm (1 kPa, k_c = 0.01 1/s), Fast mesh (corner 16 of
-/// `contact_corners sharp`). The curved-contact frames converged linearly, one active-set
-/// pass per frame update; every pass perturbed |J - 1| of the cytoplasm again and the budget
-/// of 25 Uzawa updates, counted over all passes of a step, ran out; then a non-positive pivot
-/// stopped the cut-backs at t = 8.5 s. Now the frames follow the nodes inside Newton (no
-/// passes), the Uzawa budget is per pass, and a tangent with a non-positive pivot is shifted
-/// instead of cut back: it converges (32 steps, 201 Newton iterations, 2 cut-backs).
+/// Corner 16 of `contact_corners sharp`: soft zona (0.2 + 0.05 kPa, bulk 2 kPa) over a stiff,
+/// nearly elastic cytoplasm (1 kPa, k_c = 0.01 1/s), Fast mesh. It used to "converge" to
+/// 10 um: through a folded mesh, its force fell from 46.8 nN at 8 um to 17.5 nN at 9 um
+/// (Balanced, unchecked, fails at 8.57 um). The nodal Jacobian check
+/// ([`axifem::element::FOLD_RATIO`]) now rejects the folded branch, so the run stops with an
+/// inverted element past 8 um (measured: t = 8.86 s, ratio -0.5) instead of returning a
+/// wrong force; to 8 um it converges, exact, with a rising force.
 #[test]
-fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
-    let out = oocyte(
-        &oocyte_materials([0.2, 0.05, 0.02, 2.0, 1.0, 0.01]),
-        RigidShape::Sphere { radius_um: 5.0 },
+fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() {
+    let p = [0.2, 0.05, 0.02, 2.0, 1.0, 0.01];
+    let sphere = RigidShape::Sphere { radius_um: 5.0 };
+    let opts = SolverOptions::default;
+    let out = oocyte(&oocyte_materials(p), sphere, 8.0, 1.0, 0.0, 16, opts());
+    check("sharp, soft zona on a stiff cytoplasm, to 8 um", &out);
+    let deep = indent_oocyte(
+        oocyte_mesh(Section::Half, MeshPreset::Fast),
+        Section::Half,
+        &oocyte_materials(p),
+        sphere,
         10.0,
         1.0,
         1.0,
         22,
-        SolverOptions::default(),
+        opts(),
     );
-    check("sharp, soft zona on a stiff cytoplasm", &out);
+    match deep {
+        Err(axifem::Error::StepFailed { time, reason, .. }) => {
+            println!("stopped at t = {time} s: {reason}");
+            assert!(time > 8.0 && time < 9.5, "{time}");
+            assert!(reason.contains("inverted"), "{reason}");
+        }
+        Ok(run) => {
+            // a fix of the contact discretisation: then it must be right
+            check("sharp, soft zona on a stiff cytoplasm, to 10 um", &run);
+            println!("converged to 10 um: update this test's doc");
+        }
+        Err(e) => panic!("expected the fold to stop the run: {e}"),
+    }
 }
 
 /// Corners 24 and 28 of `contact_corners sharp` (soft zona 0.2 + 0.05 kPa with a large bulk
@@ -368,8 +400,9 @@ fn issue5_sharp_soft_zona_stiff_cytoplasm_uzawa_budget() {
 ///   quadratic surface edges wrapping a 5 um tip, not (shown) a physical creasing. An honest
 ///   fix needs the surface under the sphere resolved much finer than even Reference (or
 ///   contact on the element edges and a Jacobian check between the Gauss points), which
-///   changes the mesh presets and so the default scenes' forces: not done. Run with
-///   `--ignored`.
+///   changes the mesh presets and so the default scenes' forces: not done. The nodal
+///   Jacobian check ([`axifem::element::FOLD_RATIO`], session 5) does not move the failures
+///   (Newton stalls first: corner 24 Fast still at 8.6515 s). Run with `--ignored`.
 #[test]
 #[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {

@@ -41,6 +41,7 @@ fn update(
             displacement,
             residual,
             converged,
+            constraint_tolerance: 1e-11,
         },
         &mut constraints,
     )
