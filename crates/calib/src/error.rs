@@ -35,14 +35,14 @@ pub enum Error {
     /// The finite element solver failed (the message says where and why).
     #[error("simulation failed: {0}")]
     Solver(#[from] axifem::Error),
-    /// The solver failed with a small sphere indenter pressed deeper than about twice its
-    /// radius, where the surface mesh folds under the tip (node-to-surface contact; see the
-    /// axifem README, "Non-goals and limits").
+    /// The solver failed with a sphere indenter pressed deeper than 1.5 radii, where the
+    /// surface mesh under the tip can fold (node-to-surface contact with quadratic surface
+    /// edges; see the axifem README, "Non-goals and limits").
     #[error(
         "simulation failed: {source}; the sphere indenter (radius_um = {radius_um}) was \
-         {depth_um:.3} um deep, more than about twice its radius, where the surface mesh \
-         folds under the tip: use a smaller protocol.depth_um or a larger radius (a finer \
-         [mesh] reaches somewhat deeper)"
+         {depth_um:.3} um deep, more than 1.5 times its radius, where the surface mesh under \
+         the tip can fold (sooner in a soft, nearly incompressible layer): use a smaller \
+         protocol.depth_um or a larger radius (a finer [mesh] reaches somewhat deeper)"
     )]
     DeepSphere {
         /// The solver's error.
@@ -72,7 +72,7 @@ pub enum Error {
     },
 }
 
-/// `Result` with this crate's [`Error`].
+/// `Result` with this crate's [`enum@Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 pub(crate) fn invalid(key: &str, value: impl ToString, requirement: impl Into<String>) -> Error {

@@ -372,13 +372,20 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     })
 }
 
+/// Depth, in radii of a sphere indenter, beyond which a failed run gets the deep-sphere hint
+/// ([`Error::DeepSphere`]). Measured failures of the 5 um sphere: 8.65-9.76 um on the soft,
+/// nearly incompressible zona corners of the default space; 11.0-14.1 um (fast to
+/// reference mesh) in a one-body sphere of G = 1 kPa, nu = 0.45; 10 and 2 um spheres fail
+/// at 2.1-2.4 radii.
+pub const DEEP_SPHERE_RADII: f64 = 1.5;
+
 /// The solver's error, with the deep-sphere hint ([`Error::DeepSphere`]) when a sphere
-/// indenter (moved by `travel`, um over s) failed more than 1.8 radii deep.
+/// indenter (moved by `travel`, um over s) failed more than [`DEEP_SPHERE_RADII`] radii deep.
 fn deep_sphere(e: axifem::Error, indenter: IndenterSpec, travel: &History) -> Error {
     match (indenter, &e) {
         (IndenterSpec::Sphere { radius_um }, axifem::Error::StepFailed { time, .. }) => {
             let depth_um = travel.at(*time);
-            if depth_um > 1.8 * radius_um {
+            if depth_um > DEEP_SPHERE_RADII * radius_um {
                 Error::DeepSphere {
                     source: e,
                     radius_um,
@@ -478,9 +485,9 @@ mod tests {
     }
 
     /// The deep-sphere hint names the depth of the failure, and only for a sphere deeper
-    /// than 1.8 radii (the default sharp scene: 5 um sphere, 10 um at 1 um/s).
+    /// than 1.5 radii (the default sharp scene: 5 um sphere, 10 um at 1 um/s).
     #[test]
-    fn deep_sphere_hint_only_beyond_twice_the_radius() {
+    fn deep_sphere_hint_only_beyond_one_and_a_half_radii() {
         let sharp = IndenterSpec::Sphere { radius_um: 5.0 };
         match hint(step_failed(9.5), sharp) {
             Error::DeepSphere {
@@ -498,7 +505,11 @@ mod tests {
             Error::DeepSphere { depth_um, .. } => assert!((depth_um - 10.0).abs() < 1e-12),
             e => panic!("expected the hint: {e}"),
         }
-        assert!(matches!(hint(step_failed(8.5), sharp), Error::Solver(_)));
+        assert!(matches!(
+            hint(step_failed(8.5), sharp),
+            Error::DeepSphere { .. }
+        ));
+        assert!(matches!(hint(step_failed(7.4), sharp), Error::Solver(_)));
         assert!(matches!(
             hint(step_failed(9.5), IndenterSpec::Flat),
             Error::Solver(_)

@@ -2,8 +2,10 @@
 //! pressed deeper than about twice its radius into a one-body sphere folds the surface mesh
 //! under the tip, and the run stops with the deep-sphere hint rather than a bare solver
 //! error. Fast mesh, 5 um sphere into R = 75 um, G = 1 kPa, nu = 0.45, to 12 um: measured to
-//! stop at 11.04 um (balanced 12.9 um, reference 14.1 um). Should node-to-surface contact
-//! get a fix, the run converges and this test says so.
+//! stop at 11.04 um (balanced 12.9 um, reference 14.1 um). Without the nodal Jacobian check
+//! (`axifem::element::FOLD_RATIO`) this run "converged" to 12 um with 86 nN instead of the
+//! balanced mesh's 225 nN. Should node-to-surface contact get a fix, the run converges and
+//! this test checks its force against that.
 
 use std::path::Path;
 
@@ -35,10 +37,12 @@ sample_dt_s = 1.0
 fn a_sphere_deeper_than_twice_its_radius_stops_with_the_hint() {
     let scene = Scene::from_toml_str(SCENE, Path::new("deep.toml")).unwrap();
     match simulate(&scene, &SimulationOptions::default()) {
-        Ok(r) => println!(
-            "converged to 12 um (peak {:.3} nN): the limit is lifted; update the README",
-            r.force.last().map_or(0.0, |s| s.force_nn)
-        ),
+        Ok(r) => {
+            let f = r.force.last().map_or(0.0, |s| s.force_nn);
+            println!("converged to 12 um (peak {f:.3} nN): the limit is lifted; update the README");
+            // balanced 224.65 nN, reference 225.40 nN; the fast mesh is 4-5 % low at 4-10 um
+            assert!((f - 225.0).abs() < 0.08 * 225.0, "{f} nN: a folded branch");
+        }
         Err(Error::DeepSphere {
             radius_um,
             depth_um,

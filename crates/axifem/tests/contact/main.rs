@@ -5,6 +5,7 @@
 mod common;
 mod convergence;
 mod exactness;
+mod gap_tolerance;
 mod hard;
 mod hertz;
 mod lee_radok;

@@ -205,7 +205,15 @@ proptest::proptest! {
         }
         x[1][1] += shift[2];
         x[2][0] += shift[4];
-        let u: [f64; NDOF] = std::array::from_fn(|i| disp[i]);
+        let mut u: [f64; NDOF] = std::array::from_fn(|i| disp[i]);
+        for a in [0, 3, 7] {
+            u[2 * a] = 0.0; // axis nodes, as `check_at` sets them
+        }
+        // a state folded at a node is rejected by `evaluate` (FOLD_RATIO): no tangent to check
+        let g = ElementGeometry::new(&x).unwrap();
+        proptest::prop_assume!(
+            g.min_nodal_jacobian_ratio(&u) > axifem::element::FOLD_RATIO + 0.01
+        );
         let zona = Material::try_new(
             Vol::quadratic(30.0),
             vec![Network::Static { shear_modulus: 1.3 }, Network::Dynamic { shear_modulus: 0.51, kinetics: Kinetics::Constant { detachment_rate: 0.5 } }],
