@@ -252,7 +252,18 @@ pub struct ContactRecord {
     pub max_penetration: f64,
     /// Smallest multiplier of an active node, nN.
     pub min_multiplier: f64,
+    /// Largest penetration of the surface between its nodes, um (0 if none): the quadratic
+    /// edges of the candidate chain (nodes `2i, 2i + 1, 2i + 2`, as
+    /// [`crate::Mesh::ordered_edge_nodes`] orders them) sampled at
+    /// [`EDGE_SAMPLES`] points each. Contact is node-to-surface, so this is not constrained:
+    /// it stays a small fraction of the element size on a resolved surface, and reaches
+    /// the tip radius when a surface too coarse for a sphere lets it through between nodes.
+    pub max_edge_penetration: f64,
 }
+
+/// Parametric positions (in `(-1, 1)`) at which each quadratic surface edge is checked for
+/// penetration between its nodes ([`ContactRecord::max_edge_penetration`]).
+pub const EDGE_SAMPLES: [f64; 6] = [-0.75, -0.5, -0.25, 0.25, 0.5, 0.75];
 
 /// Frictionless contact of a set of surface nodes with rigid obstacles: an [`ActiveSet`] for
 /// [`crate::Simulation::run_with`].
@@ -511,7 +522,22 @@ impl RigidContact {
                 max_inactive_penetration: 0.0,
                 max_penetration: 0.0,
                 min_multiplier: f64::INFINITY,
+                max_edge_penetration: 0.0,
             };
+            if self.candidates.len() % 2 == 1 {
+                for e in self.candidates.windows(3).step_by(2) {
+                    let x: [[f64; 2]; 3] = std::array::from_fn(|a| Self::position(view, e[a]));
+                    for xi in EDGE_SAMPLES {
+                        let n = [0.5 * xi * (xi - 1.0), 1.0 - xi * xi, 0.5 * xi * (xi + 1.0)];
+                        let p = [
+                            n[0] * x[0][0] + n[1] * x[1][0] + n[2] * x[2][0],
+                            n[0] * x[0][1] + n[1] * x[1][1] + n[2] * x[2][1],
+                        ];
+                        let (g, _) = ob.gap(p, view.time);
+                        rec.max_edge_penetration = rec.max_edge_penetration.max(-g);
+                    }
+                }
+            }
             for (j, &node) in self.candidates.iter().enumerate() {
                 let (g, n) = ob.gap(Self::position(view, node), view.time);
                 rec.max_penetration = rec.max_penetration.max(-g);

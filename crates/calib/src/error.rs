@@ -52,6 +52,27 @@ pub enum Error {
         /// Depth at the last converged state, um.
         depth_um: f64,
     },
+    /// A sphere indenter went through the surface between its nodes (node-to-surface
+    /// contact constrains only the nodes): deeper than [`crate::simulate::EDGE_OVERRUN_RADII`]
+    /// of its radius at some sample. The surface under the tip was too coarse for the
+    /// deformation, and the forces from there on are wrong (measured: 20-64 % low).
+    #[error(
+        "the sphere indenter (radius_um = {radius_um}) passed {penetration_um:.3} um into the \
+         surface between its nodes at t = {time_s} s (depth {depth_um:.3} um): the surface \
+         mesh under the tip is too coarse for this deformation and the forces from there on \
+         are wrong; use a finer [mesh] (preset \"balanced\" refines the tip) or a smaller \
+         protocol.depth_um"
+    )]
+    EdgeOverrun {
+        /// Indenter radius, um.
+        radius_um: f64,
+        /// Largest penetration between nodes at that sample, um.
+        penetration_um: f64,
+        /// The first sample time with the overrun, s.
+        time_s: f64,
+        /// Depth at that sample, um.
+        depth_um: f64,
+    },
     /// The scene asks for something this version cannot simulate yet.
     #[error("{key} = {value}: {reason}")]
     Unsupported {

@@ -18,6 +18,8 @@ pub use error::{Error, Result};
 pub use experiment::Experiment;
 pub use oocyte_geom;
 pub use scene::Scene;
-pub use simulate::{DEEP_SPHERE_RADII, SimulationOptions, SimulationResult, simulate};
+pub use simulate::{
+    DEEP_SPHERE_RADII, EDGE_OVERRUN_RADII, SimulationOptions, SimulationResult, simulate,
+};
 pub use surrogate;
 pub use tnt_constitutive;

@@ -109,6 +109,10 @@ pub struct Summary {
     /// Largest penetration of any surface node into an obstacle over the samples, um
     /// (Lagrange: round-off, or an inactive node below the gap tolerance).
     pub max_penetration_um: f64,
+    /// Largest penetration of the indenter into the surface between its nodes over the
+    /// samples, um ([`axifem::contact::ContactRecord::max_edge_penetration`]).
+    #[serde(default)]
+    pub max_edge_penetration_um: f64,
     /// Smallest contact multiplier over the samples, nN (>= 0).
     pub min_multiplier_nn: f64,
     /// Largest |contact force - support reaction| / |force| over the samples.
@@ -295,11 +299,23 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         force_nn: 0.0,
     }];
     let (mut gap, mut pen, mut min_mult, mut eq_err) = (0.0f64, 0.0f64, f64::INFINITY, 0.0f64);
+    let mut edge_pen = 0.0f64;
     for (sample, &t) in run.samples.iter().zip(&times) {
         let Some(rec) = contact.record_at(0, t) else {
             continue;
         };
         gap = gap.max(rec.max_active_gap);
+        edge_pen = edge_pen.max(rec.max_edge_penetration);
+        if let IndenterSpec::Sphere { radius_um } = scene.indenter
+            && rec.max_edge_penetration > EDGE_OVERRUN_RADII * radius_um
+        {
+            return Err(Error::EdgeOverrun {
+                radius_um,
+                penetration_um: rec.max_edge_penetration,
+                time_s: t,
+                depth_um: rec.travel,
+            });
+        }
         pen = pen
             .max(rec.max_inactive_penetration)
             .max(rec.max_penetration);
@@ -357,6 +373,7 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         contact_updates: contact.multiplier_updates(),
         max_active_gap_um: gap,
         max_penetration_um: pen,
+        max_edge_penetration_um: edge_pen,
         min_multiplier_nn: if min_mult.is_finite() { min_mult } else { 0.0 },
         max_equilibrium_error: eq_err,
     };
@@ -371,6 +388,14 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         fields,
     })
 }
+
+/// A sphere indenter that penetrates the surface between its nodes by more than this
+/// fraction of its radius at a sample fails the run ([`Error::EdgeOverrun`]). Measured on the
+/// fast mesh (5 um tip): 0.03-0.11 radii in runs with a rising force, 0.14-0.15 in three
+/// runs whose force dips by 0.3-1.8 % at the ramp end, 0.23-0.63 in runs that snapped onto
+/// an overrun branch (forces 20-64 % low); the default sharp scene (balanced) 0.006, paper
+/// section 6.1 (a = 25 um) 0.017.
+pub const EDGE_OVERRUN_RADII: f64 = 0.2;
 
 /// Depth, in radii of a sphere indenter, beyond which a failed run gets the deep-sphere hint
 /// ([`Error::DeepSphere`]). Measured failures of the 5 um sphere: 8.65-9.76 um on the soft,
