@@ -39,7 +39,9 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
+use axifem::contact::{
+    ContactTolerances, EDGE_OVERRUN_RADII, RigidContact, RigidObstacle, RigidShape, Side,
+};
 use axifem::{Condition, Constitutive, History, Mesh, Outputs, Simulation, SolverOptions};
 use oocyte_geom::{MeshPreset, Section};
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric};
@@ -84,6 +86,15 @@ struct Row {
     pen: f64,
     lmin: f64,
     equilibrium: f64,
+    /// Largest penetration of the tip between surface nodes, um.
+    edge: f64,
+    /// The overrun limit for this indenter, um (infinite for the flat one).
+    limit: f64,
+}
+
+/// The sphere went through the surface between nodes: its forces are not to be trusted.
+fn overrun(r: &Row) -> bool {
+    r.edge > r.limit
 }
 
 fn corner(
@@ -131,6 +142,11 @@ fn corner(
         pen: 0.0,
         lmin: f64::INFINITY,
         equilibrium: 0.0,
+        edge: 0.0,
+        limit: match shape {
+            RigidShape::Sphere { radius_um } => EDGE_OVERRUN_RADII * radius_um,
+            RigidShape::Flat => f64::INFINITY,
+        },
     };
     for (s, &t) in out.samples.iter().zip(&times) {
         let r = contact.record_at(0, t).ok_or("no contact record")?;
@@ -142,6 +158,7 @@ fn corner(
         }
         row.f_end = r.force;
         row.gap = row.gap.max(r.max_active_gap);
+        row.edge = row.edge.max(r.max_edge_penetration);
         row.pen = row.pen.max(r.max_inactive_penetration);
         if r.active > 0 {
             row.lmin = row.lmin.min(r.min_multiplier);
@@ -166,7 +183,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{preset:?} {shape:?}, 10 um at 1 um/s, hold {hold} s");
     println!(
         "{:>2} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} | {:>10} {:>10} {:>5} {:>6} {:>6} {:>4} \
-         {:>8} {:>8} {:>10} {:>8} {:>6}",
+         {:>8} {:>8} {:>10} {:>8} {:>6} {:>6}",
         "#",
         "g_zs",
         "g_zd",
@@ -184,9 +201,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "pen",
         "min mult",
         "equil",
+        "edge",
         "wall s"
     );
-    let mut failures = 0;
+    let (mut failures, mut overruns) = (0, 0);
     let total = Instant::now();
     for mask in 0..64u32 {
         let p: [f64; 6] =
@@ -199,20 +217,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             p[0], p[1], p[2], p[3], p[4], p[5]
         );
         match result {
-            Ok(r) => println!(
-                "{head} {:>10.4} {:>10.4} {:>5} {:>6} {:>6} {:>4} {:>8.1e} {:>8.1e} {:>10.3e} \
-                 {:>8.1e} {wall:>6.2}",
-                r.f_ramp,
-                r.f_end,
-                r.steps,
-                r.newton,
-                r.passes,
-                r.cutbacks,
-                r.gap,
-                r.pen,
-                r.lmin,
-                r.equilibrium
-            ),
+            Ok(r) => {
+                overruns += usize::from(overrun(&r));
+                println!(
+                    "{head} {:>10.4} {:>10.4} {:>5} {:>6} {:>6} {:>4} {:>8.1e} {:>8.1e} {:>10.3e} \
+                 {:>8.1e} {:>6.3} {wall:>6.2}{}",
+                    r.f_ramp,
+                    r.f_end,
+                    r.steps,
+                    r.newton,
+                    r.passes,
+                    r.cutbacks,
+                    r.gap,
+                    r.pen,
+                    r.lmin,
+                    r.equilibrium,
+                    r.edge,
+                    if overrun(&r) { " OVERRUN" } else { "" }
+                )
+            }
             Err(e) => {
                 failures += 1;
                 println!("{head} FAILED after {wall:.2} s: {e}");
@@ -220,7 +243,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     println!(
-        "{failures} of 64 corners failed; total {:.1} s",
+        "{failures} of 64 corners failed, {overruns} more went through the surface between \
+         nodes (edge > {EDGE_OVERRUN_RADII} tip radii); total {:.1} s",
         total.elapsed().as_secs_f64()
     );
     Ok(())

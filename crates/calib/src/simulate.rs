@@ -389,13 +389,8 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     })
 }
 
-/// A sphere indenter that penetrates the surface between its nodes by more than this
-/// fraction of its radius at a sample fails the run ([`Error::EdgeOverrun`]). Measured on the
-/// fast mesh (5 um tip): 0.03-0.11 radii in runs with a rising force, 0.14-0.15 in three
-/// runs whose force dips by 0.3-1.8 % at the ramp end, 0.23-0.63 in runs that snapped onto
-/// an overrun branch (forces 20-64 % low); the default sharp scene (balanced) 0.006, paper
-/// section 6.1 (a = 25 um) 0.017.
-pub const EDGE_OVERRUN_RADII: f64 = 0.2;
+/// The overrun limit a run is checked against ([`axifem::contact::EDGE_OVERRUN_RADII`]).
+pub use axifem::contact::EDGE_OVERRUN_RADII;
 
 /// Depth, in radii of a sphere indenter, beyond which a failed run gets the deep-sphere hint
 /// ([`Error::DeepSphere`]). Measured failures of the 5 um sphere: 8.65-9.76 um on the soft,

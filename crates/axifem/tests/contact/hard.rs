@@ -39,10 +39,14 @@ fn check(name: &str, out: &Run) {
     let (gap, pen, lmin) = out.exactness();
     let forces = out.forces(0);
     println!(
-        "{name}: F(ramp end) max {:.4} nN, F(end) {:.4} nN, equilibrium {:.1e} | {}",
+        "{name}: F(ramp end) max {:.4} nN, F(end) {:.4} nN, equilibrium {:.1e}, edge {:.3} um | {}",
         forces.iter().cloned().fold(f64::NAN, f64::max),
         forces.last().unwrap(),
         out.equilibrium_error(),
+        out.rows
+            .iter()
+            .flat_map(|r| r.records.iter().map(|c| c.max_edge_penetration))
+            .fold(0.0f64, f64::max),
         out.summary()
     );
     assert!(
@@ -63,6 +67,17 @@ fn check(name: &str, out: &Run) {
             );
         }
     }
+    // and no indenter through the surface between nodes (EDGE_OVERRUN_RADII of the 5 um
+    // tip; flat and large spheres stay far below)
+    let edge = out
+        .rows
+        .iter()
+        .flat_map(|r| r.records.iter().map(|c| c.max_edge_penetration))
+        .fold(0.0f64, f64::max);
+    assert!(
+        edge < axifem::contact::EDGE_OVERRUN_RADII * 5.0,
+        "{name}: {edge} um between nodes"
+    );
     assert!(gap < 1e-10, "{name}: gap {gap:e}");
     assert!(pen < 1e-10, "{name}: penetration {pen:e}");
     assert!(lmin >= 0.0, "{name}: multiplier {lmin:e}");
