@@ -261,12 +261,13 @@ pub struct ContactRecord {
     pub max_edge_penetration: f64,
 }
 
-/// A sphere indenter that penetrates the surface between its nodes by more than this
-/// fraction of its radius at a sample has gone through the surface: `calib` fails such a run (`calib::Error::EdgeOverrun`). Measured on the
-/// fast mesh (5 um tip): 0.03-0.11 radii in runs with a rising force, 0.14-0.15 in three
-/// runs whose force dips by 0.3-1.8 % at the ramp end, 0.23-0.63 in runs that snapped onto
-/// an overrun branch (forces 20-64 % low); the default sharp scene (balanced) 0.006, paper
-/// section 6.1 (a = 25 um) 0.017.
+/// A sphere indenter that penetrates the surface between its nodes
+/// ([`ContactRecord::max_edge_penetration`]) by more than this fraction of its radius at a
+/// sample has gone through the surface; `calib` fails such a run
+/// (`calib::Error::EdgeOverrun`). Measured on the fast mesh (5 um tip): 0.03-0.11 radii in
+/// runs with a rising force, 0.14-0.15 in three runs whose force dips by 0.3-1.8 % at the
+/// ramp end, 0.23-0.63 in runs that snapped onto an overrun branch (forces 20-64 % low); the
+/// default sharp scene (balanced) 0.006, paper section 6.1 (a = 25 um) 0.017.
 pub const EDGE_OVERRUN_RADII: f64 = 0.2;
 
 /// Parametric positions (in `(-1, 1)`) at which each quadratic surface edge is checked for
