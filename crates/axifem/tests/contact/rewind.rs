@@ -3,7 +3,8 @@
 //! the step back; the contact hook must start the retry from the active set, normals and
 //! multipliers of the last accepted step, not from those of the failed attempt (a node
 //! activated by a diverging iterate would otherwise stay active, be pulled onto the indenter
-//! by the retry and spoil every smaller step as well).
+//! by the retry and spoil every smaller step as well). The augmented method's Uzawa
+//! multipliers are rolled back the same way.
 
 use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
 use axifem::{ActiveSet, History, StateView};
@@ -89,4 +90,65 @@ fn failed_attempt_does_not_leak_into_the_retry() {
     // predictor leaves it 0.125 um below the indenter (a converged solve releases it)
     update(&mut contact, &reference, 0.25, &u_ok, &zero, false);
     assert_eq!(contact.active_nodes(0), vec![0]);
+}
+
+/// The same for the augmented Lagrangian: the Uzawa multipliers of a failed attempt are
+/// rolled back with the rest, so the retry's penalty force starts from the accepted ones.
+#[test]
+fn failed_attempt_leaves_no_augmented_multipliers() {
+    use axifem::NodalTerm;
+    use axifem::contact::Enforcement;
+    let (contact, reference) = setup();
+    let mut contact = contact
+        .with_enforcement(
+            Enforcement::Augmented {
+                stiffness_kpa_per_um: 10.0,
+                tolerance_um: 1e-6,
+            },
+            vec![1.0, 1.0],
+        )
+        .unwrap();
+    // normal ring force on node 0 at displacement `u` (nN, 0 without contact)
+    let force_at = |contact: &mut RigidContact, t: f64, u: &[f64; 4]| -> f64 {
+        let mut terms: Vec<NodalTerm> = Vec::new();
+        contact.nodal_terms(
+            &StateView {
+                time: t,
+                reference: &reference,
+                displacement: u,
+                residual: &[0.0; 4],
+                converged: false,
+                constraint_tolerance: 1e-11,
+            },
+            &mut terms,
+        );
+        terms
+            .iter()
+            .filter(|n| n.node == 0)
+            .map(|n| n.force[0].hypot(n.force[1]))
+            .sum()
+    };
+    // attempt to t = 0.5 s (indenter at z = 9.5): a solve that leaves node 0 0.01 um inside
+    // gets an Uzawa update (penetration above the tolerance): multiplier 10 x 1 x 0.01
+    update(&mut contact, &reference, 0.5, &[0.0; 4], &[0.0; 4], false);
+    let u_pen = [0.0, -0.49, 0.0, 0.0];
+    assert!(update(
+        &mut contact,
+        &reference,
+        0.5,
+        &u_pen,
+        &[0.0; 4],
+        true
+    ));
+    assert_eq!(contact.multiplier_updates(), 1);
+    // on the surface (gap 0) the force is the multiplier alone
+    let on = [0.0, -0.5, 0.0, 0.0];
+    let f = force_at(&mut contact, 0.5, &on);
+    assert!((f - 0.1).abs() < 1e-12, "{f}");
+    // the attempt fails; the retry (to t = 0.125 s) starts from the accepted multipliers
+    // (none): on the surface, no force
+    update(&mut contact, &reference, 0.125, &[0.0; 4], &[0.0; 4], false);
+    let on = [0.0, -0.125, 0.0, 0.0];
+    let f = force_at(&mut contact, 0.125, &on);
+    assert!(f.abs() < 1e-15, "{f}");
 }
