@@ -88,13 +88,9 @@ struct Row {
     equilibrium: f64,
     /// Largest penetration of the tip between surface nodes, um.
     edge: f64,
-    /// The overrun limit for this indenter, um (infinite for the flat one).
-    limit: f64,
-}
-
-/// The sphere went through the surface between nodes: its forces are not to be trusted.
-fn overrun(r: &Row) -> bool {
-    r.edge > r.limit
+    /// The sphere went through the surface between nodes (more than [`EDGE_OVERRUN_RADII`]
+    /// of its radius): its forces are not to be trusted.
+    overrun: bool,
 }
 
 fn corner(
@@ -143,10 +139,7 @@ fn corner(
         lmin: f64::INFINITY,
         equilibrium: 0.0,
         edge: 0.0,
-        limit: match shape {
-            RigidShape::Sphere { radius_um } => EDGE_OVERRUN_RADII * radius_um,
-            RigidShape::Flat => f64::INFINITY,
-        },
+        overrun: false,
     };
     for (s, &t) in out.samples.iter().zip(&times) {
         let r = contact.record_at(0, t).ok_or("no contact record")?;
@@ -166,6 +159,9 @@ fn corner(
                 .equilibrium
                 .max((r.force - s.reactions[0][1]).abs() / r.force.abs());
         }
+    }
+    if let RigidShape::Sphere { radius_um } = shape {
+        row.overrun = row.edge > EDGE_OVERRUN_RADII * radius_um;
     }
     Ok(row)
 }
@@ -218,7 +214,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
         match result {
             Ok(r) => {
-                overruns += usize::from(overrun(&r));
+                overruns += usize::from(r.overrun);
                 println!(
                     "{head} {:>10.4} {:>10.4} {:>5} {:>6} {:>6} {:>4} {:>8.1e} {:>8.1e} {:>10.3e} \
                  {:>8.1e} {:>6.3} {wall:>6.2}{}",
@@ -233,7 +229,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     r.lmin,
                     r.equilibrium,
                     r.edge,
-                    if overrun(&r) { " OVERRUN" } else { "" }
+                    if r.overrun { " OVERRUN" } else { "" }
                 )
             }
             Err(e) => {

@@ -93,6 +93,15 @@ impl Run {
         (gap, pen, lmin)
     }
 
+    /// Largest penetration of an obstacle into the surface between nodes over all samples
+    /// and obstacles, um ([`axifem::contact::ContactRecord::max_edge_penetration`]).
+    pub fn max_edge_penetration(&self) -> f64 {
+        self.rows
+            .iter()
+            .flat_map(|r| r.records.iter().map(|c| c.max_edge_penetration))
+            .fold(0.0, f64::max)
+    }
+
     /// Largest |F_0 - reaction_z(set 0)| / |F_0| over samples with contact.
     pub fn equilibrium_error(&self) -> f64 {
         let mut worst: f64 = 0.0;

@@ -43,10 +43,7 @@ fn check(name: &str, out: &Run) {
         forces.iter().cloned().fold(f64::NAN, f64::max),
         forces.last().unwrap(),
         out.equilibrium_error(),
-        out.rows
-            .iter()
-            .flat_map(|r| r.records.iter().map(|c| c.max_edge_penetration))
-            .fold(0.0f64, f64::max),
+        out.max_edge_penetration(),
         out.summary()
     );
     assert!(
@@ -56,24 +53,19 @@ fn check(name: &str, out: &Run) {
     // a ramp at a constant rate into a viscoelastic body with a positive relaxation modulus
     // cannot lose force while the indenter still goes down (a run that snapped onto a
     // folded mesh loses 60 % between two samples)
-    for w in out.rows.windows(2).zip(forces.windows(2)) {
-        let ((a, b), (fa, fb)) = ((&w.0[0], &w.0[1]), (w.1[0], w.1[1]));
-        if b.time <= out.ramp_end + 1e-9 && a.time > 0.0 {
+    for i in 1..out.rows.len() {
+        let (a, b) = (out.rows[i - 1].time, out.rows[i].time);
+        if a > 0.0 && b <= out.ramp_end + 1e-9 {
+            let (fa, fb) = (forces[i - 1], forces[i]);
             assert!(
                 fb >= fa,
-                "{name}: force fell in the ramp, {fa} nN at {} s to {fb} nN at {} s",
-                a.time,
-                b.time
+                "{name}: force fell in the ramp, {fa} nN at {a} s to {fb} nN at {b} s"
             );
         }
     }
     // and no indenter through the surface between nodes (EDGE_OVERRUN_RADII of the 5 um
     // tip; flat and large spheres stay far below)
-    let edge = out
-        .rows
-        .iter()
-        .flat_map(|r| r.records.iter().map(|c| c.max_edge_penetration))
-        .fold(0.0f64, f64::max);
+    let edge = out.max_edge_penetration();
     assert!(
         edge < axifem::contact::EDGE_OVERRUN_RADII * 5.0,
         "{name}: {edge} um between nodes"
