@@ -299,6 +299,10 @@ fn corner_stiff_zona_soft_slow_cytoplasm_compressible_zona() {
     corner([8.0, 4.0, 0.02, 2.0, 0.01, 0.01]);
 }
 
+/// Converges, exact and rising, but on the Fast mesh it is not accurate: 17-24 % below
+/// Balanced from 3 um to the ramp end (4 um: 29.5 against 36.3 nN, Reference 36.1; another
+/// branch of the soft zona shell under the punch; at 1 um/s Fast and Balanced agree to
+/// 1.4 %). Measured with `oocyte simulate` on this corner's scene (session 6).
 #[test]
 fn corner_soft_zona_stiff_fast_cytoplasm() {
     corner([0.2, 0.05, 2.0, 200.0, 1.0, 10.0]);
@@ -409,7 +413,15 @@ fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() 
 ///   contact on the element edges and a Jacobian check between the Gauss points), which
 ///   changes the mesh presets and so the default scenes' forces: not done. The nodal
 ///   Jacobian check ([`axifem::element::FOLD_RATIO`], session 5) does not move the failures
-///   (Newton stalls first: corner 24 Fast still at 8.6515 s). Run with `--ignored`.
+///   (Newton stalls first: corner 24 Fast still at 8.6515 s).
+/// - Session 6 (Balanced, corner 24): at 8.65 um the highest contact node is still 5.7
+///   degrees below the sphere's equator, so a stalk on the sphere changes nothing before the
+///   failure; the stalled Newton's largest correction (axis node held) is tangential, on the
+///   surface node at reference r = 0.73 um. From 1 um on, the node on the axis is released
+///   (its consistent load under a pressure has no sign of its own) and sags below the apex
+///   (0.66 um by 8 um), and two surface nodes further out swap order by 7 um. Holding it in
+///   contact keeps the surface in order, but the run still stops at 8.665 um (axifem
+///   README, "Non-goals and limits"). Run with `--ignored`.
 #[test]
 #[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
