@@ -219,6 +219,19 @@ pub struct SolverSpec {
     /// measures the knob.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub newton_tolerance: Option<f64>,
+    /// Largest `k_max dt` while the indenter moves: the time step of the ramp is capped at
+    /// `ramp_rate_step / k_max`, with `k_max` (1/s) the fastest force-free detachment rate of
+    /// the scene's materials (dimensionless, in (0, 100]; default
+    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP`]). The hold is not capped. The networks'
+    /// update is first order in the step while the deformation changes: measured on the
+    /// corner `g_zs 0.2, g_zd 0.05, k_z 2, kappa_z 200, g_c 1, k_c 10` of the default space
+    /// (fast mesh, 10 um at 1 um/s, 1 s hold, samples every 0.5 s) against steps of
+    /// 0.0125 s, the force at the ramp end is 15.7 % low uncapped (`k_c dt = 5`; 33 % at
+    /// 2 um), 2.9 % at 2, 1.1 % at 1, 0.26 % at 0.5 (0.6 % in the hold), for 0.60, 0.72,
+    /// 0.95 and 1.93 s of wall time. Scenes whose `k_max` times the sample interval is at
+    /// most this are run exactly as without the cap (the default oocyte: 1 1/s x 0.5 s).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ramp_rate_step: Option<f64>,
 }
 
 impl SolverSpec {
@@ -230,6 +243,14 @@ impl SolverSpec {
     pub const DEFAULT_AUGMENTED_FACTOR: f64 = 1e2;
     /// Default `contact_tolerance_um` of the `augmented` method, um.
     pub const DEFAULT_CONTACT_TOLERANCE_UM: f64 = 1e-9;
+    /// Default `ramp_rate_step`: the default oocyte (`k_c` = 1 1/s, samples every 0.5 s) is
+    /// not capped.
+    pub const DEFAULT_RAMP_RATE_STEP: f64 = 0.5;
+
+    /// The `ramp_rate_step` in use.
+    pub fn ramp_rate_step_in_use(&self) -> f64 {
+        self.ramp_rate_step.unwrap_or(Self::DEFAULT_RAMP_RATE_STEP)
+    }
 
     /// The penalty factor in use for the contact method (None for `lagrange`).
     pub fn penalty_factor_in_use(&self) -> Option<f64> {
@@ -566,6 +587,14 @@ impl Scene {
                 tol,
                 tol > 0.0 && tol <= 1e-3,
                 "must be in (0, 1e-3] (relative to the largest nodal force)",
+            )?;
+        }
+        if let Some(theta) = self.solver.ramp_rate_step {
+            check(
+                "solver.ramp_rate_step",
+                theta,
+                theta > 0.0 && theta <= 100.0,
+                "must be in (0, 100] (the largest detachment rate times the ramp's time step)",
             )?;
         }
         // [output]

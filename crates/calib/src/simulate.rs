@@ -17,9 +17,12 @@ use std::time::Instant;
 use axifem::contact::{
     ContactTolerances, Enforcement, RigidContact, RigidObstacle, RigidShape, Side, tributary_areas,
 };
-use axifem::{Condition, Constitutive, History, Outputs, Parallelism, Simulation, SolverOptions};
+use axifem::{
+    Condition, Constitutive, History, Outputs, Parallelism, Simulation, SolverOptions, StepOptions,
+};
 use oocyte_geom::{Body, Section};
 use serde::{Deserialize, Serialize};
+use tnt_constitutive::Network;
 
 use crate::error::{Error, Result};
 use crate::files::{create_dir, write_atomic};
@@ -289,9 +292,57 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             })
             .collect(),
     };
-    let run = sim
-        .run_with(&outputs, &mut contact)
-        .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
+    // the ramp's step capped against the fastest detachment rate (`solver.ramp_rate_step`)
+    let mut k_max = 0.0f64;
+    for region in &geom_mesh.regions {
+        for network in scene.material(region)?.networks() {
+            if let Network::Dynamic { kinetics, .. } = network {
+                k_max = k_max.max(kinetics.base_rate());
+            }
+        }
+    }
+    let defaults = solver_options.steps;
+    let cap = scene.solver.ramp_rate_step_in_use() / k_max;
+    let run = if cap < p.sample_dt_s.min(defaults.dt_max) && p.ramp_s() > 0.0 {
+        let ramp_end = p.ramp_s() * (1.0 + 1e-12);
+        let split = |keep_ramp: bool| Outputs {
+            sample_times: times
+                .iter()
+                .copied()
+                .filter(|&t| (t <= ramp_end) == keep_ramp)
+                .collect(),
+            surface_times: outputs
+                .surface_times
+                .iter()
+                .copied()
+                .filter(|&t| (t <= ramp_end) == keep_ramp)
+                .collect(),
+            ..outputs.clone()
+        };
+        sim.set_step_options(StepOptions {
+            dt_initial: defaults.dt_initial.min(cap),
+            dt_min: defaults.dt_min.min(cap),
+            dt_max: cap,
+            ..defaults
+        })?;
+        let mut run = sim
+            .run_with(&split(true), &mut contact)
+            .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
+        sim.set_step_options(defaults)?;
+        let hold = split(false);
+        if !hold.sample_times.is_empty() {
+            let rest = sim
+                .run_with(&hold, &mut contact)
+                .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
+            run.samples.extend(rest.samples);
+            run.surfaces.extend(rest.surfaces);
+            run.stats = rest.stats;
+        }
+        run
+    } else {
+        sim.run_with(&outputs, &mut contact)
+            .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?
+    };
     // force history
     let mut force = vec![ForceSample {
         time_s: 0.0,

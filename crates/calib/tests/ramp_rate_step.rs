@@ -1,0 +1,87 @@
+//! The ramp's time step is capped against the fastest detachment rate
+//! (`[solver] ramp_rate_step`, default 0.5). Corner `g_zs 0.2, g_zd 0.05, k_z 2, kappa_z
+//! 200, g_c 1, k_c 10` of the default space, fast mesh, 10 um at 1 um/s, 1 s hold, samples
+//! every 0.5 s. Reference: the same scene stepped every 0.0125 s (`k_c dt` = 0.125, 880
+//! steps), force at the ramp end 37.169 nN. Uncapped (`k_c dt` = 5) the run is 15.7 % low
+//! there (31.317 nN) and 33 % low at 2 um; with the default cap 0.26 % (37.073 nN).
+
+use std::path::Path;
+
+use calib::{Scene, SimulationOptions, simulate};
+
+const SCENE: &str = r#"
+[geometry]
+kind = "oocyte"
+radius_um = 75.0
+zona_thickness_um = 15.0
+[mesh]
+preset = "fast"
+[[material]]
+region = "zona"
+volumetric = { kind = "compressible", bulk_kpa = 200.0 }
+networks = [
+  { kind = "static",  shear_kpa = 0.2 },
+  { kind = "dynamic", shear_kpa = 0.05, rate_per_s = 2.0 },
+]
+[[material]]
+region = "cytoplasm"
+volumetric = { kind = "incompressible" }
+networks = [ { kind = "dynamic", shear_kpa = 1.0, rate_per_s = 10.0 } ]
+[indenter]
+kind = "flat"
+[support]
+kind = "pipette"
+inner_radius_um = 20.0
+[protocol]
+depth_um = 10.0
+rate_um_per_s = 1.0
+hold_s = 1.0
+sample_dt_s = 0.5
+[solver]
+contact = "lagrange"
+"#;
+
+/// Force at the end of the ramp (t = 10 s), nN, and the number of steps.
+fn ramp_end_force(solver_line: &str) -> (f64, usize) {
+    let text = format!("{SCENE}{solver_line}\n");
+    let scene = Scene::from_toml_str(&text, Path::new("fast_cytoplasm.toml")).unwrap();
+    let r = simulate(&scene, &SimulationOptions::default()).unwrap();
+    let f = r
+        .force
+        .iter()
+        .find(|s| (s.time_s - 10.0).abs() < 1e-9)
+        .unwrap()
+        .force_nn;
+    // samples stay every 0.5 s whatever the steps
+    assert_eq!(r.force.len(), 23);
+    (f, r.summary.steps)
+}
+
+#[test]
+fn the_capped_ramp_matches_a_finely_stepped_reference() {
+    const REFERENCE: f64 = 37.169;
+    let (capped, steps) = ramp_end_force("");
+    let (uncapped, steps_uncapped) = ramp_end_force("ramp_rate_step = 100.0");
+    let err = |f: f64| (f - REFERENCE) / REFERENCE;
+    println!(
+        "capped {capped:.3} nN ({:.2e}, {steps} steps), uncapped {uncapped:.3} nN ({:.2e}, \
+         {steps_uncapped} steps)",
+        err(capped),
+        err(uncapped)
+    );
+    assert!(err(capped).abs() < 0.01, "{capped}");
+    assert!(err(uncapped) < -0.1, "{uncapped}");
+    // 0.05 s steps through the 10 s ramp, then the uncapped hold
+    assert!(steps >= 200, "{steps}");
+    assert!(steps_uncapped < 40, "{steps_uncapped}");
+}
+
+#[test]
+fn an_out_of_range_cap_is_refused_by_name() {
+    for bad in ["0.0", "-1.0", "1000.0", "nan"] {
+        let text = format!("{SCENE}ramp_rate_step = {bad}\n");
+        let e = Scene::from_toml_str(&text, Path::new("bad.toml")).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains("solver.ramp_rate_step"), "{msg}");
+    }
+}
