@@ -299,10 +299,11 @@ fn corner_stiff_zona_soft_slow_cytoplasm_compressible_zona() {
     corner([8.0, 4.0, 0.02, 2.0, 0.01, 0.01]);
 }
 
-/// Converges, exact and rising, but on the Fast mesh it is not accurate: 17-24 % below
-/// Balanced from 3 um to the ramp end (4 um: 29.5 against 36.3 nN, Reference 36.1; another
-/// branch of the soft zona shell under the punch; at 1 um/s Fast and Balanced agree to
-/// 1.4 %). Measured with `oocyte simulate` on this corner's scene (session 6).
+/// Converges, exact and rising, but with the steps this harness takes (samples every 0.5 s,
+/// `k_c dt` = 5) its force is not accurate: `oocyte simulate` on this corner's scene gives
+/// 35.80 nN at the ramp end stepped at 0.5 s against 46.92 nN at 0.05 s (balanced mesh).
+/// `calib` caps the ramp's step against the rates (`solver.ramp_rate_step`,
+/// `crates/calib/tests/ramp_rate_step.rs`); this test checks robustness, not accuracy.
 #[test]
 fn corner_soft_zona_stiff_fast_cytoplasm() {
     corner([0.2, 0.05, 2.0, 200.0, 1.0, 10.0]);
