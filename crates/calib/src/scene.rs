@@ -227,7 +227,7 @@ pub struct SolverSpec {
     /// corner `g_zs 0.2, g_zd 0.05, k_z 2, kappa_z 200, g_c 1, k_c 10` of the default space
     /// (fast mesh, 10 um at 1 um/s, 1 s hold, samples every 0.5 s) against steps of
     /// 0.0125 s, the force at the ramp end is 15.7 % low uncapped (`k_c dt = 5`; 33 % at
-    /// 2 um), 2.9 % at 2, 1.1 % at 1, 0.26 % at 0.5 (0.6 % in the hold), for 0.60, 0.72,
+    /// 1.5 um), 2.9 % at 2, 1.1 % at 1, 0.26 % at 0.5 (0.6 % in the hold), for 0.60, 0.72,
     /// 0.95 and 1.93 s of wall time. Scenes whose `k_max` times the sample interval is at
     /// most this are run exactly as without the cap (the default oocyte: 1 1/s x 0.5 s).
     #[serde(skip_serializing_if = "Option::is_none")]

@@ -3,7 +3,7 @@
 //! 200, g_c 1, k_c 10` of the default space, fast mesh, 10 um at 1 um/s, 1 s hold, samples
 //! every 0.5 s. Reference: the same scene stepped every 0.0125 s (`k_c dt` = 0.125, 880
 //! steps), force at the ramp end 37.169 nN. Uncapped (`k_c dt` = 5) the run is 15.7 % low
-//! there (31.317 nN) and 33 % low at 2 um; with the default cap 0.26 % (37.073 nN).
+//! there (31.317 nN) and 33 % low at 1.5 um; with the default cap 0.26 % (37.073 nN).
 
 use std::path::Path;
 
