@@ -182,9 +182,17 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     }
     .map_err(geom_err("geometry"))?;
     // [[material]]: one per region of the mesh
+    // and the fastest force-free detachment rate (1/s), for the ramp's step cap
     let mut materials: Vec<(String, Arc<dyn Constitutive>)> = Vec::new();
+    let mut k_max = 0.0f64;
     for region in &geom_mesh.regions {
-        materials.push((region.clone(), Arc::new(scene.material(region)?)));
+        let material = scene.material(region)?;
+        for network in material.networks() {
+            if let Network::Dynamic { kinetics, .. } = network {
+                k_max = k_max.max(kinetics.base_rate());
+            }
+        }
+        materials.push((region.clone(), Arc::new(material)));
     }
     let material_refs: Vec<(&str, Arc<dyn Constitutive>)> = materials
         .iter()
@@ -293,14 +301,7 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             .collect(),
     };
     // the ramp's step capped against the fastest detachment rate (`solver.ramp_rate_step`)
-    let mut k_max = 0.0f64;
-    for region in &geom_mesh.regions {
-        for network in scene.material(region)?.networks() {
-            if let Network::Dynamic { kinetics, .. } = network {
-                k_max = k_max.max(kinetics.base_rate());
-            }
-        }
-    }
+    let failed = |e| deep_sphere(e, scene.indenter, &travel_at);
     let defaults = solver_options.steps;
     let cap = scene.solver.ramp_rate_step_in_use() / k_max;
     let run = if cap < p.sample_dt_s.min(defaults.dt_max) && p.ramp_s() > 0.0 {
@@ -325,23 +326,18 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
             dt_max: cap,
             ..defaults
         })?;
-        let mut run = sim
-            .run_with(&split(true), &mut contact)
-            .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
+        let mut run = sim.run_with(&split(true), &mut contact).map_err(failed)?;
         sim.set_step_options(defaults)?;
         let hold = split(false);
         if !hold.sample_times.is_empty() {
-            let rest = sim
-                .run_with(&hold, &mut contact)
-                .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?;
+            let rest = sim.run_with(&hold, &mut contact).map_err(failed)?;
             run.samples.extend(rest.samples);
             run.surfaces.extend(rest.surfaces);
             run.stats = rest.stats;
         }
         run
     } else {
-        sim.run_with(&outputs, &mut contact)
-            .map_err(|e| deep_sphere(e, scene.indenter, &travel_at))?
+        sim.run_with(&outputs, &mut contact).map_err(failed)?
     };
     // force history
     let mut force = vec![ForceSample {
