@@ -417,14 +417,14 @@ fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() 
 ///   (Newton stalls first: corner 24 Fast still at 8.6515 s).
 /// - Session 6 (Balanced, corner 24): at 8.65 um the highest contact node is still 5.7
 ///   degrees below the sphere's equator, so a stalk on the sphere changes nothing before the
-///   failure. With the axis node held, the tangent's lowest eigenvalue falls from 0.096 nN/um
+///   failure. With the axis node held, one eigenvalue of the tangent falls from 0.096 nN/um
 ///   at 8.656 um to -0.0008 at the failing step, in a mode (90 %) on the surface nodes of
 ///   the element at the axis: its mid-side node lags at 29 % of the edge (near the quarter
-///   point), so refining only shrinks the failing element. From 1 um on, the node on the axis is released
-///   (its consistent load under a pressure has no sign of its own) and sags below the apex
-///   (0.66 um by 8 um), and two surface nodes further out swap order by 7 um. Holding it in
-///   contact keeps the surface in order, but the run still stops at 8.665 um (axifem
-///   README, "Non-goals and limits"). Run with `--ignored`.
+///   point), so refining only shrinks the failing element. From 1 um on, the node on the
+///   axis is released (its consistent load under a pressure has no sign of its own) and
+///   sags below the apex (0.66 um by 8 um), and two surface nodes further out swap order
+///   by 7 um. Holding it in contact keeps the surface in order, but the run still stops at
+///   8.665 um (axifem README, "Non-goals and limits"). Run with `--ignored`.
 #[test]
 #[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
