@@ -9,46 +9,12 @@ use std::path::Path;
 
 use calib::{EDGE_OVERRUN_RADII, Error, Scene, SimulationOptions, simulate};
 
-const SCENE: &str = r#"
-[geometry]
-kind = "oocyte"
-radius_um = 75.0
-zona_thickness_um = 15.0
-[mesh]
-preset = "fast"
-[[material]]
-region = "zona"
-volumetric = { kind = "compressible", bulk_kpa = KAPPA }
-networks = [
-  { kind = "static",  shear_kpa = ZONA_STATIC },
-  { kind = "dynamic", shear_kpa = ZONA_DYNAMIC, rate_per_s = K_Z },
-]
-[[material]]
-region = "cytoplasm"
-volumetric = { kind = "incompressible" }
-networks = [ { kind = "dynamic", shear_kpa = G_C, rate_per_s = K_C } ]
-[indenter]
-kind = "sphere"
-radius_um = 5.0
-[support]
-kind = "pipette"
-inner_radius_um = 20.0
-[protocol]
-depth_um = 10.0
-rate_um_per_s = 1.0
-hold_s = 0.0
-sample_dt_s = 0.5
-"#;
+mod common;
+use common::oocyte_scene;
 
 /// The scene at `[g_zs, g_zd, k_z, kappa_z, g_c, k_c]` (kPa, 1/s).
 fn run(p: [f64; 6]) -> calib::Result<calib::SimulationResult> {
-    let mut text = SCENE.to_string();
-    for (key, v) in ["ZONA_STATIC", "ZONA_DYNAMIC", "K_Z", "KAPPA", "G_C", "K_C"]
-        .iter()
-        .zip(p)
-    {
-        text = text.replace(key, &format!("{v:?}"));
-    }
+    let text = oocyte_scene(p, "kind = \"sphere\"\nradius_um = 5.0", 0.0);
     let scene = Scene::from_toml_str(&text, Path::new("overrun.toml"))?;
     simulate(&scene, &SimulationOptions::default())
 }

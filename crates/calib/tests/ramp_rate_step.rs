@@ -9,41 +9,21 @@ use std::path::Path;
 
 use calib::{Scene, SimulationOptions, simulate};
 
-const SCENE: &str = r#"
-[geometry]
-kind = "oocyte"
-radius_um = 75.0
-zona_thickness_um = 15.0
-[mesh]
-preset = "fast"
-[[material]]
-region = "zona"
-volumetric = { kind = "compressible", bulk_kpa = 200.0 }
-networks = [
-  { kind = "static",  shear_kpa = 0.2 },
-  { kind = "dynamic", shear_kpa = 0.05, rate_per_s = 2.0 },
-]
-[[material]]
-region = "cytoplasm"
-volumetric = { kind = "incompressible" }
-networks = [ { kind = "dynamic", shear_kpa = 1.0, rate_per_s = 10.0 } ]
-[indenter]
-kind = "flat"
-[support]
-kind = "pipette"
-inner_radius_um = 20.0
-[protocol]
-depth_um = 10.0
-rate_um_per_s = 1.0
-hold_s = 1.0
-sample_dt_s = 0.5
-[solver]
-contact = "lagrange"
-"#;
+mod common;
+use common::oocyte_scene;
+
+/// The corner, flat indenter, 1 s hold, with `solver_line` in `[solver]`.
+fn scene_text(solver_line: &str) -> String {
+    let corner = [0.2, 0.05, 2.0, 200.0, 1.0, 10.0];
+    format!(
+        "{}[solver]\ncontact = \"lagrange\"\n{solver_line}\n",
+        oocyte_scene(corner, "kind = \"flat\"", 1.0)
+    )
+}
 
 /// Force at the end of the ramp (t = 10 s), nN, and the number of steps.
 fn ramp_end_force(solver_line: &str) -> (f64, usize) {
-    let text = format!("{SCENE}{solver_line}\n");
+    let text = scene_text(solver_line);
     let scene = Scene::from_toml_str(&text, Path::new("fast_cytoplasm.toml")).unwrap();
     let r = simulate(&scene, &SimulationOptions::default()).unwrap();
     let f = r
@@ -79,7 +59,7 @@ fn the_capped_ramp_matches_a_finely_stepped_reference() {
 #[test]
 fn an_out_of_range_cap_is_refused_by_name() {
     for bad in ["0.0", "-1.0", "1000.0", "nan"] {
-        let text = format!("{SCENE}ramp_rate_step = {bad}\n");
+        let text = scene_text(&format!("ramp_rate_step = {bad}"));
         let e = Scene::from_toml_str(&text, Path::new("bad.toml")).unwrap_err();
         let msg = e.to_string();
         assert!(msg.contains("solver.ramp_rate_step"), "{msg}");
