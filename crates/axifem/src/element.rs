@@ -1,5 +1,6 @@
 //! Q9 axisymmetric total-Lagrangian element kernels: displacement and mixed u-p
-//! (Q2 / P1-discontinuous, statically condensed).
+//! (Q2 / P1-discontinuous, statically condensed); the same kernels on the 9 nodes read as
+//! four bilinear sub-elements ([`ElementOrder::Linear`], 16 quadrature points).
 //!
 //! Element dof order: (u_r, u_z) interleaved per node, 18 dofs. The reduced strain operator
 //! `B` (5 x 18) maps element dofs to the increments of [F_rr, F_rZ, F_zR, F_zZ, F_tt] with
@@ -11,7 +12,7 @@ use nalgebra::{Matrix3, SMatrix, SVector};
 use crate::material::{
     Constitutive, MaterialFailure, piola_reduced_with, piola_stress_reduced_with,
 };
-use crate::shape::{GAUSS3, q9};
+use crate::shape::ElementOrder;
 
 /// Element dofs.
 pub const NDOF: usize = 18;
@@ -37,18 +38,25 @@ pub struct QuadPoint {
     pub psi: [f64; 3],
 }
 
-/// Precomputed geometry of one element (9 quadrature points).
+/// Most quadrature points of an element ([`ElementOrder::quadrature_points`]).
+pub const MAX_QP: usize = 16;
+
+/// Precomputed geometry of one element.
 #[derive(Debug, Clone)]
 pub struct ElementGeometry {
-    /// The 3 x 3 Gauss points.
-    pub qp: [QuadPoint; 9],
+    /// Displacement order.
+    pub order: ElementOrder,
+    /// The quadrature points: 3 x 3 Gauss points (quadratic), or 2 x 2 on each of the four
+    /// sub-elements (linear), row by row in eta.
+    pub qp: Vec<QuadPoint>,
     /// Inverse of the pressure-mode mass matrix `M = sum psi psi^T w` (1/um^3; zeros if
     /// singular), used by mixed elements to project theta and p.
     pub mass_inverse: Matrix3<f64>,
     /// Reference nodal coordinates (r, z), um.
     pub nodes: [[f64; 2]; 9],
-    /// Reference Jacobian determinants at the nodes ([`crate::shape::nodal_jacobians`]).
-    pub node_jacobians: [f64; 9],
+    /// Reference Jacobian determinants where the element can fold
+    /// ([`ElementOrder::fold_jacobians`]).
+    pub node_jacobians: [f64; 16],
 }
 
 impl ElementGeometry {
@@ -58,7 +66,7 @@ impl ElementGeometry {
     pub fn min_nodal_jacobian_ratio(&self, u: &[f64; NDOF]) -> f64 {
         let x: [[f64; 2]; 9] =
             std::array::from_fn(|a| [self.nodes[a][0] + u[2 * a], self.nodes[a][1] + u[2 * a + 1]]);
-        let det = crate::shape::nodal_jacobians(&x);
+        let det = self.order.fold_jacobians(&x);
         det.iter()
             .zip(&self.node_jacobians)
             .filter(|(_, r)| **r > 0.0)
@@ -67,8 +75,15 @@ impl ElementGeometry {
 }
 
 impl ElementGeometry {
-    /// From the 9 reference nodal coordinates; `None` if a Jacobian is not positive.
+    /// From the 9 reference nodal coordinates, as a Q9; `None` if a Jacobian is not
+    /// positive or a Gauss point is at r <= 0.
     pub fn new(x: &[[f64; 2]; 9]) -> Option<Self> {
+        Self::with_order(x, ElementOrder::Quadratic)
+    }
+
+    /// From the 9 reference nodal coordinates with the given displacement order; `None` if
+    /// a Jacobian is not positive or a Gauss point is at r <= 0.
+    pub fn with_order(x: &[[f64; 2]; 9], order: ElementOrder) -> Option<Self> {
         let centre = x[8];
         let mut lo = [f64::INFINITY; 2];
         let mut hi = [f64::NEG_INFINITY; 2];
@@ -79,18 +94,11 @@ impl ElementGeometry {
             }
         }
         let h = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(f64::MIN_POSITIVE);
-        let mut qp = [QuadPoint {
-            n: [0.0; 9],
-            dn: [[0.0; 2]; 9],
-            radius: 0.0,
-            n_over_r: [0.0; 9],
-            weight: 0.0,
-            psi: [0.0; 3],
-        }; 9];
-        let mut k = 0;
-        for &(eta, we) in &GAUSS3 {
-            for &(xi, wx) in &GAUSS3 {
-                let (n, dnl) = q9(xi, eta);
+        let rule = order.rule();
+        let mut qp = Vec::with_capacity(order.quadrature_points());
+        for &(eta, we) in rule {
+            for &(xi, wx) in rule {
+                let (n, dnl) = order.shape(xi, eta);
                 let mut jac = [[0.0; 2]; 2]; // jac[c][d] = dX_c / dxi_d
                 let mut pos = [0.0; 2];
                 for a in 0..9 {
@@ -115,15 +123,14 @@ impl ElementGeometry {
                         dn[a][c] = dnl[a][0] * inv[0][c] + dnl[a][1] * inv[1][c];
                     }
                 }
-                qp[k] = QuadPoint {
+                qp.push(QuadPoint {
                     n,
                     dn,
                     radius: pos[0],
                     n_over_r: std::array::from_fn(|a| n[a] / pos[0]),
                     weight: wx * we * det * 2.0 * std::f64::consts::PI * pos[0],
                     psi: [1.0, (pos[0] - centre[0]) / h, (pos[1] - centre[1]) / h],
-                };
-                k += 1;
+                });
             }
         }
         let mut mm = Matrix3::<f64>::zeros();
@@ -133,10 +140,11 @@ impl ElementGeometry {
         }
         let mass_inverse = mm.try_inverse().unwrap_or_else(Matrix3::zeros);
         Some(ElementGeometry {
+            order,
             qp,
             mass_inverse,
             nodes: *x,
-            node_jacobians: crate::shape::nodal_jacobians(x),
+            node_jacobians: order.fold_jacobians(x),
         })
     }
 }
@@ -183,10 +191,11 @@ pub struct ElementInput<'a> {
     pub u_n: &'a [f64; NDOF],
     /// Time step (s).
     pub dt: f64,
-    /// Internal state at t_n: 9 x `state_len` values (empty when the law has none).
+    /// Internal state at t_n: (quadrature points) x `state_len` values (empty when the law
+    /// has none).
     pub state_n: &'a [f64],
     /// The material's per-step cache ([`Constitutive::prepare_step`] at each quadrature
-    /// point from `u_n`, `state_n` and `dt`): 9 x `step_cache_len` values, or `None` to
+    /// point from `u_n`, `state_n` and `dt`): (quadrature points) x `step_cache_len` values, or `None` to
     /// evaluate without it.
     pub step_cache: Option<&'a [f64]>,
     /// Write the new internal state into `state_new` (false: a trial evaluation whose state
@@ -232,8 +241,8 @@ pub struct ElementOutput {
 /// Per-quadrature-point tangent data of one evaluation (overwritten before use).
 #[derive(Debug, Clone)]
 struct TangentScratch {
-    a5: [[[f64; 5]; 5]; 9],
-    d2j: [[[f64; 5]; 5]; 9],
+    a5: [[[f64; 5]; 5]; MAX_QP],
+    d2j: [[[f64; 5]; 5]; MAX_QP],
 }
 
 impl Default for ElementOutput {
@@ -247,8 +256,8 @@ impl Default for ElementOutput {
             pressure_coupling: SMatrix::zeros(),
             material_seconds: 0.0,
             scratch: Box::new(TangentScratch {
-                a5: [[[0.0; 5]; 5]; 9],
-                d2j: [[[0.0; 5]; 5]; 9],
+                a5: [[[0.0; 5]; 5]; MAX_QP],
+                d2j: [[[0.0; 5]; 5]; MAX_QP],
             }),
         }
     }
@@ -334,7 +343,7 @@ pub fn axisymmetric_inverse(f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
 }
 
 /// Evaluates one element: internal force, tangent and (mixed) element pressure data.
-/// `state_new` receives the updated internal state (9 x `state_len`).
+/// `state_new` receives the updated internal state ((quadrature points) x `state_len`).
 pub fn evaluate(
     input: &ElementInput<'_>,
     state_new: &mut [f64],
@@ -360,10 +369,10 @@ pub fn evaluate(
         return Err(ElementFailure::Inverted { jacobian: fold });
     }
     // Pass 1: kinematics and material response at each quadrature point.
-    let mut f_q = [Matrix3::zeros(); 9];
-    let mut finv_q = [Matrix3::zeros(); 9];
-    let mut j_q = [0.0; 9];
-    let mut p5 = [[0.0; 5]; 9];
+    let mut f_q = [Matrix3::zeros(); MAX_QP];
+    let mut finv_q = [Matrix3::zeros(); MAX_QP];
+    let mut j_q = [0.0; MAX_QP];
+    let mut p5 = [[0.0; 5]; MAX_QP];
     let TangentScratch { a5, d2j: d2jq } = &mut *out.scratch;
     let clock = input.time_material.then(std::time::Instant::now);
     for (k, q) in geometry.qp.iter().enumerate() {
@@ -428,8 +437,8 @@ pub fn evaluate(
     }
     out.material_seconds = clock.map_or(0.0, |c| c.elapsed().as_secs_f64());
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
-    let mut pq = [0.0; 9];
-    let mut djq = [[0.0; 5]; 9];
+    let mut pq = [0.0; MAX_QP];
+    let mut djq = [[0.0; 5]; MAX_QP];
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
     // G is needed by the tangent, and by the multiplier updates of augmented elements
     let with_coupling = input.tangent || matches!(input.volumetric, Volumetric::Augmented { .. });

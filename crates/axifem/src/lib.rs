@@ -22,6 +22,7 @@ pub use error::{Error, Result};
 pub use material::{Constitutive, NeoHookean, StressTangent};
 pub use mesh::{BoundaryEdge, Mesh};
 pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
+pub use shape::ElementOrder;
 pub use solver::{
     ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, NodalTerm, Outputs,
     Parallelism, RegionFormulation, Simulation, SolverOptions, StateView, StepOptions, StepReport,

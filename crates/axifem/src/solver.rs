@@ -14,7 +14,7 @@ use crate::error::{Error, Result};
 use crate::material::Constitutive;
 use crate::mesh::Mesh;
 use crate::output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
-use crate::shape::{GAUSS3, SIDE_NODES, lagrange3};
+use crate::shape::{ElementOrder, SIDE_NODES};
 use crate::sparse::{Cholesky, Pattern};
 
 /// Serial or rayon-parallel element loop (the sparse solves are single-threaded).
@@ -66,6 +66,17 @@ pub struct FormulationOptions {
     /// Newton solves between multiplier updates stop at this multiple of the Newton
     /// tolerance (default 1e4); the final solve of a step uses the full tolerance.
     pub uzawa_newton_factor: f64,
+    /// Displacement order on the 9 nodes of each element (default quadratic, Q9; linear:
+    /// four Q4 sub-elements on the same nodes, [`ElementOrder`]).
+    #[serde(default)]
+    pub order: ElementOrder,
+    /// Elements with a node at `r <` this (um) are [`ElementOrder::Linear`] whatever
+    /// `order` (default `None`: none). Under a sphere pressed deeper than about 1.7 radii
+    /// into a soft layer, the Q9 surface element at the axis collapses (its mid-side node
+    /// drifts to the quarter point, where the edge map is singular, and the tangent loses
+    /// definiteness); bilinear sub-elements there do not (README, "Element order").
+    #[serde(default)]
+    pub linear_axis_radius: Option<f64>,
 }
 
 impl Default for FormulationOptions {
@@ -77,6 +88,8 @@ impl Default for FormulationOptions {
             constraint_tolerance: 1e-8,
             max_uzawa: 25,
             uzawa_newton_factor: 1e4,
+            order: ElementOrder::Quadratic,
+            linear_axis_radius: None,
         }
     }
 }
@@ -289,7 +302,7 @@ pub struct Simulation {
     state_offset: Vec<usize>,
     state_n: Vec<f64>,
     state_new: Vec<f64>,
-    /// Per-step material cache ([`Constitutive::prepare_step`]), 9 x `step_cache_len` per
+    /// Per-step material cache ([`Constitutive::prepare_step`]), (quadrature points) x `step_cache_len` per
     /// element from `cache_offset[e]`, valid for `state_n`, `u_n` and the step `cache_dt`.
     cache_offset: Vec<usize>,
     step_cache: Vec<f64>,
@@ -427,10 +440,20 @@ impl Simulation {
         let mut geometry = Vec::with_capacity(mesh.elements.len());
         for (e, conn) in mesh.elements.iter().enumerate() {
             let x: [[f64; 2]; 9] = std::array::from_fn(|a| mesh.nodes[conn[a]]);
-            geometry.push(ElementGeometry::new(&x).ok_or_else(|| Error::InvalidMesh {
-                reason: format!(
-                    "element {e} has a non-positive Jacobian or a Gauss point at r <= 0"
-                ),
+            let order = if fo
+                .linear_axis_radius
+                .is_some_and(|r| x.iter().any(|p| p[0] < r))
+            {
+                ElementOrder::Linear
+            } else {
+                fo.order
+            };
+            geometry.push(ElementGeometry::with_order(&x, order).ok_or_else(|| {
+                Error::InvalidMesh {
+                    reason: format!(
+                        "element {e} has a non-positive Jacobian or a Gauss point at r <= 0"
+                    ),
+                }
             })?);
         }
         // internal state and multipliers: only where declared
@@ -440,7 +463,7 @@ impl Simulation {
         let mut n_lambda = 0;
         for (e, &reg) in mesh.element_regions.iter().enumerate() {
             state_offset.push(off);
-            off += 9 * mats[reg].state_len();
+            off += geometry[e].qp.len() * mats[reg].state_len();
             if matches!(formulations[reg], RegionFormulation::Incompressible { .. }) {
                 lambda_index[e] = n_lambda;
                 n_lambda += 1;
@@ -449,16 +472,16 @@ impl Simulation {
         state_offset.push(off);
         let mut cache_offset = Vec::with_capacity(mesh.elements.len() + 1);
         let mut cache_len = 0;
-        for &reg in &mesh.element_regions {
+        for (e, &reg) in mesh.element_regions.iter().enumerate() {
             cache_offset.push(cache_len);
-            cache_len += 9 * mats[reg].step_cache_len();
+            cache_len += geometry[e].qp.len() * mats[reg].step_cache_len();
         }
         cache_offset.push(cache_len);
         let mut state_n = vec![0.0; off];
         for (e, &reg) in mesh.element_regions.iter().enumerate() {
             let ns = mats[reg].state_len();
             if ns > 0 {
-                for k in 0..9 {
+                for k in 0..geometry[e].qp.len() {
                     let s = state_offset[e] + k * ns;
                     mats[reg].init_state(&mut state_n[s..s + ns]);
                 }
@@ -748,16 +771,17 @@ impl Simulation {
         self.extra = constraints;
     }
 
-    /// Cauchy stress (rr, zz, tt, rz; kPa) at the 9 Gauss points of every element, at the
-    /// last converged state (n_elements x 9).
-    pub fn gauss_point_stress(&self) -> Vec<[[f64; 4]; 9]> {
+    /// Cauchy stress (rr, zz, tt, rz; kPa) at the Gauss points of every element (9, or 16
+    /// for [`ElementOrder::Linear`], in the order of [`ElementGeometry::qp`]), at the last
+    /// converged state.
+    pub fn gauss_point_stress(&self) -> Vec<Vec<[f64; 4]>> {
         let mut out = Vec::with_capacity(self.mesh.elements.len());
         for (e, conn) in self.mesh.elements.iter().enumerate() {
             let reg = self.mesh.element_regions[e];
             let m = &self.materials[reg];
             let ns = m.state_len();
             let u: [f64; NDOF] = std::array::from_fn(|i| self.u_n[2 * conn[i / 2] + i % 2]);
-            let mut res = [[0.0; 4]; 9];
+            let mut res = vec![[0.0; 4]; self.geometry[e].qp.len()];
             let mixed = !matches!(self.formulations[reg], RegionFormulation::Displacement);
             let p = self.element_mean_stress[e];
             for (k, q) in self.geometry[e].qp.iter().enumerate() {
@@ -1281,7 +1305,7 @@ impl Simulation {
         for &(l, side) in &self.element_loads[e] {
             let p = pressures[l];
             if p != 0.0 {
-                pressure_side(&self.mesh.nodes, conn, &u, side, p, out, tangent);
+                pressure_side(&self.geometry[e], &u, side, p, out, tangent);
             }
         }
         Ok(())
@@ -1363,25 +1387,25 @@ impl Simulation {
 /// W = -p pi int r^2 z' dxi (exact when the loaded chain ends on the axis or on nodes with
 /// prescribed u_z; see the README).
 fn pressure_side(
-    nodes: &[[f64; 2]],
-    conn: &[usize; 9],
+    geometry: &ElementGeometry,
     u: &[f64; NDOF],
     side: usize,
     p: f64,
     out: &mut ElementOutput,
     tangent: bool,
 ) {
+    let order = geometry.order;
     let loc = SIDE_NODES[side];
     let x: [[f64; 2]; 3] = std::array::from_fn(|k| {
         let a = loc[k];
         [
-            nodes[conn[a]][0] + u[2 * a],
-            nodes[conn[a]][1] + u[2 * a + 1],
+            geometry.nodes[a][0] + u[2 * a],
+            geometry.nodes[a][1] + u[2 * a + 1],
         ]
     });
     let two_pi = 2.0 * std::f64::consts::PI;
-    for &(s, w) in &GAUSS3 {
-        let (n, dn) = lagrange3(s);
+    for &(s, w) in order.rule() {
+        let (n, dn) = order.basis(s);
         let (mut r, mut dr, mut dz) = (0.0, 0.0, 0.0);
         for k in 0..3 {
             r += n[k] * x[k][0];
@@ -1427,7 +1451,14 @@ fn material_error(e: usize) -> impl Fn(crate::material::MaterialFailure) -> Erro
 }
 
 fn check_options(o: &SolverOptions) -> Result<()> {
-    let checks: [(&'static str, f64, bool, &'static str); 9] = [
+    let linear_axis = o.formulation.linear_axis_radius.unwrap_or(0.0);
+    let checks: [(&'static str, f64, bool, &'static str); 10] = [
+        (
+            "linear_axis_radius",
+            linear_axis,
+            linear_axis >= 0.0,
+            "must be >= 0 um",
+        ),
         (
             "mixed_threshold",
             o.formulation.mixed_threshold,

@@ -1,9 +1,11 @@
 //! Cost and accuracy of the default indentation scenes (issue 5, Benchmarks).
 //!
-//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET ...] [--save DIR]`
-//! (presets `fast`, `balanced`, `reference`; default `balanced reference`; `--save DIR`
-//! writes each run's force history to `DIR/<scene>-<preset>.csv`, `time_s,depth_um,force_nN`,
-//! for comparisons against other runs).
+//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET[:ORDER] ...] [--save DIR]`
+//! (presets `fast`, `balanced`, `reference`; default `balanced reference`; `:1` reads the
+//! preset's mesh with linear elements, `[mesh] order = 1`, e.g. `balanced:1`; the reference
+//! is `reference` with order 2; `--save DIR` writes each run's force history to
+//! `DIR/<scene>-<preset>[-o1].csv`, `time_s,depth_um,force_nN`, for comparisons against other
+//! runs).
 //!
 //! 1. Loads `examples/scenes/oocyte_flat.toml` and `oocyte_sharp.toml` (the paper's flat and
 //!    5 um sphere indentation of the default oocyte: 10 um at 1 um/s, 50 s hold, a sample
@@ -95,12 +97,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Some(_) => return Err("--save needs a directory".into()),
         None => None,
     };
-    let mut presets = args;
-    if presets.is_empty() {
-        presets = vec!["balanced".into(), "reference".into()];
+    if args.is_empty() {
+        args = vec!["balanced".into(), "reference".into()];
     }
-    for p in &presets {
+    // (label, preset, order)
+    let mut presets: Vec<(String, String, u8)> = Vec::new();
+    for a in &args {
+        let (p, order) = match a.split_once(':') {
+            Some((p, "1")) => (p, 1),
+            Some((p, "2")) => (p, 2),
+            None => (a.as_str(), 2),
+            Some(_) => return Err(format!("{a}: the order after ':' is 1 or 2").into()),
+        };
         oocyte_geom::MeshPreset::from_name(p)?;
+        let label = if order == 1 {
+            format!("{p}, order 1")
+        } else {
+            p.to_string()
+        };
+        presets.push((label, p.to_string(), order));
     }
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenes");
     println!(
@@ -110,9 +125,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for name in ["flat", "sharp"] {
         let base = Scene::from_file(&dir.join(format!("oocyte_{name}.toml")))?;
         let mut runs: Vec<(String, SimulationResult, Option<f64>)> = Vec::new();
-        for p in &presets {
+        for (label, p, order) in &presets {
             let mut scene = base.clone();
             scene.mesh.preset = Some(p.clone());
+            scene.mesh.order = Some(*order);
             let cpu0 = cpu_seconds();
             let run = simulate(&scene, &SimulationOptions::default())?;
             let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
@@ -121,9 +137,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 for f in &run.force {
                     csv.push_str(&format!("{},{},{}\n", f.time_s, f.depth_um, f.force_nn));
                 }
-                std::fs::write(dir.join(format!("{name}-{p}.csv")), csv)?;
+                let suffix = if *order == 1 { "-o1" } else { "" };
+                std::fs::write(dir.join(format!("{name}-{p}{suffix}.csv")), csv)?;
             }
-            runs.push((p.clone(), run, cpu));
+            runs.push((label.clone(), run, cpu));
         }
         let reference = runs
             .iter()

@@ -52,6 +52,21 @@ pub enum Error {
         /// Depth at the last converged state, um.
         depth_um: f64,
     },
+    /// A run that failed deep under a sphere ([`Error::DeepSphere`]) was repeated with the
+    /// elements within one indenter radius of the axis bilinear (`[mesh]
+    /// linear_axis_radius_um`, [`crate::simulate()`]), and that failed too.
+    #[error(
+        "{first}; repeated with the elements within {radius_um} um of the axis bilinear \
+         ([mesh] linear_axis_radius_um), it failed too: {retry}"
+    )]
+    FallbackFailed {
+        /// The first (Q9) run's error.
+        first: Box<Error>,
+        /// The repeated run's error.
+        retry: Box<Error>,
+        /// The linear zone's radius, um.
+        radius_um: f64,
+    },
     /// A sphere indenter went through the surface between its nodes (node-to-surface
     /// contact constrains only the nodes): deeper than [`crate::simulate::EDGE_OVERRUN_RADII`]
     /// of its radius at some sample. The surface under the tip was too coarse for the

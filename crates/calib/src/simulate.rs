@@ -120,6 +120,22 @@ pub struct Summary {
     pub min_multiplier_nn: f64,
     /// Largest |contact force - support reaction| / |force| over the samples.
     pub max_equilibrium_error: f64,
+    /// Element order of the mesh (`[mesh] order`: 2, Q9, or 1, bilinear sub-elements).
+    #[serde(default = "default_order")]
+    pub element_order: u8,
+    /// Elements with a node closer than this to the axis (um) were bilinear (`[mesh]
+    /// linear_axis_radius_um`, or the fallback below); absent: none.
+    #[serde(default)]
+    pub linear_axis_radius_um: Option<f64>,
+    /// Why the run was repeated with linear elements at the axis (the first run's error),
+    /// when the scene did not set `linear_axis_radius_um` and a Q9 run under a sphere failed
+    /// deep ([`Error::DeepSphere`]); the other statistics are the repeated run's.
+    #[serde(default)]
+    pub fallback: Option<String>,
+}
+
+fn default_order() -> u8 {
+    2
 }
 
 /// The result of [`simulate`].
@@ -143,8 +159,43 @@ fn peak_memory_bytes() -> Option<u64> {
 }
 
 /// Simulates a validated scene.
+///
+/// A sphere indenter pressed deeper than about 1.7 radii into a soft, nearly incompressible
+/// layer collapses the Q9 surface element at the axis ([`Error::DeepSphere`]). When the scene
+/// does not set `[mesh] linear_axis_radius_um`, such a failed run is repeated once with the
+/// elements within one indenter radius of the axis read as bilinear sub-elements, which do
+/// not collapse; [`Summary::fallback`] then says so (measured on the failing corners of the
+/// default space: within 0.1 % of a converged linear reference; axifem README, "Element
+/// order"). Runs that converge are never repeated.
 pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<SimulationResult> {
     let wall = Instant::now();
+    let linear_axis = scene.mesh.linear_axis_radius_um;
+    match simulate_once(scene, options, linear_axis, wall) {
+        Err(first @ Error::DeepSphere { radius_um, .. }) if linear_axis.is_none() => {
+            match simulate_once(scene, options, Some(radius_um), wall) {
+                Ok(mut run) => {
+                    run.summary.fallback = Some(first.to_string());
+                    Ok(run)
+                }
+                Err(retry) => Err(Error::FallbackFailed {
+                    first: Box::new(first),
+                    retry: Box::new(retry),
+                    radius_um,
+                }),
+            }
+        }
+        other => other,
+    }
+}
+
+/// One run of [`simulate`], with elements closer than `linear_axis` (um) to the axis read as
+/// bilinear.
+fn simulate_once(
+    scene: &Scene,
+    options: &SimulationOptions,
+    linear_axis: Option<f64>,
+    wall: Instant,
+) -> Result<SimulationResult> {
     scene.validate()?;
     let geom_err = |context: &str| {
         let context = context.to_string();
@@ -213,6 +264,17 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     if let Some(tol) = scene.solver.newton_tolerance {
         solver_options.newton.relative_tolerance = tol;
     }
+    // [mesh] order: the generated (or read) 9-node mesh, read as Q9 or as bilinear sub-elements
+    solver_options.formulation.order =
+        axifem::ElementOrder::from_degree(u32::from(mesh_options.order)).ok_or_else(|| {
+            Error::Geometry {
+                context: "mesh".into(),
+                source: oocyte_geom::GeomError::UnsupportedOrder {
+                    order: mesh_options.order,
+                },
+            }
+        })?;
+    solver_options.formulation.linear_axis_radius = linear_axis.filter(|&r| r > 0.0);
     let mut sim = Simulation::try_new(mesh, &material_refs, &conditions, solver_options)?;
     // [indenter] + [protocol]
     let p = &scene.protocol;
@@ -423,6 +485,9 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
         max_edge_penetration_um: edge_pen,
         min_multiplier_nn: if min_mult.is_finite() { min_mult } else { 0.0 },
         max_equilibrium_error: eq_err,
+        element_order: mesh_options.order,
+        linear_axis_radius_um: solver_options.formulation.linear_axis_radius,
+        fallback: None,
     };
     let fields = scene
         .output

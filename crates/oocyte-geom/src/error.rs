@@ -39,8 +39,10 @@ pub enum GeomError {
         /// The name given.
         name: String,
     },
-    /// Only quadratic elements are generated.
-    #[error("mesh order {order} is not supported: only order = 2 (9-node quadrilaterals) is")]
+    /// Element orders other than 1 and 2.
+    #[error(
+        "mesh order {order} is not supported: order = 2 (9-node quadrilaterals) or 1 (each read as four bilinear quadrilaterals)"
+    )]
     UnsupportedOrder {
         /// The order asked for.
         order: u8,

@@ -219,7 +219,9 @@ pub struct MeshOptions {
     /// Half-size of the O-grid core block over the innermost layer's radius, in
     /// [0.3, 0.7]. Default 0.5.
     pub core_block_fraction: f64,
-    /// Element order; only 2 (Q9) is supported. Default 2.
+    /// Element order: 2 (Q9, the default) or 1. Both generate the same 9-node mesh; with 1
+    /// the solver reads each element as four bilinear sub-elements of half its size (axifem's
+    /// `ElementOrder::Linear`: same nodes and dofs, one order less accurate).
     pub order: u8,
 }
 
@@ -304,7 +306,7 @@ impl MeshOptions {
                 expected: "must be in [0.3, 0.7]".into(),
             });
         }
-        if self.order != 2 {
+        if !(1..=2).contains(&self.order) {
             return Err(GeomError::UnsupportedOrder { order: self.order });
         }
         Ok(())
@@ -322,7 +324,7 @@ pub struct MeshSpec {
     pub preset: Option<String>,
     /// Uniform element size, um.
     pub size_um: Option<f64>,
-    /// Element order (only 2).
+    /// Overrides [`MeshOptions::order`] (1 or 2).
     pub order: Option<u8>,
     /// Overrides [`MeshOptions::size_at_pole_um`].
     pub size_at_pole_um: Option<f64>,
@@ -340,6 +342,12 @@ pub struct MeshSpec {
     pub far_cap_radius_um: Option<f64>,
     /// Overrides [`MeshOptions::top_cap_radius_um`].
     pub top_cap_radius_um: Option<f64>,
+    /// Not a meshing option: elements with a node closer than this to the axis (um) are
+    /// read by the solver as four bilinear sub-elements (order 1) whatever `order`; `None`
+    /// (the default) leaves the choice to the solver's caller (`calib::simulate` falls back
+    /// to the indenter radius when a Q9 run under a deep sphere fails). Checked >= 0 by
+    /// [`MeshSpec::resolve`].
+    pub linear_axis_radius_um: Option<f64>,
 }
 
 impl MeshSpec {
@@ -384,6 +392,16 @@ impl MeshSpec {
         }
         if let Some(v) = self.top_cap_radius_um {
             o.top_cap_radius_um = v;
+        }
+        if let Some(v) = self.linear_axis_radius_um {
+            finite("linear_axis_radius_um", v)?;
+            if v < 0.0 {
+                return Err(GeomError::OutOfRange {
+                    name: "linear_axis_radius_um",
+                    value: v,
+                    expected: "must be >= 0 (um; 0: no linear elements)".into(),
+                });
+            }
         }
         o.validate()?;
         Ok(o)

@@ -388,7 +388,7 @@ fn user_visible_errors() {
     let e = sphere(R, Section::Half, &bad).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "mesh order 3 is not supported: only order = 2 (9-node quadrilaterals) is"
+        "mesh order 3 is not supported: order = 2 (9-node quadrilaterals) or 1 (each read as four bilinear quadrilaterals)"
     );
     let e = MeshPreset::from_name("fine").unwrap_err();
     assert_eq!(

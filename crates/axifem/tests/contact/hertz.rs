@@ -8,7 +8,7 @@
 use std::sync::Arc;
 
 use axifem::contact::{ContactTolerances, RigidContact, RigidObstacle, RigidShape, Side};
-use axifem::{Condition, History, Mesh, Outputs, Simulation, SolverOptions};
+use axifem::{Condition, ElementOrder, History, Mesh, Outputs, Simulation, SolverOptions};
 use oocyte_geom::{MeshOptions, Section};
 use tnt_constitutive::Material;
 
@@ -25,7 +25,7 @@ struct Run {
     min_multiplier: f64,
 }
 
-fn indent(shape: RigidShape, pole_um: f64, depth: f64) -> Run {
+fn indent(shape: RigidShape, pole_um: f64, depth: f64, order: ElementOrder) -> Run {
     let opts = MeshOptions {
         size_at_pole_um: pole_um,
         size_far_um: 5.0,
@@ -38,11 +38,13 @@ fn indent(shape: RigidShape, pole_um: f64, depth: f64) -> Run {
         .into();
     let outer = mesh.ordered_edge_nodes("outer").unwrap();
     let material = Material::neo_hookean(G, K).unwrap();
+    let mut options = SolverOptions::default();
+    options.formulation.order = order;
     let mut sim = Simulation::try_new(
         mesh,
         &[("body", Arc::new(material))],
         &[Condition::symmetry_plane()],
-        SolverOptions::default(),
+        options,
     )
     .unwrap();
     let travel = History::ramp_hold(depth, 1.0).unwrap();
@@ -115,13 +117,29 @@ fn check(run: &Run, r_eff: f64, tol: f64) {
 
 #[test]
 fn hertz_flat_on_sphere_between_plates() {
-    let run = indent(RigidShape::Flat, 0.15, 0.05);
+    let run = indent(RigidShape::Flat, 0.15, 0.05, ElementOrder::Quadratic);
     check(&run, R, 0.02);
 }
 
 #[test]
 fn hertz_rigid_sphere_on_sphere() {
     let ri = 10.0;
-    let run = indent(RigidShape::Sphere { radius_um: ri }, 0.1, 0.1);
+    let run = indent(
+        RigidShape::Sphere { radius_um: ri },
+        0.1,
+        0.1,
+        ElementOrder::Quadratic,
+    );
+    check(&run, 1.0 / (1.0 / ri + 1.0 / R), 0.02);
+}
+
+/// Both Hertz cases with linear elements (four bilinear sub-elements on each Q9's nodes):
+/// within 2 % of Hertz too, with the same exactness of the contact.
+#[test]
+fn hertz_with_linear_elements() {
+    let lin = ElementOrder::Linear;
+    check(&indent(RigidShape::Flat, 0.15, 0.05, lin), R, 0.02);
+    let ri = 10.0;
+    let run = indent(RigidShape::Sphere { radius_um: ri }, 0.1, 0.1, lin);
     check(&run, 1.0 / (1.0 / ri + 1.0 / R), 0.02);
 }

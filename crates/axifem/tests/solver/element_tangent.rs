@@ -1,7 +1,9 @@
 //! Element tangent = Jacobian of the element residual (central finite differences), for
 //! displacement, mixed and augmented-Lagrangian elements, elastic and viscoelastic (TNT
-//! dynamic network, dt > 0) laws, on a distorted element touching the axis.
+//! dynamic network, dt > 0) laws, on a distorted element touching the axis, for both element
+//! orders.
 
+use axifem::ElementOrder;
 use axifem::element::{ElementGeometry, ElementInput, ElementOutput, NDOF, Volumetric, evaluate};
 use axifem::material::Constitutive;
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric as Vol};
@@ -22,34 +24,46 @@ fn element_nodes() -> [[f64; 2]; 9] {
     x
 }
 
-fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64) -> f64 {
+fn check(material: &dyn Constitutive, volumetric: Volumetric, dt: f64, order: ElementOrder) -> f64 {
     let mut u = [0.0; NDOF];
     for (i, v) in u.iter_mut().enumerate() {
         *v = 0.04 * ((i as f64) * 1.37).sin();
     }
-    check_at(&element_nodes(), u, material, volumetric, dt)
+    check_order(&element_nodes(), u, material, volumetric, dt, order)
 }
 
 fn check_at(
+    nodes: &[[f64; 2]; 9],
+    u: [f64; NDOF],
+    material: &dyn Constitutive,
+    volumetric: Volumetric,
+    dt: f64,
+) -> f64 {
+    check_order(nodes, u, material, volumetric, dt, ElementOrder::Quadratic)
+}
+
+fn check_order(
     nodes: &[[f64; 2]; 9],
     mut u: [f64; NDOF],
     material: &dyn Constitutive,
     volumetric: Volumetric,
     dt: f64,
+    order: ElementOrder,
 ) -> f64 {
-    let g = ElementGeometry::new(nodes).unwrap();
+    let g = ElementGeometry::with_order(nodes, order).unwrap();
+    let nq = g.qp.len();
     for a in [0, 3, 7] {
         u[2 * a] = 0.0; // axis nodes
     }
     let u_n: [f64; NDOF] = std::array::from_fn(|i| 0.5 * u[i]);
     let ns = material.state_len();
-    let mut state_n = vec![0.0; 9 * ns];
-    for k in 0..9 {
+    let mut state_n = vec![0.0; nq * ns];
+    for k in 0..nq {
         material.init_state(&mut state_n[k * ns..(k + 1) * ns]);
     }
     // the solver's path: the material's per-step cache, prepared once from u_n
     let nc = material.step_cache_len();
-    let mut cache = vec![f64::NAN; 9 * nc];
+    let mut cache = vec![f64::NAN; nq * nc];
     for (k, q) in g.qp.iter().enumerate() {
         let f_n = axifem::element::deformation_gradient(q, &u_n);
         material
@@ -182,10 +196,12 @@ fn element_tangent_matches_finite_differences() {
             0.0,
         ),
     ];
-    for (name, m, v, dt) in cases {
-        let err = check(m, v, dt);
-        println!("{name}: max |K - FD| / max |K| = {err:.2e}");
-        assert!(err < 1e-7, "{name}: {err}");
+    for order in [ElementOrder::Quadratic, ElementOrder::Linear] {
+        for (name, m, v, dt) in cases {
+            let err = check(m, v, dt, order);
+            println!("{name}, {order:?}: max |K - FD| / max |K| = {err:.2e}");
+            assert!(err < 1e-7, "{name}, {order:?}: {err}");
+        }
     }
 }
 

@@ -7,12 +7,17 @@
 //! at bulk/shear = 1e4, and growing with it).
 
 use axifem::{
-    Component, Condition, ElementChoice, History, Mesh, Outputs, Simulation, SolverOptions,
+    Component, Condition, ElementChoice, ElementOrder, History, Mesh, Outputs, Simulation,
+    SolverOptions,
 };
 
 use crate::common::neo_hookean;
 
 fn force(bulk: Option<f64>, choice: ElementChoice) -> f64 {
+    force_order(bulk, choice, ElementOrder::Quadratic)
+}
+
+fn force_order(bulk: Option<f64>, choice: ElementChoice, order: ElementOrder) -> f64 {
     let mesh = Mesh::rectangle(0.0, 1.0, 0.0, 1.0, 4, 4).unwrap();
     let conditions = [
         Condition::Fixed {
@@ -35,6 +40,7 @@ fn force(bulk: Option<f64>, choice: ElementChoice) -> f64 {
     ];
     let mut options = SolverOptions::default();
     options.formulation.choice = choice;
+    options.formulation.order = order;
     let mut sim = Simulation::try_new(
         mesh,
         &[("body", neo_hookean(1.0, bulk))],
@@ -98,4 +104,30 @@ fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock(
             );
         }
     }
+}
+
+/// [`ElementOrder::Linear`] (8 x 8 bilinear sub-elements on the same nodes, the P1 pressure
+/// of each 2 x 2 patch): the mixed element reaches the incompressible limit too (it does not
+/// lock), its exact-incompressible force is close to Q9's, and its displacement-only form
+/// locks harder than Q9's.
+#[test]
+fn linear_order_mixed_elements_do_not_lock() {
+    let lin = ElementOrder::Linear;
+    let exact_q9 = force(None, ElementChoice::Auto);
+    let exact = force_order(None, ElementChoice::Auto, lin);
+    let mixed = force_order(Some(1e4), ElementChoice::Mixed, lin);
+    let disp = force_order(Some(1e4), ElementChoice::Displacement, lin);
+    let disp_q9 = force(Some(1e4), ElementChoice::Displacement);
+    let rel = |a: f64, b: f64| (a - b) / b;
+    println!(
+        "linear: exact incompressible F = {exact:.8} nN ({:+.2e} from Q9's {exact_q9:.8}); \
+         K/G = 1e4: mixed {:+.2e}, displacement-only {:+.2e} (Q9 {:+.2e})",
+        rel(exact, exact_q9),
+        rel(mixed, exact),
+        rel(disp, exact),
+        rel(disp_q9, exact_q9)
+    );
+    assert!(rel(exact, exact_q9).abs() < 0.05);
+    assert!(rel(mixed, exact).abs() < 5e-3);
+    assert!(rel(disp, exact) > rel(disp_q9, exact_q9) && rel(disp, exact) > 0.1);
 }

@@ -8,9 +8,12 @@
 
 use std::sync::Arc;
 
-use axifem::{Component, Condition, History, Mesh, NeoHookean, Outputs, Simulation, SolverOptions};
+use axifem::{
+    Component, Condition, ElementOrder, History, Mesh, NeoHookean, Outputs, Simulation,
+    SolverOptions,
+};
 
-fn force(n: usize, p: f64) -> f64 {
+fn force(n: usize, p: f64, order: ElementOrder) -> f64 {
     let mesh = Mesh::rectangle(1.0, 2.0, 0.0, 0.5, n, 1).unwrap();
     let conditions = [
         Condition::Fixed {
@@ -34,6 +37,7 @@ fn force(n: usize, p: f64) -> f64 {
     let mut options = SolverOptions::default();
     options.newton.relative_tolerance = 1e-12;
     options.newton.absolute_tolerance = 1e-18;
+    options.formulation.order = order;
     let mut sim = Simulation::try_new(mesh, &[("body", body)], &conditions, options).unwrap();
     let out = sim
         .run(&Outputs {
@@ -51,7 +55,10 @@ fn reaction_force_converges_with_the_expected_order() {
     let nu = (3.0 * k - 2.0 * g) / (2.0 * (3.0 * k + g));
     let exact = 2.0 * nu * p * std::f64::consts::PI * a * a;
     let sizes = [1, 2, 4, 8];
-    let f: Vec<f64> = sizes.iter().map(|&n| force(n, p)).collect();
+    let f: Vec<f64> = sizes
+        .iter()
+        .map(|&n| force(n, p, ElementOrder::Quadratic))
+        .collect();
     for (n, x) in sizes.iter().zip(&f) {
         println!(
             "{n} element(s) through the wall: plate reaction F_z = {x:.12e} nN (Lame {exact:.12e}, rel {:.2e})",
@@ -63,4 +70,42 @@ fn reaction_force_converges_with_the_expected_order() {
     println!("observed orders: {q1:.2}, {q2:.2}");
     assert!(q1 >= 3.0 && q2 >= 3.5, "{q1} {q2}");
     assert!((f[3].abs() - exact).abs() / exact < 2e-3);
+}
+
+/// The same tube with [`ElementOrder::Linear`] (four bilinear sub-elements on each Q9's
+/// nodes): the force converges at order 2 (Q9: 3.2-3.7), and at equal nodes it is much
+/// further from the converged force (Q9 with 8 elements; the difference from Lame's, 6.4e-4,
+/// is the finite-strain effect, the same for both).
+#[test]
+fn linear_order_converges_at_order_two() {
+    let p = 1e-3;
+    let sizes = [1, 2, 4, 8, 16];
+    let lin: Vec<f64> = sizes
+        .iter()
+        .map(|&n| force(n, p, ElementOrder::Linear))
+        .collect();
+    let reference = force(8, p, ElementOrder::Quadratic);
+    let quad = force(4, p, ElementOrder::Quadratic);
+    let err = |x: f64| (x - reference).abs() / reference.abs();
+    for (n, x) in sizes.iter().zip(&lin) {
+        println!(
+            "linear, {n} patch(es) through the wall: F_z = {x:.12e} nN (rel to Q9 x 8: {:.2e})",
+            err(*x)
+        );
+    }
+    let q: Vec<f64> = (0..3)
+        .map(|i| ((lin[i] - lin[i + 1]).abs() / (lin[i + 1] - lin[i + 2]).abs()).log2())
+        .collect();
+    println!(
+        "linear observed orders: {q:.2?}; quadratic, 4 elements: rel {:.2e}",
+        err(quad)
+    );
+    assert!(q.iter().all(|&o| o > 1.6 && o < 2.4), "{q:?}");
+    assert!(
+        err(lin[2]) > 10.0 * err(quad),
+        "{} {}",
+        err(lin[2]),
+        err(quad)
+    );
+    assert!(err(lin[4]) < 1e-6, "{}", err(lin[4]));
 }

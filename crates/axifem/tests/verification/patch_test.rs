@@ -1,7 +1,8 @@
 //! Patch test: a homogeneous finite deformation u_r = a R, u_z = c Z imposed on the
 //! boundary of a distorted Q9 patch off the axis must be reproduced exactly inside, with a
 //! uniform stress equal to the material point's. (Hoop stretch r/R = 1 + a = F_rr, so the
-//! state is in equilibrium: sigma_rr = sigma_tt.)
+//! state is in equilibrium: sigma_rr = sigma_tt.) Both element orders: the bilinear
+//! sub-elements of [`axifem::ElementOrder::Linear`] reproduce a linear field too.
 
 use std::collections::BTreeMap;
 
@@ -11,7 +12,7 @@ use axifem::{
 };
 use nalgebra::Matrix3;
 
-fn patch(formulation: axifem::ElementChoice) {
+fn patch(formulation: axifem::ElementChoice, order: axifem::ElementOrder) {
     let mut mesh = Mesh::rectangle(0.5, 2.0, -1.0, 1.0, 3, 3).unwrap();
     // distort interior nodes
     let boundary: std::collections::BTreeSet<usize> = ["left", "right", "top", "bottom"]
@@ -50,6 +51,7 @@ fn patch(formulation: axifem::ElementChoice) {
     };
     let mut options = SolverOptions::default();
     options.formulation.choice = formulation;
+    options.formulation.order = order;
     let mut sim = Simulation::try_new(
         mesh,
         &[("body", std::sync::Arc::new(mat))],
@@ -82,7 +84,7 @@ fn patch(formulation: axifem::ElementChoice) {
         }
     }
     println!(
-        "patch {formulation:?}: max displacement error {err:e} um, max stress error {serr:e} kPa"
+        "patch {formulation:?} {order:?}: max displacement error {err:e} um, max stress error {serr:e} kPa"
     );
     assert!(err < 1e-12, "displacement error {err}");
     assert!(serr < 1e-10, "stress error {serr}");
@@ -90,10 +92,25 @@ fn patch(formulation: axifem::ElementChoice) {
 
 #[test]
 fn displacement_patch_is_exact() {
-    patch(axifem::ElementChoice::Displacement);
+    patch(
+        axifem::ElementChoice::Displacement,
+        axifem::ElementOrder::Quadratic,
+    );
 }
 
 #[test]
 fn mixed_patch_is_exact() {
-    patch(axifem::ElementChoice::Mixed);
+    patch(
+        axifem::ElementChoice::Mixed,
+        axifem::ElementOrder::Quadratic,
+    );
+}
+
+#[test]
+fn linear_order_patches_are_exact() {
+    patch(
+        axifem::ElementChoice::Displacement,
+        axifem::ElementOrder::Linear,
+    );
+    patch(axifem::ElementChoice::Mixed, axifem::ElementOrder::Linear);
 }
