@@ -6,7 +6,8 @@
 //! ```
 //!
 //! Knobs: the mesh (the three presets and a sweep of the element size at the pole, the far
-//! size and grading following it), the time step (the sample interval, which bounds the
+//! size and grading following it), the element order (each preset read as Q9 or as four
+//! bilinear sub-elements per Q9, `[mesh] order`), the time step (the sample interval, which bounds the
 //! step), the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
 //! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the
 //! force error against the finest run of its knob (fractions, not percent), as the largest
@@ -155,6 +156,19 @@ fn main() {
     }
     let finest = presets.len() - 1;
     print_group(&mesh_rows, finest);
+
+    // Element order: each preset's mesh read as Q9 or as bilinear sub-elements (`[mesh]
+    // order = 1`: the same nodes and dofs), against the finest Q9.
+    let mut order_rows = Vec::new();
+    for p in presets {
+        for order in [1u8, 2] {
+            let mut s = base.clone();
+            s.mesh.preset = Some(p.to_string());
+            s.mesh.order = Some(order);
+            order_rows.push(run("order", format!("{p}, order {order}"), &s));
+        }
+    }
+    print_group(&order_rows, order_rows.len() - 1);
 
     // Time step: the sample interval bounds the step (balanced mesh).
     let mut dt_rows = Vec::new();

@@ -425,6 +425,11 @@ fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() 
 ///   sags below the apex (0.66 um by 8 um), and two surface nodes further out swap order
 ///   by 7 um. Holding it in contact keeps the surface in order, but the run still stops at
 ///   8.665 um (axifem README, "Non-goals and limits"). Run with `--ignored`.
+/// - Session 7: bilinear elements at the axis do not collapse (README, "Element order"). On
+///   the balanced mesh with calib's tip refinement all four soft-zona sharp corners then
+///   reach 10 um (`crates/calib/tests/axis_fallback.rs`); on this fast mesh, which has no
+///   tip refinement, the tip then passes about 3 um between surface nodes instead, so this
+///   test stays ignored as the record of the Q9 limit.
 #[test]
 #[ignore = "sharp corners 24 and 28: surface elements under the 5 um tip fold (inverted between Gauss points), the tangent becomes indefinite near 8.65 um (see doc)"]
 fn issue5_sharp_soft_incompressible_zona_stiff_cytoplasm() {
