@@ -16,7 +16,7 @@
 use std::path::{Path, PathBuf};
 
 use oocyte_geom::{MeshOptions, MeshSpec};
-use serde::{Deserialize, Serialize};
+use serde::{Deserialize, Deserializer, Serialize};
 use tnt_constitutive::spec::{MaterialSpec, NetworkSpec, VolumetricSpec};
 
 use crate::error::{Error, Result, invalid};
@@ -88,33 +88,63 @@ pub enum GeometrySpec {
     },
 }
 
-/// `[indenter]`.
+/// `[indenter]`. A key beside `kind = "flat"` is an error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", from = "IndenterKeys")]
 pub enum IndenterSpec {
     /// A rigid flat plane.
     Flat,
     /// A rigid sphere; the paper's "sharp" tip has radius 5 um (the default).
     Sphere {
         /// Radius, um (default 5).
+        radius_um: f64,
+    },
+}
+
+/// What [`IndenterSpec`] is read from: the same table, with the keys of the keyless variant
+/// checked (serde ignores any key beside the tag of a unit variant).
+#[derive(Deserialize)]
+#[serde(
+    rename = "IndenterSpec",
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields
+)]
+enum IndenterKeys {
+    Flat(#[serde(deserialize_with = "flat_keys")] ()),
+    Sphere {
         #[serde(default = "sharp_radius")]
         radius_um: f64,
     },
+}
+
+impl From<IndenterKeys> for IndenterSpec {
+    fn from(keys: IndenterKeys) -> Self {
+        match keys {
+            IndenterKeys::Flat(()) => IndenterSpec::Flat,
+            IndenterKeys::Sphere { radius_um } => IndenterSpec::Sphere { radius_um },
+        }
+    }
 }
 
 fn sharp_radius() -> f64 {
     SHARP_TIP_RADIUS_UM
 }
 
-/// `[support]`.
+fn flat_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
+    no_keys(d, "indenter", "flat", |key| {
+        (key == "radius_um").then_some("only kind = \"sphere\" takes a radius")
+    })
+}
+
+/// `[support]`. A key beside `kind = "plate"` or `kind = "symmetry"` is an error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "snake_case", from = "SupportKeys")]
 pub enum SupportSpec {
     /// Holding pipette: the outer surface within `inner_radius_um` of the axis at the far
     /// pole is clamped.
     Pipette {
         /// Pipette inner radius, um (default 20).
-        #[serde(default = "pipette_radius")]
         inner_radius_um: f64,
     },
     /// A rigid frictionless plate touching the far pole.
@@ -124,8 +154,93 @@ pub enum SupportSpec {
     Symmetry,
 }
 
+/// What [`SupportSpec`] is read from, as [`IndenterKeys`].
+#[derive(Deserialize)]
+#[serde(
+    rename = "SupportSpec",
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields
+)]
+enum SupportKeys {
+    Pipette {
+        #[serde(default = "pipette_radius")]
+        inner_radius_um: f64,
+    },
+    Plate(#[serde(deserialize_with = "plate_keys")] ()),
+    Symmetry(#[serde(deserialize_with = "symmetry_keys")] ()),
+}
+
+impl From<SupportKeys> for SupportSpec {
+    fn from(keys: SupportKeys) -> Self {
+        match keys {
+            SupportKeys::Pipette { inner_radius_um } => SupportSpec::Pipette { inner_radius_um },
+            SupportKeys::Plate(()) => SupportSpec::Plate,
+            SupportKeys::Symmetry(()) => SupportSpec::Symmetry,
+        }
+    }
+}
+
 fn pipette_radius() -> f64 {
     20.0
+}
+
+fn pipette_keys(key: &str) -> Option<&'static str> {
+    (key == "inner_radius_um").then_some("only kind = \"pipette\" takes an inner radius")
+}
+
+fn plate_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
+    no_keys(d, "support", "plate", pipette_keys)
+}
+
+fn symmetry_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
+    no_keys(d, "support", "symmetry", pipette_keys)
+}
+
+/// Reads the rest of a table whose `kind = "variant"` selects a variant without keys, and
+/// rejects its first key: `table.key: hint (kind = "variant" has no keys besides kind)`, with
+/// `hint(key)` for a key of another kind and `unknown field` otherwise. The position of the
+/// error is the table's, as for serde's unknown-field errors in tagged tables.
+/// (`tnt_constitutive::spec` has the same check for `volumetric` and `kinetics`.)
+fn no_keys<'de, D: Deserializer<'de>>(
+    d: D,
+    table: &'static str,
+    variant: &'static str,
+    hint: fn(&str) -> Option<&'static str>,
+) -> std::result::Result<(), D::Error> {
+    struct NoKeys {
+        table: &'static str,
+        variant: &'static str,
+        hint: fn(&str) -> Option<&'static str>,
+    }
+    impl<'de> serde::de::Visitor<'de> for NoKeys {
+        type Value = ();
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str("no keys besides kind")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(
+            self,
+            mut map: A,
+        ) -> std::result::Result<(), A::Error> {
+            let Some(key) = map.next_key::<String>()? else {
+                return Ok(());
+            };
+            let NoKeys {
+                table,
+                variant,
+                hint,
+            } = self;
+            let what = hint(&key).unwrap_or("unknown field");
+            Err(serde::de::Error::custom(format!(
+                "{table}.{key}: {what} (kind = \"{variant}\" has no keys besides kind)"
+            )))
+        }
+    }
+    d.deserialize_map(NoKeys {
+        table,
+        variant,
+        hint,
+    })
 }
 
 /// `[protocol]`: the indenter travels `depth_um` beyond first contact at `rate_um_per_s`,

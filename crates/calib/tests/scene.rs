@@ -155,6 +155,38 @@ fn invalid_scenes_say_what_to_fix() {
             "kind = \"mesh\"\nmesh_file = \"missing.msh\"",
             "unknown field `zona_thickness_um`",
         ),
+        // a key beside a kind without keys: rejected at the table's position (for kinetics,
+        // the `networks` array's: serde keeps no positions inside a tagged table)
+        (
+            "kind = \"flat\"",
+            "kind = \"flat\"\nradius_um = 5.0",
+            "scene.toml:27:1: indenter.radius_um: only kind = \"sphere\" takes a radius \
+             (kind = \"flat\" has no keys besides kind)",
+        ),
+        (
+            "kind = \"pipette\"",
+            "kind = \"plate\"",
+            "scene.toml:30:1: support.inner_radius_um: only kind = \"pipette\" takes an inner \
+             radius (kind = \"plate\" has no keys besides kind)",
+        ),
+        (
+            "kind = \"pipette\"",
+            "kind = \"symmetry\"",
+            "scene.toml:30:1: support.inner_radius_um: only kind = \"pipette\" takes an inner \
+             radius (kind = \"symmetry\" has no keys besides kind)",
+        ),
+        (
+            "volumetric = { kind = \"incompressible\" }",
+            "volumetric = { kind = \"incompressible\", bulk_kpa = 50 }",
+            "scene.toml:24:14: volumetric.bulk_kpa: only kind = \"compressible\" takes a bulk \
+             modulus (kind = \"incompressible\" has no keys besides kind)",
+        ),
+        (
+            "rate_per_s = 1.0 }",
+            "rate_per_s = 1.0, kinetics = { law = \"constant\", force_scale = 1 } }",
+            "scene.toml:25:12: kinetics.force_scale: only law = \"bell\" takes a force scale \
+             (law = \"constant\" has no keys besides law)",
+        ),
     ];
     for (from, to, expected) in cases {
         assert!(base.contains(from), "fixture lacks {from}");

@@ -442,6 +442,14 @@ fn table_defaults_are_the_code_defaults() {
     assert_eq!(presets, 3, "rows of the preset table");
 }
 
+/// `LINE:COLUMN` (1-based) of the first occurrence of `needle` in `text`.
+fn position(text: &str, needle: &str) -> String {
+    let before = &text[..text.find(needle).unwrap_or_else(|| panic!("{needle}"))];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    format!("{line}:{column}")
+}
+
 /// The block `name` with the line `line` removed.
 fn doc_block_without(doc: &str, name: &str, line: &str) -> String {
     let blocks = toml_blocks(doc);
@@ -459,8 +467,8 @@ fn doc_block_without(doc: &str, name: &str, line: &str) -> String {
 }
 
 /// What the doc says about unknown keys: rejected in every table and at the top level,
-/// except beside a `kind` / `law` without keys. If the exception stops holding, the parser
-/// was fixed: update "Reading and checking" in docs/scene.md.
+/// also beside a `kind` / `law` that selects a variant without keys ("Reading and checking"
+/// in docs/scene.md quotes these messages).
 #[test]
 fn unknown_keys_behave_as_documented() {
     let doc = doc();
@@ -495,19 +503,88 @@ fn unknown_keys_behave_as_documented() {
             Ok(_) => panic!("accepted an unknown key: {to}"),
         }
     }
-    // the documented exception
-    let flat = with("kind = \"flat\"", "kind = \"flat\"\nradius_um = 5.0").expect("accepted");
-    assert_eq!(flat.indenter, IndenterSpec::Flat);
-    with(
-        "volumetric = { kind = \"incompressible\" }",
-        "volumetric = { kind = \"incompressible\", bulk_kpa = 1.0 }",
-    )
-    .expect("accepted");
-    with(
-        "kinetics = { law = \"constant\" }",
-        "kinetics = { law = \"constant\", x = 1 }",
-    )
-    .expect("accepted");
+    // a `kind` / `law` without keys: the key and what to fix, at the table's position
+    let indenter = position(&text, "[indenter]");
+    let support = position(&text, "[support]");
+    let volumetric = position(&text, "{ kind = \"incompressible\" }");
+    // inside a `networks` entry, the array's position (serde keeps none in a tagged table)
+    let kinetics = position(&text, "[\n  { kind = \"static\", shear_kpa = 1.3 },");
+    for (from, to, expected) in [
+        (
+            "kind = \"flat\"",
+            "kind = \"flat\"\nradius_um = 5.0",
+            format!(
+                "scene.toml:{indenter}: indenter.radius_um: only kind = \"sphere\" takes a \
+                 radius (kind = \"flat\" has no keys besides kind)"
+            ),
+        ),
+        (
+            "kind = \"flat\"",
+            "kind = \"flat\"\nfoo = 1",
+            format!(
+                "scene.toml:{indenter}: indenter.foo: unknown field (kind = \"flat\" has no \
+                 keys besides kind)"
+            ),
+        ),
+        (
+            "kind = \"pipette\"",
+            "kind = \"plate\"",
+            format!(
+                "scene.toml:{support}: support.inner_radius_um: only kind = \"pipette\" \
+                 takes an inner radius (kind = \"plate\" has no keys besides kind)"
+            ),
+        ),
+        (
+            "kind = \"pipette\"",
+            "kind = \"symmetry\"",
+            format!(
+                "scene.toml:{support}: support.inner_radius_um: only kind = \"pipette\" \
+                 takes an inner radius (kind = \"symmetry\" has no keys besides kind)"
+            ),
+        ),
+        (
+            "volumetric = { kind = \"incompressible\" }",
+            "volumetric = { kind = \"incompressible\", bulk_kpa = 50 }",
+            format!(
+                "scene.toml:{volumetric}: volumetric.bulk_kpa: only kind = \"compressible\" \
+                 takes a bulk modulus (kind = \"incompressible\" has no keys besides kind)"
+            ),
+        ),
+        (
+            "volumetric = { kind = \"incompressible\" }",
+            "volumetric = { kind = \"incompressible\", energy = \"quadratic\" }",
+            format!(
+                "scene.toml:{volumetric}: volumetric.energy: only kind = \"compressible\" \
+                 takes an energy (kind = \"incompressible\" has no keys besides kind)"
+            ),
+        ),
+        (
+            "kinetics = { law = \"constant\" }",
+            "kinetics = { law = \"constant\", force_scale = 1 }",
+            format!(
+                "scene.toml:{kinetics}: kinetics.force_scale: only law = \"bell\" takes a \
+                 force scale (law = \"constant\" has no keys besides law)"
+            ),
+        ),
+    ] {
+        match with(from, to) {
+            Err(e) => assert_eq!(e.to_string(), expected, "{to}"),
+            Ok(_) => panic!("accepted a key beside a kind without keys: {to}"),
+        }
+    }
+    // the messages quoted in the doc
+    for quoted in [
+        "indenter.radius_um: only kind = \"sphere\" takes a radius (kind = \"flat\" has no keys \
+         besides kind)",
+        "support.inner_radius_um: only kind = \"pipette\" takes an inner radius (kind = \
+         \"plate\" has no keys besides kind)",
+        "volumetric.bulk_kpa: only kind = \"compressible\" takes a bulk modulus (kind = \
+         \"incompressible\" has no keys besides kind)",
+        "kinetics.force_scale: only law = \"bell\" takes a force scale (law = \"constant\" \
+         has no keys besides law)",
+    ] {
+        assert!(doc.contains(quoted), "docs/scene.md quotes `{quoted}`");
+    }
     // types: an integer for a float, not a float for an integer
     with("radius_um = 75.0", "radius_um = 75").expect("an integer radius");
     assert!(with("zona_layers = 3", "zona_layers = 3.0").is_err());
