@@ -45,7 +45,8 @@ fn check(name: &str, r: &SimulationResult) {
     assert!(s.max_equilibrium_error < 1e-6, "{name}");
 }
 
-/// Corner 24 (kappa_z 200 kPa, k_z 0.02 1/s): the Q9 run stops at 8.68 um; the repeated
+/// Corners 24 and 28 (kappa_z 200 kPa, k_z 0.02 and 2 1/s): the Q9 runs stop at 8.68 and
+/// 9.68 um; corner 24's repeated
 /// run is within 0.5 % of the same mesh read all bilinear (`[mesh] order = 1`, which
 /// converges alone; its reference-mesh peak is 67.584 nN, 0.1 % from the fallback's).
 #[test]
@@ -62,6 +63,10 @@ fn nearly_incompressible_soft_zona_converges_by_the_fallback() {
         "{:?}",
         s.fallback
     );
+    // corner 28: the same with k_z 2 1/s (the Q9 run stops at 9.68 um)
+    let corner28 = run([0.2, 0.05, 2.0, 200.0, 1.0, 0.01], "");
+    check("corner 28, Q9 then linear at the axis", &corner28);
+    assert!(corner28.summary.fallback.is_some());
     let linear = run(p, "order = 1");
     check("corner 24, all linear", &linear);
     assert_eq!(linear.summary.element_order, 1);
@@ -71,7 +76,8 @@ fn nearly_incompressible_soft_zona_converges_by_the_fallback() {
     assert!(d.abs() < 5e-3, "{d}");
 }
 
-/// Corner 16 (kappa_z 2 kPa): the Q9 run stops at 8.56 um; an explicit linear zone gives
+/// Corners 16 and 20 (kappa_z 2 kPa, k_z 0.02 and 2 1/s): the Q9 runs stop at 8.56 and
+/// 8.70 um; an explicit linear zone gives corner 16
 /// the fallback's result without the failed first run.
 #[test]
 fn compressible_soft_zona_converges_by_the_fallback_or_an_explicit_zone() {
@@ -79,6 +85,10 @@ fn compressible_soft_zona_converges_by_the_fallback_or_an_explicit_zone() {
     let fallback = run(p, "");
     check("corner 16, Q9 then linear at the axis", &fallback);
     assert!(fallback.summary.fallback.is_some());
+    // corner 20: the same with k_z 2 1/s (the Q9 run stops at 8.70 um)
+    let corner20 = run([0.2, 0.05, 2.0, 2.0, 1.0, 0.01], "");
+    check("corner 20, Q9 then linear at the axis", &corner20);
+    assert!(corner20.summary.fallback.is_some());
     let explicit = run(p, "linear_axis_radius_um = 5.0");
     check("corner 16, linear_axis_radius_um = 5", &explicit);
     assert!(explicit.summary.fallback.is_none());
