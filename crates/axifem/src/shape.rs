@@ -213,6 +213,19 @@ pub fn hat3(x: f64) -> ([f64; 3], [f64; 3]) {
 mod tests {
     use super::*;
 
+    /// The reference (xi, eta) of the 9 nodes, in node order.
+    const NODES: [(f64, f64); 9] = [
+        (-1.0, -1.0),
+        (1.0, -1.0),
+        (1.0, 1.0),
+        (-1.0, 1.0),
+        (0.0, -1.0),
+        (1.0, 0.0),
+        (0.0, 1.0),
+        (-1.0, 0.0),
+        (0.0, 0.0),
+    ];
+
     #[test]
     fn nodal_jacobians_match_the_shape_function_derivatives() {
         // a curved, skewed element: the values from `q9` at the nodes
@@ -257,17 +270,7 @@ mod tests {
 
     #[test]
     fn partition_of_unity_and_nodal_interpolation() {
-        let nodes = [
-            (-1.0, -1.0),
-            (1.0, -1.0),
-            (1.0, 1.0),
-            (-1.0, 1.0),
-            (0.0, -1.0),
-            (1.0, 0.0),
-            (0.0, 1.0),
-            (-1.0, 0.0),
-            (0.0, 0.0),
-        ];
+        let nodes = NODES;
         for (a, &(x, y)) in nodes.iter().enumerate() {
             let (n, _) = q9(x, y);
             for (b, v) in n.iter().enumerate() {
@@ -283,17 +286,7 @@ mod tests {
 
     #[test]
     fn linear_order_interpolates_bilinearly_on_each_sub_element() {
-        let nodes: [(f64, f64); 9] = [
-            (-1.0, -1.0),
-            (1.0, -1.0),
-            (1.0, 1.0),
-            (-1.0, 1.0),
-            (0.0, -1.0),
-            (1.0, 0.0),
-            (0.0, 1.0),
-            (-1.0, 0.0),
-            (0.0, 0.0),
-        ];
+        let nodes = NODES;
         let lin = ElementOrder::Linear;
         for (a, &(x, y)) in nodes.iter().enumerate() {
             let (n, _) = lin.shape(x, y);

@@ -6,66 +6,49 @@
 //! cargo run --release -p calib --example scene_corners -- [fast|balanced|reference] [flat|sharp] [hold_s] [--order 1|2] [--threads N]
 //! ```
 //!
-//! The default oocyte (R = 75 um, zona 15 um, 20 um pipette), 10 um at 1 um/s, then a hold
-//! (default 10 s), samples every 0.5 s. The 64 corners of `g_zs 0.2..8, g_zd 0.05..4 kPa,
+//! The datasets' templates `flat:PRESET` and `sharp:PRESET` (the default oocyte: R = 75 um,
+//! zona 15 um, 20 um pipette, 10 um at 1 um/s, samples every 0.5 s) with a hold (default
+//! 10 s), at the 64 corners of `g_zs 0.2..8, g_zd 0.05..4 kPa,
 //! k_z 0.02..2 1/s, kappa_z 2..200 kPa, g_c 0.01..1 kPa, k_c 0.01..10 1/s` (DESIGN.md) run
 //! `--threads` at a time (default 2), one thread each. One row per corner: the force at the
 //! end of the ramp and of the hold, steps, Newton iterations, the largest penetration of the
-//! tip between surface nodes, the wall time, and whether the run needed the fallback (then
-//! the depth at which the Q9 run stopped) or failed (then why). Then a count of each.
+//! tip between surface nodes, the wall time, and whether the run needed the fallback to
+//! bilinear elements at the axis (`Summary::fallback`) or failed (then why). Then a count of
+//! each.
 
 use std::path::Path;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
+use calib::dataset::{Template, apply, template};
 use calib::{Error, Scene, SimulationOptions, SimulationResult, simulate};
+use surrogate::space::ParameterSpace;
 
-const LOW: [f64; 6] = [0.2, 0.05, 0.02, 2.0, 0.01, 0.01];
-const HIGH: [f64; 6] = [8.0, 4.0, 2.0, 200.0, 1.0, 10.0];
-
-fn scene_text(p: [f64; 6], preset: &str, order: u8, sharp: bool, hold: f64) -> String {
-    let [g_zs, g_zd, k_z, kappa_z, g_c, k_c] = p;
-    let indenter = if sharp {
-        "kind = \"sphere\"\nradius_um = 5.0"
-    } else {
-        "kind = \"flat\""
-    };
-    format!(
-        r#"
-[geometry]
-kind = "oocyte"
-radius_um = 75.0
-zona_thickness_um = 15.0
-[mesh]
-preset = "{preset}"
-order = {order}
-[[material]]
-region = "zona"
-volumetric = {{ kind = "compressible", bulk_kpa = {kappa_z:?} }}
-networks = [
-  {{ kind = "static",  shear_kpa = {g_zs:?} }},
-  {{ kind = "dynamic", shear_kpa = {g_zd:?}, rate_per_s = {k_z:?} }},
-]
-[[material]]
-region = "cytoplasm"
-volumetric = {{ kind = "incompressible" }}
-networks = [ {{ kind = "dynamic", shear_kpa = {g_c:?}, rate_per_s = {k_c:?} }} ]
-[indenter]
-{indenter}
-[support]
-kind = "pipette"
-inner_radius_um = 20.0
-[protocol]
-depth_um = 10.0
-rate_um_per_s = 1.0
-hold_s = {hold:?}
-sample_dt_s = 0.5
-"#
-    )
+/// The scene of one corner: the dataset template `flat:PRESET` or `sharp:PRESET` (the default
+/// oocyte, `calib::dataset::template`) at the corner's parameters (`calib::dataset::apply`),
+/// held `hold` s, with element order `order`.
+fn corner_scene(
+    space: &ParameterSpace,
+    base: &Template,
+    mask: usize,
+    order: u8,
+    hold: f64,
+) -> Result<(Scene, [f64; 6]), Box<dyn std::error::Error + Send + Sync>> {
+    let unit: Vec<f64> = (0..space.len())
+        .map(|i| f64::from(u8::from(mask >> i & 1 == 1)))
+        .collect();
+    let values = space.denormalise(&unit)?;
+    let mut scene = apply(&base.scene, &space.point(mask as u64, &values)?)?;
+    scene.protocol.hold_s = hold;
+    scene.mesh.order = Some(order);
+    let p: [f64; 6] = values
+        .try_into()
+        .map_err(|_| "the default space has 6 parameters")?;
+    Ok((scene, p))
 }
 
-fn row(mask: usize, p: [f64; 6], result: &Result<SimulationResult, Error>, wall: f64) -> String {
+fn row(mask: usize, p: [f64; 6], result: &Result<SimulationResult, String>, wall: f64) -> String {
     let head = format!(
         "{mask:>2} {:>4} {:>4} {:>4} {:>5} {:>4} {:>5} |",
         p[0], p[1], p[2], p[3], p[4], p[5]
@@ -109,7 +92,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let preset = args.first().cloned().unwrap_or_else(|| "fast".into());
     let sharp = args.get(1).is_some_and(|s| s == "sharp");
     let hold: f64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(10.0);
-    oocyte_geom::MeshPreset::from_name(&preset)?;
+    let base = template(
+        &format!("{}:{preset}", if sharp { "sharp" } else { "flat" }),
+        Path::new("."),
+    )?;
+    let space = ParameterSpace::oocyte_default();
     println!(
         "{preset} mesh, order {order}, {} indenter, 10 um at 1 um/s, hold {hold} s, {threads} at a time",
         if sharp { "sharp (5 um sphere)" } else { "flat" }
@@ -138,15 +125,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             scope.spawn(|| {
                 loop {
                     let mask = next.fetch_add(1, Ordering::Relaxed);
-                    if mask >= 64 {
+                    if mask >= 1 << space.len() {
                         break;
                     }
-                    let p: [f64; 6] =
-                        std::array::from_fn(|i| if mask >> i & 1 == 1 { HIGH[i] } else { LOW[i] });
-                    let text = scene_text(p, &preset, order, sharp, hold);
                     let clock = Instant::now();
-                    let result = Scene::from_toml_str(&text, Path::new("corner.toml"))
-                        .and_then(|scene| simulate(&scene, &SimulationOptions::default()));
+                    let (p, result) = match corner_scene(&space, &base, mask, order, hold) {
+                        Ok((scene, p)) => (
+                            p,
+                            simulate(&scene, &SimulationOptions::default())
+                                .map_err(|e: Error| e.to_string()),
+                        ),
+                        Err(e) => ([f64::NAN; 6], Err(e.to_string())),
+                    };
                     let wall = clock.elapsed().as_secs_f64();
                     // 0 ok, 1 fallback, 2 failed
                     let kind = match &result {

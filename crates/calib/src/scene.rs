@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 use oocyte_geom::{MeshOptions, MeshSpec};
 use serde::{Deserialize, Deserializer, Serialize};
-use tnt_constitutive::spec::{MaterialSpec, NetworkSpec, VolumetricSpec};
+use tnt_constitutive::spec::{MaterialSpec, NetworkSpec, VolumetricSpec, no_keys};
 
 use crate::error::{Error, Result, invalid};
 use crate::files::{parse_toml, read_toml};
@@ -132,7 +132,7 @@ fn sharp_radius() -> f64 {
 }
 
 fn flat_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
-    no_keys(d, "indenter", "flat", |key| {
+    no_keys(d, "indenter", "kind", "flat", |key| {
         (key == "radius_um").then_some("only kind = \"sphere\" takes a radius")
     })
 }
@@ -190,57 +190,11 @@ fn pipette_keys(key: &str) -> Option<&'static str> {
 }
 
 fn plate_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
-    no_keys(d, "support", "plate", pipette_keys)
+    no_keys(d, "support", "kind", "plate", pipette_keys)
 }
 
 fn symmetry_keys<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<(), D::Error> {
-    no_keys(d, "support", "symmetry", pipette_keys)
-}
-
-/// Reads the rest of a table whose `kind = "variant"` selects a variant without keys, and
-/// rejects its first key: `table.key: hint (kind = "variant" has no keys besides kind)`, with
-/// `hint(key)` for a key of another kind and `unknown field` otherwise. The position of the
-/// error is the table's, as for serde's unknown-field errors in tagged tables.
-/// (`tnt_constitutive::spec` has the same check for `volumetric` and `kinetics`.)
-fn no_keys<'de, D: Deserializer<'de>>(
-    d: D,
-    table: &'static str,
-    variant: &'static str,
-    hint: fn(&str) -> Option<&'static str>,
-) -> std::result::Result<(), D::Error> {
-    struct NoKeys {
-        table: &'static str,
-        variant: &'static str,
-        hint: fn(&str) -> Option<&'static str>,
-    }
-    impl<'de> serde::de::Visitor<'de> for NoKeys {
-        type Value = ();
-        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-            f.write_str("no keys besides kind")
-        }
-        fn visit_map<A: serde::de::MapAccess<'de>>(
-            self,
-            mut map: A,
-        ) -> std::result::Result<(), A::Error> {
-            let Some(key) = map.next_key::<String>()? else {
-                return Ok(());
-            };
-            let NoKeys {
-                table,
-                variant,
-                hint,
-            } = self;
-            let what = hint(&key).unwrap_or("unknown field");
-            Err(serde::de::Error::custom(format!(
-                "{table}.{key}: {what} (kind = \"{variant}\" has no keys besides kind)"
-            )))
-        }
-    }
-    d.deserialize_map(NoKeys {
-        table,
-        variant,
-        hint,
-    })
+    no_keys(d, "support", "kind", "symmetry", pipette_keys)
 }
 
 /// `[protocol]`: the indenter travels `depth_um` beyond first contact at `rate_um_per_s`,

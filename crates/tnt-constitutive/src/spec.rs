@@ -146,9 +146,13 @@ fn constant_keys<'de, D: Deserializer<'de>>(d: D) -> Result<(), D::Error> {
 
 /// Reads the rest of a table whose `tag = "variant"` selects a variant without keys, and
 /// rejects its first key: `table.key: hint (tag = "variant" has no keys besides tag)`, with
-/// `hint(key)` for a key of another variant and `unknown field` otherwise. (calib's scene
-/// module has the same check for `[indenter]` and `[support]`.)
-fn no_keys<'de, D: Deserializer<'de>>(
+/// `hint(key)` for a key of another variant and `unknown field` otherwise. The error's
+/// position is the table's, as for serde's unknown-field errors in tagged tables.
+///
+/// A serde `deserialize_with` helper for a keyless variant of an internally tagged enum
+/// (serde ignores any key beside the tag of a unit variant); also used by calib's scene
+/// file for `[indenter]` and `[support]`.
+pub fn no_keys<'de, D: Deserializer<'de>>(
     d: D,
     table: &'static str,
     tag: &'static str,
