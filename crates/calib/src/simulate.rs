@@ -162,7 +162,7 @@ fn peak_memory_bytes() -> Option<u64> {
 ///
 /// A sphere indenter pressed deeper than about 1.7 radii into a soft, nearly incompressible
 /// layer collapses the Q9 surface element at the axis ([`Error::DeepSphere`]). When the scene
-/// does not set `[mesh] linear_axis_radius_um`, such a failed run is repeated once with the
+/// sets neither `[mesh] linear_axis_radius_um` nor `order = 1`, such a failed run is repeated once with the
 /// elements within one indenter radius of the axis read as bilinear sub-elements, which do
 /// not collapse; [`Summary::fallback`] then says so (measured on the failing corners of the
 /// default space: within 0.1 % of a converged linear reference; axifem README, "Element
@@ -171,7 +171,10 @@ pub fn simulate(scene: &Scene, options: &SimulationOptions) -> Result<Simulation
     let wall = Instant::now();
     let linear_axis = scene.mesh.linear_axis_radius_um;
     match simulate_once(scene, options, linear_axis, wall) {
-        Err(first @ Error::DeepSphere { radius_um, .. }) if linear_axis.is_none() => {
+        // (an all-bilinear mesh, `order = 1`, has nothing to repeat)
+        Err(first @ Error::DeepSphere { radius_um, .. })
+            if linear_axis.is_none() && scene.mesh.order != Some(1) =>
+        {
             match simulate_once(scene, options, Some(radius_um), wall) {
                 Ok(mut run) => {
                     run.summary.fallback = Some(first.to_string());
