@@ -762,7 +762,8 @@ impl Simulation {
     pub fn element_dilatation(&self) -> &[[f64; 3]] {
         &self.element_dilatation
     }
-    /// Internal variables of the last converged state, (n_elements x 9 x state_len) flat.
+    /// Internal variables of the last converged state, flat: per element, per quadrature point
+    /// (9, or 16 for a linear element), `state_len` values.
     pub fn internal_state(&self) -> &[f64] {
         &self.state_n
     }
