@@ -70,15 +70,7 @@ pub fn lagrange3(x: f64) -> ([f64; 3], [f64; 3]) {
 /// Q9 shape functions at (xi, eta): values (9) and derivatives (9 x [d/dxi, d/deta]).
 #[inline]
 pub fn q9(xi: f64, eta: f64) -> ([f64; 9], [[f64; 2]; 9]) {
-    let (lx, dx) = lagrange3(xi);
-    let (ly, dy) = lagrange3(eta);
-    let mut n = [0.0; 9];
-    let mut dn = [[0.0; 2]; 9];
-    for (a, &(i, j)) in NODE_IJ.iter().enumerate() {
-        n[a] = lx[i] * ly[j];
-        dn[a] = [dx[i] * ly[j], lx[i] * dy[j]];
-    }
-    (n, dn)
+    ElementOrder::Quadratic.shape(xi, eta)
 }
 
 /// Polynomial order of the displacement field on the 9 nodes of an element.
