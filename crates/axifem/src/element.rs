@@ -369,7 +369,6 @@ pub fn evaluate(
         return Err(ElementFailure::Inverted { jacobian: fold });
     }
     // Pass 1: kinematics and material response at each quadrature point.
-    let mut f_q = [Matrix3::zeros(); MAX_QP];
     let mut finv_q = [Matrix3::zeros(); MAX_QP];
     let mut j_q = [0.0; MAX_QP];
     let mut p5 = [[0.0; 5]; MAX_QP];
@@ -431,7 +430,6 @@ pub fn evaluate(
             .map_err(ElementFailure::Material)?;
             p5[k] = piola_stress_reduced_with(det, &finv, &sig);
         }
-        f_q[k] = f;
         finv_q[k] = finv;
         j_q[k] = det;
     }
