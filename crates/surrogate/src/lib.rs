@@ -5,7 +5,9 @@
 pub mod dataset;
 pub mod error;
 pub mod features;
+pub mod measurement;
 pub mod model;
+pub mod posterior;
 pub mod report;
 pub mod rng;
 pub mod sampling;
@@ -19,10 +21,12 @@ pub use dataset::{
 };
 pub use error::{Error, Result};
 pub use features::{ForceTransform, InputSpec, Normalisation};
+pub use measurement::{MeasurementDraw, MeasurementModel, MeshDiscrepancy};
 pub use model::{
-    Architecture, ModelCard, ParameterMetrics, Prediction, Preset, TrainConfig, TrainReport,
-    TrainedModel, train,
+    Architecture, Measurement, ModelCard, Observe, ParameterMetrics, Prediction, Preset,
+    TrainConfig, TrainReport, TrainedModel, train, train_observed,
 };
+pub use posterior::Posterior;
 pub use report::{write_plots, write_report};
 pub use sampling::Sampler;
 pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};

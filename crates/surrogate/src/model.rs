@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use candle_core::{Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::dataset::{Dataset, SampleOutputs, write_atomic};
@@ -17,6 +18,8 @@ use crate::error::{Error, Result};
 use crate::features::{
     ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening, raw_features,
 };
+use crate::measurement::MeasurementModel;
+use crate::posterior::Posterior;
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
 
@@ -27,6 +30,10 @@ pub const R2_MIN: f64 = 0.8;
 /// ... and the mean calibrated 90 % interval width (normalised units) is at most this
 /// (half of 0.9, the width of the central 90 % of the uniform prior).
 pub const WIDTH_MAX: f64 = 0.45;
+/// A parameter is pinned by one experiment when its posterior contraction
+/// (`1 - var_post / var_prior`) is at least this: the posterior standard deviation is at most
+/// `sqrt(1 - 0.75) = 0.5` of the prior's.
+pub const CONTRACTION_MIN: f64 = 0.75;
 /// File names inside a model directory.
 pub const MODEL_WEIGHTS: &str = "model.safetensors";
 /// See [`MODEL_WEIGHTS`].
@@ -37,11 +44,12 @@ const FORMAT: &str = "surrogate-model/1";
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Preset {
-    /// This crate's default, chosen by measurement (README, "Choosing the default"): a
-    /// heteroscedastic MLP (Gaussian head: mean and variance per parameter; 2 x 128, SiLU)
-    /// on standardised asinh(force) features, beta-NLL loss (beta 0.5), AdamW with cosine
-    /// decay (peak 5e-3), 800 epochs of batch 128, split-conformal variance inflation. `members > 1`
-    /// makes it a deep ensemble (measured: no better per second of training here).
+    /// This crate's default: a mixture density network (an MLP, 2 x 128, SiLU, whose head
+    /// gives the weights, means and variances of 6 diagonal Gaussians over the normalised
+    /// parameters) on standardised asinh(force) features, mixture negative log-likelihood,
+    /// AdamW with cosine decay (peak 5e-3), 800 epochs of batch 128 (counted on the clean
+    /// set's size), and one temperature per parameter fitted on a calibration split so that
+    /// the 90 % intervals cover 90 %.
     #[default]
     Default,
     /// Paper section 4.2: a 1D convolution mapping each history to 75 points, ReLU, fully
@@ -54,6 +62,19 @@ pub enum Preset {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Architecture {
+    /// A mixture density network: one MLP whose last layer gives, per sample, `components`
+    /// weight logits, then `components x n_outputs` means (sigmoid) and as many log-variances
+    /// (soft-clamped to (-14, 0)), component-major.
+    MixtureMlp {
+        /// Features in.
+        n_inputs: usize,
+        /// Hidden widths.
+        hidden: Vec<usize>,
+        /// Mixture components.
+        components: usize,
+        /// Parameters out.
+        n_outputs: usize,
+    },
     /// `members` independent MLPs evaluated as one batched matmul per layer; each outputs a
     /// mean (sigmoid) and a log-variance (soft-clamped to (-14, 0)) per parameter.
     EnsembleMlp {
@@ -91,7 +112,9 @@ pub struct TrainConfig {
     pub preset: Preset,
     /// Seed of the split, the initialisation and the batch order.
     pub seed: u64,
-    /// Epochs.
+    /// Epochs, counted on the clean set's size: with `c` augmented copies of each sample the
+    /// optimiser makes `ceil(epochs / c)` passes over the augmented set (the same number of
+    /// steps).
     pub epochs: usize,
     /// Mini-batch size.
     pub batch_size: usize,
@@ -101,8 +124,12 @@ pub struct TrainConfig {
     pub weight_decay: f64,
     /// Hidden widths.
     pub hidden: Vec<usize>,
-    /// Ensemble members (default preset).
+    /// Ensemble members (with `components = 1`).
     pub members: usize,
+    /// Mixture components of the mixture density network (1: a Gaussian head, or an
+    /// ensemble with `members > 1`).
+    #[serde(default = "one")]
+    pub components: usize,
     /// beta of the beta-NLL loss (default preset; 0 = plain Gaussian NLL).
     pub beta_nll: f64,
     /// Fraction of samples held out for the test metrics.
@@ -122,6 +149,10 @@ pub struct TrainConfig {
     pub differences: bool,
 }
 
+fn one() -> usize {
+    1
+}
+
 impl TrainConfig {
     /// The recipe `preset` with `seed`.
     pub fn preset(preset: Preset, seed: u64) -> Self {
@@ -135,6 +166,7 @@ impl TrainConfig {
                 weight_decay: 1e-4,
                 hidden: vec![128, 128],
                 members: 1,
+                components: 6,
                 beta_nll: 0.5,
                 test_fraction: 0.15,
                 calibration_fraction: 0.15,
@@ -153,6 +185,7 @@ impl TrainConfig {
                 weight_decay: 0.0,
                 hidden: vec![75, 75, 25],
                 members: 1,
+                components: 1,
                 beta_nll: 0.0,
                 test_fraction: 0.15,
                 calibration_fraction: 0.0,
@@ -170,9 +203,14 @@ impl TrainConfig {
             what: "training configuration",
             message,
         };
-        if self.epochs == 0 || self.batch_size == 0 || self.members == 0 {
+        if self.epochs == 0 || self.batch_size == 0 || self.members == 0 || self.components == 0 {
             return Err(bad(
-                "epochs, batch_size and members must be at least 1".into()
+                "epochs, batch_size, members and components must be at least 1".into(),
+            ));
+        }
+        if self.components > 1 && self.members > 1 {
+            return Err(bad(
+                "a mixture density network (components > 1) has one member: set members = 1".into(),
             ));
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
@@ -213,11 +251,22 @@ pub struct ParameterMetrics {
     pub rmse: f64,
     /// Fraction of test samples inside the calibrated 90 % interval.
     pub coverage90: f64,
+    /// Fraction inside the central 50 % interval.
+    #[serde(default)]
+    pub coverage50: f64,
+    /// Fraction inside the central 95 % interval.
+    #[serde(default)]
+    pub coverage95: f64,
+    /// Mean posterior contraction `1 - var_post / var_prior` over the test split.
+    #[serde(default)]
+    pub mean_contraction: f64,
     /// Mean width of the calibrated 90 % interval, normalised units (prior: 0.9).
     pub mean_width90: f64,
-    /// Variance inflation (a factor on the standard deviation) fitted on the calibration split.
+    /// Temperature (a factor on every component's standard deviation) fitted on the
+    /// calibration split.
     pub inflation: f64,
-    /// Verdict: `r2 >= R2_MIN && mean_width90 <= WIDTH_MAX`.
+    /// Summary verdict over the test split: `r2 >= R2_MIN && mean_width90 <= WIDTH_MAX`. A
+    /// calibration decides per experiment, from the posterior contraction.
     pub identifiable: bool,
 }
 
@@ -256,6 +305,15 @@ pub struct ModelCard {
     pub training_time_s: f64,
     /// Mean loss of the last epoch.
     pub final_train_loss: f64,
+    /// The measurement model the training inputs were drawn with (None: clean simulations).
+    #[serde(default)]
+    pub measurement: Option<MeasurementModel>,
+    /// Mesh discrepancy pairs the measurement model drew from (0: none).
+    #[serde(default)]
+    pub mesh_pairs: usize,
+    /// Augmented copies whose cleaning failed (left out of training).
+    #[serde(default)]
+    pub observation_failures: usize,
 }
 
 /// The held-out predictions, normalised space, each (n_test, n_params).
@@ -263,12 +321,16 @@ pub struct ModelCard {
 pub struct HeldOut {
     /// True values.
     pub truth: Vec<Vec<f64>>,
-    /// Predicted means.
+    /// Posterior means (the R^2 and RMSE are of these).
     pub mean: Vec<Vec<f64>>,
     /// Calibrated 90 % lower bounds.
     pub lower: Vec<Vec<f64>>,
     /// Calibrated 90 % upper bounds.
     pub upper: Vec<Vec<f64>>,
+    /// Probability integral transform: the posterior marginal CDF at the truth (uniform on
+    /// [0, 1] for a calibrated posterior; the rank histogram is its histogram).
+    #[serde(default)]
+    pub pit: Vec<Vec<f64>>,
 }
 
 /// What [`train`] reports.
@@ -320,18 +382,22 @@ impl TrainReport {
 pub struct Prediction {
     /// Parameter names.
     pub names: Vec<String>,
-    /// Point estimate, physical units (the normalised mean mapped back).
+    /// Point estimate, physical units: the posterior marginal median.
     pub mean: Vec<f64>,
-    /// Calibrated 90 % interval, physical units.
+    /// Calibrated 90 % interval (the 5 % and 95 % marginal quantiles), physical units.
     pub lower: Vec<f64>,
     /// See `lower`.
     pub upper: Vec<f64>,
-    /// Mean in the normalised space, [0, 1].
+    /// Posterior mean in the normalised space, [0, 1].
     pub mean_normalised: Vec<f64>,
-    /// Calibrated standard deviation in the normalised space.
+    /// Posterior standard deviation in the normalised space.
     pub std_normalised: Vec<f64>,
-    /// The model's identifiability verdict per parameter (from training, not per sample).
+    /// Posterior contraction per parameter, `1 - var_post / var_prior`.
+    pub contraction: Vec<f64>,
+    /// Per-sample verdict: `contraction >= CONTRACTION_MIN`.
     pub identifiable: Vec<bool>,
+    /// The posterior (normalised space), for joint samples.
+    pub posterior: Posterior,
 }
 
 impl Prediction {
@@ -343,6 +409,11 @@ impl Prediction {
 }
 
 enum Net {
+    Mixture {
+        layers: Vec<(Tensor, Tensor)>,
+        components: usize,
+        n_out: usize,
+    },
     Ensemble {
         layers: Vec<(Tensor, Tensor)>,
         members: usize,
@@ -355,6 +426,15 @@ enum Net {
         n_points: usize,
         n_extra: usize,
     },
+}
+
+/// What the network gives for a batch: optional mixture logits (batch, K); means
+/// (K, batch, P) in (0, 1); optional log-variances (K, batch, P). An ensemble is a mixture
+/// of equal weights (no logits); the paper's network has one component and no variances.
+struct Head {
+    logits: Option<Tensor>,
+    mean: Tensor,
+    logvar: Option<Tensor>,
 }
 
 fn param(
@@ -385,10 +465,61 @@ fn logvar_bias0() -> f64 {
     LOGVAR_HALF * ((target + LOGVAR_HALF) / LOGVAR_HALF).atanh()
 }
 
+fn soft_clamp_logvar(h: &Tensor) -> Result<Tensor> {
+    Ok(h.affine(1.0 / LOGVAR_HALF, 0.0)?
+        .tanh()?
+        .affine(LOGVAR_HALF, -LOGVAR_HALF)?)
+}
+
 impl Net {
     fn build(arch: &Architecture, vm: &VarMap, seed: u64) -> Result<Net> {
         let mut rng = Rng::with_stream(seed, 2);
         match arch {
+            Architecture::MixtureMlp {
+                n_inputs,
+                hidden,
+                components,
+                n_outputs,
+            } => {
+                let (k, p) = (*components, *n_outputs);
+                let mut dims = vec![*n_inputs];
+                dims.extend(hidden);
+                dims.push(k * (1 + 2 * p));
+                let mut layers = Vec::new();
+                for (i, w) in dims.windows(2).enumerate() {
+                    let (fi, fo) = (w[0], w[1]);
+                    let last = i + 2 == dims.len();
+                    let bound = if last {
+                        0.1 * (3.0 / fi as f64).sqrt()
+                    } else {
+                        (6.0 / fi as f64).sqrt()
+                    };
+                    let wt = param(vm, &format!("l{i}.weight"), &[fi, fo], bound, 0.0, &mut rng)?;
+                    let b = if last {
+                        // one variable (a concatenation would be a copy that training and
+                        // loading never update): logits 0, means spread over the box in
+                        // logit space, log-variances at the prior's
+                        let mut init = vec![0.0f32; k];
+                        init.extend((0..k * p).map(|_| (2.0 * rng.uniform() - 1.0) as f32));
+                        init.extend(std::iter::repeat_n(logvar_bias0() as f32, k * p));
+                        let var = Var::from_vec(init, (1, k * (1 + 2 * p)), &Device::Cpu)?;
+                        let t = var.as_tensor().clone();
+                        vm.data()
+                            .lock()
+                            .unwrap_or_else(|p| p.into_inner())
+                            .insert(format!("l{i}.bias"), var);
+                        t
+                    } else {
+                        param(vm, &format!("l{i}.bias"), &[1, fo], 0.0, 0.0, &mut rng)?
+                    };
+                    layers.push((wt, b));
+                }
+                Ok(Net::Mixture {
+                    layers,
+                    components: k,
+                    n_out: p,
+                })
+            }
             Architecture::EnsembleMlp {
                 n_inputs,
                 hidden,
@@ -495,10 +626,35 @@ impl Net {
         }
     }
 
-    /// x (batch, n_features) -> mean (members, batch, P) in (0, 1), log-variance (same) or
-    /// None.
-    fn forward(&self, x: &Tensor) -> Result<(Tensor, Option<Tensor>)> {
+    /// x (batch, n_features) -> the head (see [`Head`]).
+    fn forward(&self, x: &Tensor) -> Result<Head> {
         match self {
+            Net::Mixture {
+                layers,
+                components,
+                n_out,
+            } => {
+                let (k, p) = (*components, *n_out);
+                let b = x.dims2()?.0;
+                let mut h = x.clone();
+                for (i, (w, bias)) in layers.iter().enumerate() {
+                    h = h.matmul(w)?.broadcast_add(bias)?;
+                    if i + 1 < layers.len() {
+                        h = candle_nn::ops::silu(&h)?;
+                    }
+                }
+                let logits = h.narrow(1, 0, k)?.contiguous()?;
+                let to_kbp = |t: Tensor| -> Result<Tensor> {
+                    Ok(t.reshape((b, k, p))?.transpose(0, 1)?.contiguous()?)
+                };
+                let mean = candle_nn::ops::sigmoid(&to_kbp(h.narrow(1, k, k * p)?)?)?;
+                let logvar = soft_clamp_logvar(&to_kbp(h.narrow(1, k + k * p, k * p)?)?)?;
+                Ok(Head {
+                    logits: Some(logits),
+                    mean,
+                    logvar: Some(logvar),
+                })
+            }
             Net::Ensemble {
                 layers,
                 members,
@@ -516,12 +672,12 @@ impl Net {
                     }
                 }
                 let mean = candle_nn::ops::sigmoid(&h.narrow(2, 0, *n_out)?)?;
-                let logvar = h
-                    .narrow(2, *n_out, *n_out)?
-                    .affine(1.0 / LOGVAR_HALF, 0.0)?
-                    .tanh()?
-                    .affine(LOGVAR_HALF, -LOGVAR_HALF)?;
-                Ok((mean, Some(logvar)))
+                let logvar = soft_clamp_logvar(&h.narrow(2, *n_out, *n_out)?)?;
+                Ok(Head {
+                    logits: None,
+                    mean,
+                    logvar: Some(logvar),
+                })
             }
             Net::Paper {
                 convs,
@@ -546,14 +702,45 @@ impl Net {
                         h = h.relu()?;
                     }
                 }
-                Ok((candle_nn::ops::sigmoid(&h)?.unsqueeze(0)?, None))
+                Ok(Head {
+                    logits: None,
+                    mean: candle_nn::ops::sigmoid(&h)?.unsqueeze(0)?,
+                    logvar: None,
+                })
             }
         }
     }
 }
 
-/// Per-sample means and standard deviations, (batch, n_params) each.
-type MeanStd = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+/// The training loss of a batch with targets `y` (batch, P).
+fn loss(head: &Head, y: &Tensor, beta_nll: f64) -> Result<Tensor> {
+    let yb = y.unsqueeze(0)?;
+    let err2 = head.mean.broadcast_sub(&yb)?.sqr()?;
+    match (&head.logits, &head.logvar) {
+        (Some(logits), Some(lv)) => {
+            // mixture negative log-likelihood: -log sum_k w_k N(y; mu_k, var_k)
+            let p = lv.dims3()?.2 as f64;
+            let log_n = ((lv + (&err2 / lv.exp()?)?)?.sum(2)? * -0.5)?
+                .affine(1.0, -0.5 * p * (2.0 * std::f64::consts::PI).ln())?;
+            let log_w = candle_nn::ops::log_softmax(logits, 1)?.t()?;
+            let total = (log_w + log_n)?;
+            let m = total.max_keepdim(0)?.detach();
+            let lse = (total.broadcast_sub(&m)?.exp()?.sum_keepdim(0)?.log()? + m)?;
+            Ok(lse.mean_all()?.neg()?)
+        }
+        (None, Some(lv)) => {
+            // beta-NLL (Seitzer et al. 2022): 0.5 (log var + err^2 / var) * stopgrad(var)^beta
+            let nll = ((lv + (&err2 / lv.exp()?)?)? * 0.5)?;
+            if beta_nll > 0.0 {
+                let w = (lv.detach() * beta_nll)?.exp()?;
+                Ok((nll * w)?.mean_all()?)
+            } else {
+                Ok(nll.mean_all()?)
+            }
+        }
+        _ => Ok(err2.mean_all()?),
+    }
+}
 
 fn to_tensor(rows: &[Vec<f64>]) -> Result<Tensor> {
     let n = rows.len();
@@ -562,31 +749,46 @@ fn to_tensor(rows: &[Vec<f64>]) -> Result<Tensor> {
     Ok(Tensor::from_vec(flat, (n, f), &Device::Cpu)?)
 }
 
-/// Mixture mean and standard deviation over members: (batch, P) each.
-fn combine(mean: &Tensor, logvar: Option<&Tensor>) -> Result<MeanStd> {
-    let mu: Vec<Vec<Vec<f32>>> = mean.to_vec3()?;
-    let lv: Option<Vec<Vec<Vec<f32>>>> = logvar.map(|l| l.to_vec3()).transpose()?;
-    let m = mu.len();
+/// One uncalibrated posterior per sample of the batch; `homoscedastic` replaces missing
+/// variances.
+fn posteriors(head: &Head, homoscedastic: Option<&[f64]>) -> Result<Vec<Posterior>> {
+    let mu: Vec<Vec<Vec<f32>>> = head.mean.to_vec3()?;
+    let lv: Option<Vec<Vec<Vec<f32>>>> = head.logvar.as_ref().map(|l| l.to_vec3()).transpose()?;
+    let w: Option<Vec<Vec<f32>>> = head
+        .logits
+        .as_ref()
+        .map(|l| candle_nn::ops::softmax(l, 1)?.to_vec2())
+        .transpose()?;
+    let k = mu.len();
     let b = mu.first().map_or(0, |x| x.len());
     let p = mu.first().and_then(|x| x.first()).map_or(0, |x| x.len());
-    let mut out_mu = vec![vec![0.0; p]; b];
-    let mut out_sd = vec![vec![0.0; p]; b];
-    for i in 0..b {
-        for j in 0..p {
-            let mut s = 0.0;
-            let mut s2 = 0.0;
-            for k in 0..m {
-                let u = mu[k][i][j] as f64;
-                let var = lv.as_ref().map_or(0.0, |l| (l[k][i][j] as f64).exp());
-                s += u;
-                s2 += var + u * u;
-            }
-            let mean = s / m as f64;
-            out_mu[i][j] = mean;
-            out_sd[i][j] = (s2 / m as f64 - mean * mean).max(0.0).sqrt();
-        }
-    }
-    Ok((out_mu, out_sd))
+    (0..b)
+        .map(|i| {
+            let weights: Vec<f64> = match &w {
+                Some(w) => w[i].iter().map(|&v| v as f64).collect(),
+                None => vec![1.0 / k as f64; k],
+            };
+            let means = (0..k)
+                .map(|c| mu[c][i].iter().map(|&v| v as f64).collect())
+                .collect();
+            let stds = (0..k)
+                .map(|c| {
+                    (0..p)
+                        .map(|j| match (&lv, homoscedastic) {
+                            (Some(l), _) => (0.5 * l[c][i][j] as f64).exp(),
+                            (None, Some(h)) => h[j].max(1e-6),
+                            (None, None) => 1e-6,
+                        })
+                        .collect()
+                })
+                .collect();
+            Ok(Posterior {
+                weights,
+                means,
+                stds,
+            })
+        })
+        .collect()
 }
 
 /// A trained network with its card: load, predict, save.
@@ -684,18 +886,15 @@ impl TrainedModel {
         to_tensor(&rows)
     }
 
-    /// Normalised mean and calibrated std, (batch, P) each.
-    fn predict_normalised(&self, samples: &[&SampleOutputs]) -> Result<MeanStd> {
+    /// Calibrated posteriors (normalised space), one per sample.
+    pub fn posteriors(&self, samples: &[&SampleOutputs]) -> Result<Vec<Posterior>> {
         let x = self.features(samples)?;
-        let (mean, logvar) = self.net.forward(&x)?;
-        let (mu, mut sd) = combine(&mean, logvar.as_ref())?;
-        for row in &mut sd {
-            for (j, s) in row.iter_mut().enumerate() {
-                let base = self.card.homoscedastic_std.as_ref().map_or(*s, |h| h[j]);
-                *s = base * self.card.metrics[j].inflation;
-            }
-        }
-        Ok((mu, sd))
+        let head = self.net.forward(&x)?;
+        let t: Vec<f64> = self.card.metrics.iter().map(|m| m.inflation).collect();
+        Ok(posteriors(&head, self.card.homoscedastic_std.as_deref())?
+            .into_iter()
+            .map(|p| p.scaled(&t))
+            .collect())
     }
 
     /// Predict one sample (its histories, and contours if the model uses them).
@@ -712,29 +911,25 @@ impl TrainedModel {
         if inputs.is_empty() {
             return Ok(Vec::new());
         }
-        let (mu, sd) = self.predict_normalised(inputs)?;
         let space = &self.card.space;
-        mu.iter()
-            .zip(&sd)
-            .map(|(m, s)| {
-                let lo: Vec<f64> = m
-                    .iter()
-                    .zip(s)
-                    .map(|(m, s)| (m - Z90 * s).max(0.0))
-                    .collect();
-                let hi: Vec<f64> = m
-                    .iter()
-                    .zip(s)
-                    .map(|(m, s)| (m + Z90 * s).min(1.0))
-                    .collect();
+        self.posteriors(inputs)?
+            .into_iter()
+            .map(|post| {
+                let p = post.dim();
+                let q =
+                    |level: f64| -> Vec<f64> { (0..p).map(|j| post.quantile(j, level)).collect() };
+                let moments: Vec<(f64, f64)> = (0..p).map(|j| post.marginal_moments(j)).collect();
+                let contraction: Vec<f64> = (0..p).map(|j| post.contraction(j)).collect();
                 Ok(Prediction {
                     names: space.names(),
-                    mean: space.denormalise(m)?,
-                    lower: space.denormalise(&lo)?,
-                    upper: space.denormalise(&hi)?,
-                    mean_normalised: m.clone(),
-                    std_normalised: s.clone(),
-                    identifiable: self.card.metrics.iter().map(|m| m.identifiable).collect(),
+                    mean: space.denormalise(&q(0.5))?,
+                    lower: space.denormalise(&q(0.05))?,
+                    upper: space.denormalise(&q(0.95))?,
+                    mean_normalised: moments.iter().map(|m| m.0).collect(),
+                    std_normalised: moments.iter().map(|m| m.1.sqrt()).collect(),
+                    identifiable: contraction.iter().map(|&c| c >= CONTRACTION_MIN).collect(),
+                    contraction,
+                    posterior: post,
                 })
             })
             .collect()
@@ -820,15 +1015,90 @@ fn r2_rmse(truth: &[f64], pred: &[f64]) -> (f64, f64) {
     (1.0 - ss_res / ss_tot.max(1e-300), (ss_res / n).sqrt())
 }
 
-/// Train a network on `dataset` with `config`; returns the model and its report.
-///
-/// Splits (seeded): a test set (`test_fraction`, metrics only), a calibration set
-/// (`calibration_fraction` of the rest: fits one inflation factor per parameter so that
-/// 90 % of its samples fall in mean +- z90 * factor * std, the split-conformal quantile),
-/// and the fit set. Verdict per parameter: identifiable iff R^2 >= [`R2_MIN`] and the mean
-/// calibrated interval width <= [`WIDTH_MAX`] on the test set.
+/// What training reads of a clean simulated sample: the measurement model's owner turns it
+/// into what calibration would feed the network (synthesised raw record, cleaned), drawing
+/// its effects from the generator it is given. An `Err` drops that copy.
+pub type Observe<'a> =
+    dyn Fn(&SampleOutputs, &mut Rng) -> std::result::Result<SampleOutputs, String> + Sync + 'a;
+
+/// A measurement model for [`train_observed`]: its ranges (stored in `model.json`), the
+/// function that applies them, and the number of mesh discrepancy pairs behind it.
+pub struct Measurement<'a> {
+    /// The ranges.
+    pub model: &'a MeasurementModel,
+    /// The observation (see [`Observe`]).
+    pub observe: &'a Observe<'a>,
+    /// Mesh discrepancy pairs the observation draws from.
+    pub mesh_pairs: usize,
+}
+
+/// Feature rows and their normalised truths.
+type Rows = (Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// Fraction of rows whose PIT lies in the central interval of probability `level`.
+fn coverage(pit: &[f64], level: f64) -> f64 {
+    let h = 0.5 * level;
+    pit.iter().filter(|&&u| (u - 0.5).abs() <= h).count() as f64 / pit.len().max(1) as f64
+}
+
+/// The temperature of parameter `j` that makes the central 90 % intervals of `posts` cover
+/// 90 % of `truth` (bisection in log temperature over [1/4, 20]).
+fn temperature(posts: &[Posterior], truth: &[Vec<f64>], j: usize) -> f64 {
+    if posts.is_empty() {
+        return 1.0;
+    }
+    let cover = |t: f64| -> f64 {
+        let mut f = vec![1.0; posts[0].dim()];
+        f[j] = t;
+        let pit: Vec<f64> = posts
+            .iter()
+            .zip(truth)
+            .map(|(p, y)| p.scaled(&f).marginal_cdf(j, y[j]))
+            .collect();
+        coverage(&pit, 0.9)
+    };
+    let (mut a, mut b) = (0.25f64.ln(), 20.0f64.ln());
+    if cover(b.exp()) < 0.9 {
+        return b.exp();
+    }
+    if cover(a.exp()) >= 0.9 {
+        return a.exp();
+    }
+    for _ in 0..30 {
+        let m = 0.5 * (a + b);
+        if cover(m.exp()) < 0.9 {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    b.exp()
+}
+
+/// Train a network on `dataset` with `config`; returns the model and its report. The
+/// network learns from the clean simulated histories (see [`train_observed`] for inputs
+/// drawn through a measurement model).
 pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, TrainReport)> {
+    train_observed(dataset, config, None)
+}
+
+/// Train a network on `dataset` with `config`, its inputs drawn through `measurement` when
+/// given; returns the model and its report.
+///
+/// Splits (seeded, by sample): a test set (`test_fraction`, metrics only), a calibration set
+/// (`calibration_fraction` of the rest: fits one temperature per parameter so that 90 % of
+/// its rows fall in the central 90 % interval), and the fit set. With a measurement model,
+/// every fit sample gives `copies` observed rows, every calibration sample 2 and every test
+/// sample 1, each with its own draw, so the metrics are those of noisy, cleaned curves.
+pub fn train_observed(
+    dataset: &Dataset,
+    config: &TrainConfig,
+    measurement: Option<Measurement<'_>>,
+) -> Result<(TrainedModel, TrainReport)> {
     config.validate()?;
+    if let Some(m) = &measurement {
+        m.model.validate()?;
+    }
     let start = Instant::now();
     let n = dataset.len();
     if n < 20 {
@@ -840,14 +1110,14 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let inputs = infer_inputs(dataset, config)?;
     let space = &dataset.space;
     let p = space.len();
-    let mut raw = Vec::with_capacity(n);
+    let mut clean = Vec::with_capacity(n);
     let mut y = Vec::with_capacity(n);
     for r in &dataset.records {
         let o = r.outputs.as_ref().ok_or(Error::NotEnoughSamples {
             needed: n,
             found: 0,
         })?;
-        raw.push(raw_features(&inputs, o)?);
+        clean.push(o);
         y.push(space.normalise(&space.values_from_map(&r.parameters)?)?);
     }
     let mut order: Vec<usize> = (0..n).collect();
@@ -856,32 +1126,88 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let n_cal = (config.calibration_fraction * (n - n_test) as f64).round() as usize;
     let (test_idx, rest) = order.split_at(n_test);
     let (cal_idx, fit_idx) = rest.split_at(n_cal);
-    let pick =
-        |idx: &[usize], rows: &[Vec<f64>]| idx.iter().map(|&i| rows[i].clone()).collect::<Vec<_>>();
+
+    // rows: (raw features, normalised truth), observed through the measurement model
+    let copies = measurement.as_ref().map_or(1, |m| m.model.copies);
+    let failures = std::sync::atomic::AtomicUsize::new(0);
+    let rows = |idx: &[usize], copies: usize, stream: u64| -> Result<Rows> {
+        let jobs: Vec<(usize, usize)> = idx
+            .iter()
+            .flat_map(|&i| (0..copies).map(move |c| (i, c)))
+            .collect();
+        let out: Vec<Option<(Vec<f64>, Vec<f64>)>> = jobs
+            .par_iter()
+            .map(|&(i, c)| -> Result<Option<(Vec<f64>, Vec<f64>)>> {
+                let observed;
+                let o = match &measurement {
+                    Some(m) => {
+                        let mut rng = Rng::with_stream(
+                            config.seed ^ stream.wrapping_mul(0x9E37_79B9),
+                            (dataset.records[i].id << 8) + c as u64,
+                        );
+                        match (m.observe)(clean[i], &mut rng) {
+                            Ok(v) => {
+                                observed = v;
+                                &observed
+                            }
+                            Err(_) => {
+                                failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                return Ok(None);
+                            }
+                        }
+                    }
+                    None => clean[i],
+                };
+                match raw_features(&inputs, o) {
+                    Ok(x) => Ok(Some((x, y[i].clone()))),
+                    Err(e) if measurement.is_none() => Err(e),
+                    Err(_) => {
+                        failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        Ok(None)
+                    }
+                }
+            })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(out.into_iter().flatten().unzip())
+    };
+    let (raw_fit, y_fit_rows) = rows(fit_idx, copies, 11)?;
+    let (raw_cal, y_cal) = rows(cal_idx, if measurement.is_some() { 2 } else { 1 }, 12)?;
+    let (raw_test, y_test) = rows(test_idx, 1, 13)?;
+    if raw_fit.len() < 10 || raw_test.is_empty() {
+        return Err(Error::NotEnoughSamples {
+            needed: 20,
+            found: raw_fit.len() + raw_test.len(),
+        });
+    }
 
     let (transform, standardise, differences) = match config.preset {
         Preset::Default => (ForceTransform::Asinh, true, config.differences),
         Preset::Paper => (ForceTransform::Linear, false, false),
     };
-    let mut normalisation = Normalisation::fit(
-        &inputs,
-        &pick(fit_idx, &raw),
-        transform,
-        standardise,
-        differences,
-    );
+    let mut normalisation =
+        Normalisation::fit(&inputs, &raw_fit, transform, standardise, differences);
     if let (Some(k), Preset::Default) = (config.pca_components, config.preset) {
-        let z: Vec<Vec<f64>> = fit_idx
+        let z: Vec<Vec<f64>> = raw_fit
             .iter()
-            .map(|&i| normalisation.standardised(&inputs, &raw[i]))
+            .map(|r| normalisation.standardised(&inputs, r))
             .collect();
         normalisation.whitening = Some(Whitening::fit(&z, k, 1e-10));
     }
-    let x: Vec<Vec<f64>> = raw
-        .into_iter()
-        .map(|r| normalisation.apply_vec(&inputs, r))
-        .collect();
+    let norm = |raw: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+        raw.into_iter()
+            .map(|r| normalisation.apply_vec(&inputs, r))
+            .collect()
+    };
+    let x_fit_rows = norm(raw_fit);
+    let x_cal = norm(raw_cal);
+    let x_test = norm(raw_test);
     let architecture = match config.preset {
+        Preset::Default if config.components > 1 => Architecture::MixtureMlp {
+            n_inputs: normalisation.n_outputs(&inputs),
+            hidden: config.hidden.clone(),
+            components: config.components,
+            n_outputs: p,
+        },
         Preset::Default => Architecture::EnsembleMlp {
             n_inputs: normalisation.n_outputs(&inputs),
             hidden: config.hidden.clone(),
@@ -911,8 +1237,8 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     let varmap = VarMap::new();
     let net = Net::build(&architecture, &varmap, config.seed)?;
 
-    let x_fit = to_tensor(&pick(fit_idx, &x))?;
-    let y_fit = to_tensor(&pick(fit_idx, &y))?;
+    let x_fit = to_tensor(&x_fit_rows)?;
+    let y_fit = to_tensor(&y_fit_rows)?;
     let params = ParamsAdamW {
         lr: config.learning_rate,
         weight_decay: config.weight_decay,
@@ -920,13 +1246,14 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
     };
     let mut opt = AdamW::new(varmap.all_vars(), params)?;
     let mut rng = Rng::with_stream(config.seed, 3);
-    let n_fit = fit_idx.len();
+    let n_fit = x_fit_rows.len();
     let mut perm: Vec<u32> = (0..n_fit as u32).collect();
     let mut final_loss = f64::NAN;
-    for epoch in 0..config.epochs {
+    let epochs = config.epochs.div_ceil(copies).max(1);
+    for epoch in 0..epochs {
         if config.preset == Preset::Default {
             let lr_min = config.learning_rate / 30.0;
-            let c = (std::f64::consts::PI * epoch as f64 / config.epochs as f64).cos();
+            let c = (std::f64::consts::PI * epoch as f64 / epochs as f64).cos();
             opt.set_learning_rate(lr_min + 0.5 * (config.learning_rate - lr_min) * (1.0 + c));
         }
         rng.shuffle(&mut perm);
@@ -935,109 +1262,82 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         for chunk in perm.chunks(config.batch_size) {
             let ids = Tensor::from_vec(chunk.to_vec(), chunk.len(), &Device::Cpu)?;
             let xb = x_fit.index_select(&ids, 0)?;
-            let yb = y_fit.index_select(&ids, 0)?.unsqueeze(0)?;
-            let (mean, logvar) = net.forward(&xb)?;
-            let err2 = mean.broadcast_sub(&yb)?.sqr()?;
-            let loss = match logvar {
-                Some(lv) => {
-                    // beta-NLL (Seitzer et al. 2022): 0.5 (log var + err^2 / var) * stopgrad(var)^beta
-                    let nll = ((&lv + (&err2 / lv.exp()?)?)? * 0.5)?;
-                    if config.beta_nll > 0.0 {
-                        let w = (lv.detach() * config.beta_nll)?.exp()?;
-                        (nll * w)?.mean_all()?
-                    } else {
-                        nll.mean_all()?
-                    }
-                }
-                None => err2.mean_all()?,
-            };
-            opt.backward_step(&loss)?;
-            sum += loss.to_scalar::<f32>()? as f64;
+            let yb = y_fit.index_select(&ids, 0)?;
+            let head = net.forward(&xb)?;
+            let l = loss(&head, &yb, config.beta_nll)?;
+            opt.backward_step(&l)?;
+            sum += l.to_scalar::<f32>()? as f64;
             batches += 1;
         }
         final_loss = sum / batches.max(1) as f64;
     }
 
-    let predict = |idx: &[usize]| -> Result<MeanStd> {
-        if idx.is_empty() {
-            return Ok((Vec::new(), Vec::new()));
-        }
-        let (mean, logvar) = net.forward(&to_tensor(&pick(idx, &x))?)?;
-        combine(&mean, logvar.as_ref())
-    };
     let homoscedastic_std = if matches!(architecture, Architecture::PaperConv { .. }) {
-        let (mu, _) = predict(fit_idx)?;
+        let post = posteriors(&net.forward(&x_fit)?, None)?;
         Some(
             (0..p)
                 .map(|j| {
-                    let s: f64 = fit_idx
+                    let s: f64 = post
                         .iter()
-                        .zip(&mu)
-                        .map(|(&i, m)| (y[i][j] - m[j]).powi(2))
+                        .zip(&y_fit_rows)
+                        .map(|(q, y)| (y[j] - q.means[0][j]).powi(2))
                         .sum();
-                    (s / fit_idx.len() as f64).sqrt()
+                    (s / post.len() as f64).sqrt()
                 })
                 .collect::<Vec<f64>>(),
         )
     } else {
         None
     };
-    let base_sd = |sd: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
-        match &homoscedastic_std {
-            Some(h) => sd.iter().map(|_| h.clone()).collect(),
-            None => sd,
+    let predict = |x: &[Vec<f64>]| -> Result<Vec<Posterior>> {
+        if x.is_empty() {
+            return Ok(Vec::new());
         }
+        posteriors(&net.forward(&to_tensor(x)?)?, homoscedastic_std.as_deref())
     };
-    // Split-conformal inflation on the calibration set.
-    let (cal_mu, cal_sd) = predict(cal_idx)?;
-    let cal_sd = base_sd(cal_sd);
+    // temperatures on the calibration rows
+    let cal_post = predict(&x_cal)?;
     let inflation: Vec<f64> = (0..p)
         .map(|j| {
-            if cal_idx.is_empty() {
-                return 1.0;
+            if cal_post.is_empty() {
+                1.0
+            } else {
+                temperature(&cal_post, &y_cal, j)
             }
-            let mut r: Vec<f64> = cal_idx
-                .iter()
-                .enumerate()
-                .map(|(k, &i)| (y[i][j] - cal_mu[k][j]).abs() / (Z90 * cal_sd[k][j].max(1e-9)))
-                .collect();
-            r.sort_by(f64::total_cmp);
-            let m = r.len();
-            let rank = ((0.9 * (m + 1) as f64).ceil() as usize).clamp(1, m);
-            r[rank - 1]
         })
         .collect();
-
-    let (test_mu, test_sd) = predict(test_idx)?;
-    let test_sd = base_sd(test_sd);
+    let test_post: Vec<Posterior> = predict(&x_test)?
+        .into_iter()
+        .map(|q| q.scaled(&inflation))
+        .collect();
     let mut held = HeldOut {
-        truth: pick(test_idx, &y),
-        mean: test_mu.clone(),
+        truth: y_test.clone(),
+        mean: Vec::new(),
         lower: Vec::new(),
         upper: Vec::new(),
+        pit: Vec::new(),
     };
-    for (m, s) in test_mu.iter().zip(&test_sd) {
-        held.lower.push(
-            (0..p)
-                .map(|j| (m[j] - Z90 * inflation[j] * s[j]).max(0.0))
-                .collect(),
-        );
-        held.upper.push(
-            (0..p)
-                .map(|j| (m[j] + Z90 * inflation[j] * s[j]).min(1.0))
-                .collect(),
-        );
+    let mut contraction = vec![0.0; p];
+    for (q, t) in test_post.iter().zip(&y_test) {
+        held.mean
+            .push((0..p).map(|j| q.marginal_moments(j).0).collect());
+        held.lower
+            .push((0..p).map(|j| q.quantile(j, 0.05)).collect());
+        held.upper
+            .push((0..p).map(|j| q.quantile(j, 0.95)).collect());
+        held.pit
+            .push((0..p).map(|j| q.marginal_cdf(j, t[j])).collect());
+        for (j, c) in contraction.iter_mut().enumerate() {
+            *c += q.contraction(j) / test_post.len() as f64;
+        }
     }
     let metrics: Vec<ParameterMetrics> = (0..p)
         .map(|j| {
             let t: Vec<f64> = held.truth.iter().map(|r| r[j]).collect();
             let m: Vec<f64> = held.mean.iter().map(|r| r[j]).collect();
+            let pit: Vec<f64> = held.pit.iter().map(|r| r[j]).collect();
             let (r2, rmse) = r2_rmse(&t, &m);
             let nt = t.len() as f64;
-            let coverage90 = (0..t.len())
-                .filter(|&k| held.lower[k][j] <= t[k] && t[k] <= held.upper[k][j])
-                .count() as f64
-                / nt;
             let mean_width90 = (0..t.len())
                 .map(|k| held.upper[k][j] - held.lower[k][j])
                 .sum::<f64>()
@@ -1046,7 +1346,10 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
                 name: space.parameters()[j].name.clone(),
                 r2,
                 rmse,
-                coverage90,
+                coverage90: coverage(&pit, 0.9),
+                coverage50: coverage(&pit, 0.5),
+                coverage95: coverage(&pit, 0.95),
+                mean_contraction: contraction[j],
                 mean_width90,
                 inflation: inflation[j],
                 identifiable: r2 >= R2_MIN && mean_width90 <= WIDTH_MAX,
@@ -1065,7 +1368,7 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         metrics,
         coverage90,
         identifiability_rule: format!(
-            "identifiable iff held-out R^2 >= {R2_MIN} and mean calibrated 90% interval width <= {WIDTH_MAX} (normalised units; the prior's central 90% is 0.9 wide)"
+            "per experiment: a parameter is pinned when its posterior contraction 1 - var_post / var_prior >= {CONTRACTION_MIN}; summary over the test split: held-out R^2 >= {R2_MIN} and mean 90% interval width <= {WIDTH_MAX} (normalised units; the prior's central 90% is 0.9 wide)"
         ),
         config: config.clone(),
         n_train: fit_idx.len(),
@@ -1073,6 +1376,9 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
         n_test: test_idx.len(),
         training_time_s: start.elapsed().as_secs_f64(),
         final_train_loss: final_loss,
+        measurement: measurement.as_ref().map(|m| m.model.clone()),
+        mesh_pairs: measurement.as_ref().map_or(0, |m| m.mesh_pairs),
+        observation_failures: failures.into_inner(),
     };
     let report = TrainReport {
         card: card.clone(),

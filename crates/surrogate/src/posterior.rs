@@ -1,0 +1,315 @@
+//! The network's answer for one sample: a posterior over the normalised parameters.
+//!
+//! A mixture of `K` diagonal Gaussians, truncated to the unit box `[0, 1]^P` (the prior's
+//! support: the prior is uniform there). Shapes: `weights` (K,), `means` and `stds` (K, P),
+//! normalised units. Marginals, quantiles and moments are of the truncated mixture; joint
+//! samples are drawn component by component with rejection outside the box.
+
+use serde::{Deserialize, Serialize};
+
+use crate::rng::Rng;
+
+/// Variance of the uniform prior on [0, 1] (normalised units).
+pub const PRIOR_VARIANCE: f64 = 1.0 / 12.0;
+
+/// A truncated Gaussian mixture over the normalised parameters (see the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Posterior {
+    /// Component weights, summing to 1, (K,).
+    pub weights: Vec<f64>,
+    /// Component means, (K, P).
+    pub means: Vec<Vec<f64>>,
+    /// Component standard deviations (calibrated), (K, P).
+    pub stds: Vec<Vec<f64>>,
+}
+
+/// Standard normal cumulative distribution.
+pub fn normal_cdf(x: f64) -> f64 {
+    0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
+}
+
+impl Posterior {
+    /// Number of parameters P.
+    pub fn dim(&self) -> usize {
+        self.means.first().map_or(0, Vec::len)
+    }
+
+    /// Untruncated marginal CDF of parameter `j` at `u`.
+    fn raw_cdf(&self, j: usize, u: f64) -> f64 {
+        self.weights
+            .iter()
+            .zip(&self.means)
+            .zip(&self.stds)
+            .map(|((w, m), s)| w * normal_cdf((u - m[j]) / s[j].max(1e-12)))
+            .sum()
+    }
+
+    /// Marginal CDF of parameter `j` at `u`, truncated to [0, 1].
+    pub fn marginal_cdf(&self, j: usize, u: f64) -> f64 {
+        let lo = self.raw_cdf(j, 0.0);
+        let hi = self.raw_cdf(j, 1.0);
+        if hi - lo < 1e-300 {
+            // all mass outside the box: the nearest edge
+            return if self.raw_cdf(j, 0.5) > 0.5 {
+                f64::from(u >= 0.0)
+            } else {
+                f64::from(u >= 1.0)
+            };
+        }
+        ((self.raw_cdf(j, u.clamp(0.0, 1.0)) - lo) / (hi - lo)).clamp(0.0, 1.0)
+    }
+
+    /// Marginal quantile of parameter `j` at level `q` in (0, 1), normalised units.
+    pub fn quantile(&self, j: usize, q: f64) -> f64 {
+        let (mut a, mut b) = (0.0, 1.0);
+        for _ in 0..60 {
+            let m = 0.5 * (a + b);
+            if self.marginal_cdf(j, m) < q {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    }
+
+    /// Marginal mean and variance of parameter `j` (truncated), by the midpoint rule on
+    /// 1000 cells of the CDF.
+    pub fn marginal_moments(&self, j: usize) -> (f64, f64) {
+        let n = 1000;
+        let (mut m1, mut m2) = (0.0, 0.0);
+        let mut prev = 0.0;
+        for i in 1..=n {
+            let u = i as f64 / n as f64;
+            let c = self.marginal_cdf(j, u);
+            let x = (i as f64 - 0.5) / n as f64;
+            let p = c - prev;
+            m1 += p * x;
+            m2 += p * x * x;
+            prev = c;
+        }
+        (m1, (m2 - m1 * m1).max(0.0))
+    }
+
+    /// Posterior contraction of parameter `j`: `1 - var_post / var_prior` (1: pinned, 0: the
+    /// data tell nothing beyond the prior).
+    pub fn contraction(&self, j: usize) -> f64 {
+        1.0 - self.marginal_moments(j).1 / PRIOR_VARIANCE
+    }
+
+    /// `n` joint samples inside the box, (n, P). A component whose mass lies almost entirely
+    /// outside the box gives up after 200 tries and clamps.
+    pub fn sample(&self, n: usize, rng: &mut Rng) -> Vec<Vec<f64>> {
+        let cum: Vec<f64> = self
+            .weights
+            .iter()
+            .scan(0.0, |s, w| {
+                *s += w;
+                Some(*s)
+            })
+            .collect();
+        let total = cum.last().copied().unwrap_or(1.0);
+        (0..n)
+            .map(|_| {
+                let r = rng.uniform() * total;
+                let k = cum.partition_point(|&c| c <= r).min(cum.len() - 1);
+                let draw = |rng: &mut Rng| -> Vec<f64> {
+                    self.means[k]
+                        .iter()
+                        .zip(&self.stds[k])
+                        .map(|(m, s)| m + s * rng.normal())
+                        .collect()
+                };
+                for _ in 0..200 {
+                    let x = draw(rng);
+                    if x.iter().all(|v| (0.0..=1.0).contains(v)) {
+                        return x;
+                    }
+                }
+                draw(rng).into_iter().map(|v| v.clamp(0.0, 1.0)).collect()
+            })
+            .collect()
+    }
+
+    /// Log density of the untruncated mixture at `u` (normalised units).
+    pub fn log_density(&self, u: &[f64]) -> f64 {
+        let terms: Vec<f64> = self
+            .weights
+            .iter()
+            .zip(&self.means)
+            .zip(&self.stds)
+            .map(|((w, m), s)| {
+                w.max(1e-300).ln()
+                    + u.iter()
+                        .zip(m)
+                        .zip(s)
+                        .map(|((x, m), s)| {
+                            let z = (x - m) / s;
+                            -0.5 * z * z - s.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+                        })
+                        .sum::<f64>()
+            })
+            .collect();
+        let mx = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        mx + terms.iter().map(|t| (t - mx).exp()).sum::<f64>().ln()
+    }
+
+    /// Mean and covariance of `samples` (n, P).
+    pub fn sample_moments(samples: &[Vec<f64>]) -> (Vec<f64>, Vec<Vec<f64>>) {
+        let n = samples.len().max(1) as f64;
+        let p = samples.first().map_or(0, Vec::len);
+        let mut mean = vec![0.0; p];
+        for s in samples {
+            for (m, v) in mean.iter_mut().zip(s) {
+                *m += v / n;
+            }
+        }
+        let mut cov = vec![vec![0.0; p]; p];
+        for s in samples {
+            for i in 0..p {
+                for j in 0..p {
+                    cov[i][j] += (s[i] - mean[i]) * (s[j] - mean[j]) / (n - 1.0).max(1.0);
+                }
+            }
+        }
+        (mean, cov)
+    }
+
+    /// The mixture conditioned on known values `(index, value)` (normalised units): each
+    /// component's weight is multiplied by its density at the known values (exact for a
+    /// mixture of diagonal Gaussians), and the known coordinates are set to their values
+    /// with a negligible spread.
+    pub fn condition(&self, known: &[(usize, f64)]) -> Posterior {
+        let logw: Vec<f64> = self
+            .weights
+            .iter()
+            .zip(&self.means)
+            .zip(&self.stds)
+            .map(|((w, m), s)| {
+                w.max(1e-300).ln()
+                    + known
+                        .iter()
+                        .map(|&(j, v)| {
+                            let z = (v - m[j]) / s[j].max(1e-12);
+                            -0.5 * z * z - s[j].max(1e-12).ln()
+                        })
+                        .sum::<f64>()
+            })
+            .collect();
+        let mx = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let w: Vec<f64> = logw.iter().map(|l| (l - mx).exp()).collect();
+        let total: f64 = w.iter().sum();
+        let fix = |rows: &Vec<Vec<f64>>, value: &dyn Fn(f64) -> f64| -> Vec<Vec<f64>> {
+            rows.iter()
+                .map(|r| {
+                    let mut r = r.clone();
+                    for &(j, v) in known {
+                        r[j] = value(v);
+                    }
+                    r
+                })
+                .collect()
+        };
+        Posterior {
+            weights: w.iter().map(|v| v / total).collect(),
+            means: fix(&self.means, &|v| v),
+            stds: fix(&self.stds, &|_| 1e-9),
+        }
+    }
+
+    /// The same mixture with every standard deviation of parameter `j` multiplied by
+    /// `factors[j]`.
+    pub fn scaled(&self, factors: &[f64]) -> Posterior {
+        Posterior {
+            weights: self.weights.clone(),
+            means: self.means.clone(),
+            stds: self
+                .stds
+                .iter()
+                .map(|s| s.iter().zip(factors).map(|(s, f)| s * f).collect())
+                .collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn single(m: f64, s: f64) -> Posterior {
+        Posterior {
+            weights: vec![1.0],
+            means: vec![vec![m]],
+            stds: vec![vec![s]],
+        }
+    }
+
+    #[test]
+    fn narrow_gaussian_quantiles_and_contraction() {
+        let p = single(0.4, 0.01);
+        approx::assert_relative_eq!(p.quantile(0, 0.5), 0.4, epsilon = 1e-9);
+        approx::assert_relative_eq!(p.quantile(0, 0.95), 0.4 + 0.016_448_536, epsilon = 1e-6);
+        let (m, v) = p.marginal_moments(0);
+        approx::assert_relative_eq!(m, 0.4, epsilon = 1e-6);
+        approx::assert_relative_eq!(v, 1e-4, max_relative = 2e-3);
+        approx::assert_relative_eq!(p.contraction(0), 1.0 - 12e-4, epsilon = 1e-5);
+    }
+
+    #[test]
+    fn wide_gaussian_tends_to_the_uniform_prior() {
+        let p = single(0.5, 100.0);
+        approx::assert_relative_eq!(p.quantile(0, 0.05), 0.05, epsilon = 1e-4);
+        approx::assert_relative_eq!(p.marginal_moments(0).1, PRIOR_VARIANCE, max_relative = 1e-3);
+        assert!(p.contraction(0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn truncation_at_an_edge() {
+        // half a Gaussian at 0: median at 0.6745 s
+        let p = single(0.0, 0.1);
+        approx::assert_relative_eq!(p.quantile(0, 0.5), 0.067_449, epsilon = 1e-5);
+        let mut rng = Rng::new(4);
+        let s = p.sample(4000, &mut rng);
+        assert!(s.iter().all(|x| (0.0..=1.0).contains(&x[0])));
+        let (m, _) = Posterior::sample_moments(&s);
+        // mean of a half-normal: s sqrt(2/pi) = 0.0798
+        approx::assert_relative_eq!(m[0], 0.0798, epsilon = 0.004);
+    }
+
+    #[test]
+    fn conditioning_reweights_the_components() {
+        let p = Posterior {
+            weights: vec![0.5, 0.5],
+            means: vec![vec![0.2, 0.8], vec![0.7, 0.3]],
+            stds: vec![vec![0.05, 0.05], vec![0.05, 0.05]],
+        };
+        // knowing the first coordinate near the first component's mean leaves almost only it
+        let c = p.condition(&[(0, 0.25)]);
+        assert!(c.weights[0] > 0.999, "{:?}", c.weights);
+        approx::assert_relative_eq!(c.quantile(1, 0.5), 0.8, epsilon = 1e-3);
+        approx::assert_relative_eq!(c.quantile(0, 0.5), 0.25, epsilon = 1e-6);
+        // exact weights at the midpoint: equal densities, equal weights
+        let c = p.condition(&[(0, 0.45)]);
+        approx::assert_relative_eq!(c.weights[0], 0.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn mixture_samples_follow_the_weights() {
+        let p = Posterior {
+            weights: vec![0.25, 0.75],
+            means: vec![vec![0.2, 0.8], vec![0.7, 0.3]],
+            stds: vec![vec![0.02, 0.02], vec![0.02, 0.02]],
+        };
+        let s = p.sample(4000, &mut Rng::new(9));
+        let first = s.iter().filter(|x| x[0] < 0.45).count() as f64 / 4000.0;
+        assert!((first - 0.25).abs() < 0.03, "{first}");
+        // the two coordinates are anti-correlated through the components
+        let (_, c) = Posterior::sample_moments(&s);
+        assert!(c[0][1] < -0.5 * (c[0][0] * c[1][1]).sqrt());
+        approx::assert_relative_eq!(p.marginal_cdf(0, 0.45), 0.25, epsilon = 1e-6);
+        let ld = p.log_density(&[0.7, 0.3]);
+        let expected =
+            (0.75f64).ln() + 2.0 * (-(0.02f64).ln() - 0.5 * (2.0 * std::f64::consts::PI).ln());
+        approx::assert_relative_eq!(ld, expected, epsilon = 1e-9);
+    }
+}
