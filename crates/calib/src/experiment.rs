@@ -20,9 +20,13 @@
 //!    over the approach and ramp, refined between samples (on finite element curves of the
 //!    default space with 0.7 nN noise: bias +0.05 s, sd 0.045 s at 1 um/s; the d^1.5 term
 //!    matters: without it the bias is +0.14 s);
-//! 3. baseline: offset and drift (a line in time) fitted to the samples before contact and
-//!    subtracted everywhere (offset only with fewer than [`MIN_DRIFT_SAMPLES`] such samples,
-//!    nothing with fewer than 3);
+//! 3. baseline: offset and drift (a least-squares line in time, with the standard errors of
+//!    both) fitted to the samples before contact and subtracted everywhere; the drift only
+//!    when it exceeds [`DRIFT_SIGNIFICANCE`] standard errors (otherwise the offset is the
+//!    plain mean of those samples and no drift is removed: a short or noisy approach cannot
+//!    tell a drift from noise, and a spurious one extrapolated over the hold costs more than a
+//!    small real one left in). Offset only with fewer than [`MIN_DRIFT_SAMPLES`] such
+//!    samples, nothing with fewer than 3;
 //! 4. protocol: depth (travel during the hold), ramp rate and hold duration from the travel
 //!    after contact, unless given in the metadata.
 //!
@@ -55,6 +59,8 @@ use crate::scene::{IndenterSpec, ProtocolSpec, SHARP_TIP_RADIUS_UM};
 pub const MIN_ROWS: usize = 8;
 /// Fewest pre-contact samples for fitting a drift (below: offset only).
 pub const MIN_DRIFT_SAMPLES: usize = 10;
+/// A fitted baseline drift is subtracted only when it exceeds this many standard errors.
+pub const DRIFT_SIGNIFICANCE: f64 = 3.0;
 
 /// What is wrong with an experiment file; every message is one line naming the file and
 /// saying what to fix.
@@ -379,6 +385,17 @@ pub struct Preprocessing {
     pub drift_nn_per_s: f64,
     /// Standard deviation of the force about the baseline before contact, nN (0 if unknown).
     pub noise_nn: f64,
+    /// Standard error of the baseline offset at contact, nN (0 if unknown).
+    #[serde(default)]
+    pub offset_se_nn: f64,
+    /// Standard error of the fitted drift, nN/s (0 when no drift was fitted: fewer than
+    /// [`MIN_DRIFT_SAMPLES`] samples before contact).
+    #[serde(default)]
+    pub drift_se_nn_per_s: f64,
+    /// Whether the fitted drift exceeded [`DRIFT_SIGNIFICANCE`] standard errors and was
+    /// subtracted (otherwise `drift_nn_per_s` is 0 and the offset is the plain mean).
+    #[serde(default)]
+    pub drift_significant: bool,
     /// Sentences describing each step (for reports).
     pub notes: Vec<String>,
 }
@@ -414,6 +431,36 @@ impl Curve {
     pub fn force_at(&self, t: f64) -> f64 {
         interp(&self.time_s, &self.force_nn, t)
     }
+}
+
+/// The force history the surrogate reads from a cleaned curve: the point (0 s, 0 nN) of
+/// first contact, then the curve's samples. With `t_end_s` (the end of the model's span,
+/// which starts at 0), a record that stops short of it by at most 2 % of the span is
+/// extended by one sample at `t_end_s` holding the mean force of its last second (the force
+/// is nearly flat late in the hold); a record shorter than that, or longer, is left as it is.
+pub fn history_from_curve(curve: &Curve, t_end_s: Option<f64>) -> surrogate::ForceHistory {
+    let mut time_s = Vec::with_capacity(curve.time_s.len() + 2);
+    let mut force_nn = Vec::with_capacity(curve.time_s.len() + 2);
+    time_s.push(0.0);
+    force_nn.push(0.0);
+    time_s.extend_from_slice(&curve.time_s);
+    force_nn.extend_from_slice(&curve.force_nn);
+    let last = time_s[time_s.len() - 1];
+    if let Some(t_end) = t_end_s
+        && last < t_end
+        && last >= t_end - 0.02 * t_end
+    {
+        let tail: Vec<f64> = curve
+            .time_s
+            .iter()
+            .zip(&curve.force_nn)
+            .filter(|(t, _)| **t >= last - 1.0)
+            .map(|(_, f)| *f)
+            .collect();
+        time_s.push(t_end);
+        force_nn.push(tail.iter().sum::<f64>() / tail.len().max(1) as f64);
+    }
+    surrogate::ForceHistory { time_s, force_nn }
 }
 
 /// An experiment on one cell: its geometry and one curve per indenter (flat and/or sharp,
@@ -772,6 +819,97 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+/// The pre-contact baseline of a curve (see [`fit_baseline`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Baseline {
+    /// Offset at contact, nN.
+    offset: f64,
+    /// Its standard error, nN.
+    offset_se: f64,
+    /// Drift subtracted, nN/s (0 unless significant).
+    drift: f64,
+    /// Standard error of the fitted drift, nN/s (0 if none was fitted).
+    drift_se: f64,
+    /// Whether the drift was significant (and subtracted).
+    drift_significant: bool,
+    /// The fitted drift and its standard error, if a drift was fitted.
+    fitted_drift: Option<(f64, f64)>,
+    /// Standard deviation about the baseline, nN.
+    noise: f64,
+}
+
+/// Baseline of the samples `(tau, y)` before contact (`tau` = time from contact, < 0).
+///
+/// With at least [`MIN_DRIFT_SAMPLES`] samples, a least-squares line `offset + drift tau`
+/// with the standard errors of both coefficients; the drift is kept only when
+/// `|drift| > DRIFT_SIGNIFICANCE x its standard error`, otherwise the baseline is the plain
+/// mean (offset standard error `sd / sqrt(n)`). With 3 to `MIN_DRIFT_SAMPLES - 1` samples the
+/// mean; with fewer, nothing.
+fn fit_baseline(tau: &[f64], y: &[f64]) -> Baseline {
+    let n = y.len();
+    let none = Baseline {
+        offset: 0.0,
+        offset_se: 0.0,
+        drift: 0.0,
+        drift_se: 0.0,
+        drift_significant: false,
+        fitted_drift: None,
+        noise: 0.0,
+    };
+    if n < 3 {
+        return none;
+    }
+    let nf = n as f64;
+    let mean = y.iter().sum::<f64>() / nf;
+    let sd = (y.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (nf - 1.0)).sqrt();
+    let plain = Baseline {
+        offset: mean,
+        offset_se: sd / nf.sqrt(),
+        noise: sd,
+        ..none
+    };
+    if n < MIN_DRIFT_SAMPLES {
+        return plain;
+    }
+    let tbar = tau.iter().sum::<f64>() / nf;
+    let sxx: f64 = tau.iter().map(|t| (t - tbar).powi(2)).sum();
+    if sxx.is_nan() || sxx <= 0.0 {
+        return plain;
+    }
+    let slope = tau
+        .iter()
+        .zip(y)
+        .map(|(t, v)| (t - tbar) * (v - mean))
+        .sum::<f64>()
+        / sxx;
+    let intercept = mean - slope * tbar;
+    let sse: f64 = tau
+        .iter()
+        .zip(y)
+        .map(|(t, v)| (v - intercept - slope * t).powi(2))
+        .sum();
+    let s = (sse / (nf - 2.0)).sqrt();
+    let slope_se = s / sxx.sqrt();
+    let fitted_drift = Some((slope, slope_se));
+    if slope.abs() > DRIFT_SIGNIFICANCE * slope_se {
+        Baseline {
+            offset: intercept,
+            offset_se: s * (1.0 / nf + tbar * tbar / sxx).sqrt(),
+            drift: slope,
+            drift_se: slope_se,
+            drift_significant: true,
+            fitted_drift,
+            noise: s,
+        }
+    } else {
+        Baseline {
+            drift_se: slope_se,
+            fitted_drift,
+            ..plain
+        }
+    }
+}
+
 /// Cleans one raw curve: units, contact, baseline, protocol (see the module docs).
 pub fn process_curve(
     raw: &RawCurve,
@@ -824,39 +962,35 @@ pub fn process_curve(
     };
     // baseline on the samples before contact
     let pre: Vec<usize> = (0..n).filter(|&i| t[i] < tc).collect();
-    let (offset, drift, noise) = if pre.len() >= MIN_DRIFT_SAMPLES {
-        let rows: Vec<Vec<f64>> = pre.iter().map(|&i| vec![1.0, t[i] - tc]).collect();
-        let b: Vec<f64> = pre.iter().map(|&i| f[i]).collect();
-        let c = lstsq(&rows, &b).unwrap_or(vec![b.iter().sum::<f64>() / b.len() as f64, 0.0]);
-        let var = rows
-            .iter()
-            .zip(&b)
-            .map(|(r, y)| (y - c[0] - c[1] * r[1]).powi(2))
-            .sum::<f64>()
-            / (b.len() - 2) as f64;
-        notes.push(format!(
-            "baseline from {} samples before contact: offset {:.3} nN at contact, drift {:.4} nN/s, noise {:.3} nN (removed)",
+    let tau: Vec<f64> = pre.iter().map(|&i| t[i] - tc).collect();
+    let b: Vec<f64> = pre.iter().map(|&i| f[i]).collect();
+    let base = fit_baseline(&tau, &b);
+    match base.fitted_drift {
+        Some((d, se)) if base.drift_significant => notes.push(format!(
+            "baseline from {} samples before contact: offset {:.3} +- {:.3} nN at contact, drift {d:.4} +- {se:.4} nN/s (significant: |drift| > 3 standard errors), noise {:.3} nN (removed)",
             pre.len(),
-            c[0],
-            c[1],
-            var.sqrt()
-        ));
-        (c[0], c[1], var.sqrt())
-    } else if pre.len() >= 3 {
-        let b: Vec<f64> = pre.iter().map(|&i| f[i]).collect();
-        let m = b.iter().sum::<f64>() / b.len() as f64;
-        let sd = (b.iter().map(|y| (y - m).powi(2)).sum::<f64>() / (b.len() - 1) as f64).sqrt();
-        notes.push(format!(
-            "baseline offset {m:.3} nN from {} samples before contact (removed); too few for a drift",
+            base.offset,
+            base.offset_se,
+            base.noise
+        )),
+        Some((d, se)) => notes.push(format!(
+            "baseline offset {:.3} +- {:.3} nN (mean of {} samples before contact, removed); fitted drift {d:.4} +- {se:.4} nN/s not significant (|drift| <= 3 standard errors): no drift removed; noise {:.3} nN",
+            base.offset,
+            base.offset_se,
+            pre.len(),
+            base.noise
+        )),
+        None if pre.len() >= 3 => notes.push(format!(
+            "baseline offset {:.3} +- {:.3} nN from {} samples before contact (removed); too few for a drift",
+            base.offset,
+            base.offset_se,
             pre.len()
-        ));
-        (m, 0.0, sd)
-    } else {
-        notes.push(
+        )),
+        None => notes.push(
             "no samples before contact: baseline offset and drift not removed (record the approach to correct them)".into(),
-        );
-        (0.0, 0.0, 0.0)
-    };
+        ),
+    }
+    let (offset, drift, noise) = (base.offset, base.drift, base.noise);
     // contact-referenced curve
     let (mut ct, mut cd, mut cf) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..n {
@@ -955,6 +1089,9 @@ pub fn process_curve(
             baseline_offset_nn: offset,
             drift_nn_per_s: drift,
             noise_nn: noise,
+            offset_se_nn: base.offset_se,
+            drift_se_nn_per_s: base.drift_se,
+            drift_significant: base.drift_significant,
             notes,
         },
         source: path.to_path_buf(),
@@ -1087,7 +1224,11 @@ mod tests {
             (p.baseline_offset_nn - (12.0 + 0.05 * tc)).abs() < 0.5,
             "{p:?}"
         );
-        assert!((p.drift_nn_per_s - 0.05).abs() < 0.03, "{p:?}");
+        // 0.05 nN/s over a 7 s approach with 0.7 nN noise is within 3 standard errors of 0
+        // (fitted 0.034 +- 0.036): not removed, the offset is the plain mean
+        assert!(!p.drift_significant, "{p:?}");
+        assert_eq!(p.drift_nn_per_s, 0.0);
+        assert!((p.drift_se_nn_per_s - 0.7 / 18.4).abs() < 0.01, "{p:?}");
         assert!((p.noise_nn - 0.7).abs() < 0.15, "{p:?}");
         assert!((c.protocol.depth_um - (10.0 - (p.contact_position_um - tc))).abs() < 1e-9);
         assert!((c.protocol.rate_um_per_s - 1.0).abs() < 1e-6);
@@ -1096,6 +1237,20 @@ mod tests {
         // cleaned force at the end of the ramp: 20*10 + 50 = 250 nN
         let f10 = c.force_at(10.0);
         assert!((f10 - 250.0).abs() < 3.0, "{f10}");
+    }
+
+    #[test]
+    fn a_significant_drift_is_removed_with_its_standard_error() {
+        let tc = 7.37;
+        let e = load(&synthetic(tc, 12.0, 0.3, 0.7, 3)).unwrap();
+        let p = &e.curves[0].preprocessing;
+        assert!(p.drift_significant, "{p:?}");
+        assert!(
+            (p.drift_nn_per_s - 0.3).abs() < 3.0 * p.drift_se_nn_per_s,
+            "{p:?}"
+        );
+        assert!((p.baseline_offset_nn - (12.0 + 0.3 * tc)).abs() < 3.0 * p.offset_se_nn + 0.1);
+        assert!(p.offset_se_nn > 0.0 && p.offset_se_nn < 0.3, "{p:?}");
     }
 
     #[test]
