@@ -6,6 +6,7 @@ pub mod dataset;
 mod error;
 pub mod experiment;
 pub mod files;
+pub mod measurement;
 pub mod plot;
 pub mod scene;
 pub mod simulate;
