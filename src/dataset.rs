@@ -1,11 +1,8 @@
-//! `oocyte dataset SPEC --out DIR [--samples N] [--shard i/n] [--resume] [--threads N]` and
-//! `oocyte train DIR --out MODEL_DIR [--preset default|paper] [--seed S]`.
+//! `oocyte dataset SPEC --out DIR [--samples N] [--shard i/n] [--resume] [--threads N]`.
 
 use std::path::Path;
 
-use calib::surrogate::{
-    Dataset, DatasetSpec, Preset, RunOptions, Shard, TrainConfig, run_dataset, train, write_report,
-};
+use calib::surrogate::{DatasetSpec, RunOptions, Shard, run_dataset};
 use oocyte::calib::dataset::{Template, forward, template};
 
 use crate::CliError;
@@ -60,33 +57,5 @@ pub fn run(
         summary.per_minute,
         out.join("samples.jsonl").display()
     );
-    Ok(())
-}
-
-pub fn train_model(
-    dataset_dir: &Path,
-    out: &Path,
-    preset: &str,
-    seed: u64,
-) -> Result<(), CliError> {
-    let sur = |source| CliError::Surrogate {
-        file: dataset_dir.to_path_buf(),
-        source,
-    };
-    let preset = match preset {
-        "default" => Preset::Default,
-        "paper" => Preset::Paper,
-        other => {
-            return Err(CliError::Usage(format!(
-                "--preset {other}: use \"default\" or \"paper\""
-            )));
-        }
-    };
-    let dataset = Dataset::load(dataset_dir).map_err(sur)?;
-    let (model, report) = train(&dataset, &TrainConfig::preset(preset, seed)).map_err(sur)?;
-    model.save(out).map_err(sur)?;
-    write_report(&report, out).map_err(sur)?;
-    print!("{}", report.table());
-    println!("-> {}", out.display());
     Ok(())
 }

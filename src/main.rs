@@ -88,6 +88,18 @@ enum Command {
         /// Seed.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Measurement model of the training inputs: "default" (each input the record an
+        /// instrument would write, cleaned as `oocyte calibrate` cleans it; ranges stored in
+        /// model.json) or "none" (the clean simulated histories).
+        #[arg(long, default_value = "default")]
+        measurement: String,
+        /// A set of the same design on a finer mesh: its pairs give the mesh discrepancy the
+        /// measurement model adds.
+        #[arg(long)]
+        mesh_pairs: Option<std::path::PathBuf>,
+        /// Histories the network reads, comma separated (default: all of the set's).
+        #[arg(long)]
+        histories: Option<String>,
     },
     /// Calibrate an experiment (CSV time_s,depth_um,force_nN or time_s,position_um,force_nN,
     /// optional sidecar <name>.toml): the surrogate's estimate refined by least squares on
@@ -178,6 +190,8 @@ enum CliError {
     },
     #[error("{0}")]
     Usage(String),
+    #[error(transparent)]
+    Train(Box<calib::training::TrainError>),
     #[error("{file}: {source}")]
     Scene {
         file: PathBuf,
@@ -188,6 +202,67 @@ enum CliError {
         file: PathBuf,
         source: oocyte::constitutive::TntError,
     },
+}
+
+/// `oocyte train DIR --out MODEL_DIR [--preset default|paper] [--seed S]
+/// [--measurement default|none] [--mesh-pairs FINE_DIR] [--histories a,b]`: trains through
+/// `calib::training::train_model`, saves the model, writes report.json and the plots, prints
+/// the report table.
+fn train(
+    dataset_dir: &std::path::Path,
+    out: &std::path::Path,
+    preset: &str,
+    seed: u64,
+    measurement: &str,
+    mesh_pairs: Option<&std::path::Path>,
+    histories: Option<&str>,
+) -> Result<(), CliError> {
+    use calib::surrogate::{MeasurementModel, Preset, TrainConfig, write_report};
+    let preset = match preset {
+        "default" => Preset::Default,
+        "paper" => Preset::Paper,
+        other => {
+            return Err(CliError::Usage(format!(
+                "--preset {other}: use \"default\" or \"paper\""
+            )));
+        }
+    };
+    let measurement = match measurement {
+        "default" => Some(MeasurementModel::default()),
+        "none" => None,
+        other => {
+            return Err(CliError::Usage(format!(
+                "--measurement {other}: use \"default\" or \"none\""
+            )));
+        }
+    };
+    let mut config = TrainConfig::preset(preset, seed);
+    if let Some(h) = histories {
+        let names: Vec<String> = h
+            .split(',')
+            .map(str::trim)
+            .filter(|n| !n.is_empty())
+            .map(String::from)
+            .collect();
+        if names.is_empty() {
+            return Err(CliError::Usage(format!(
+                "--histories {h}: give history names, comma separated, e.g. flat:fast,sharp:fast"
+            )));
+        }
+        config.histories = Some(names);
+    }
+    let (model, report) =
+        calib::training::train_model(dataset_dir, &config, measurement.as_ref(), mesh_pairs)
+            .map_err(|e| CliError::Train(Box::new(e)))?;
+    let sur = |source| CliError::Surrogate {
+        file: out.to_path_buf(),
+        source,
+    };
+    model.save(out).map_err(sur)?;
+    write_report(&report, out).map_err(sur)?;
+    print!("{}", report.table());
+    println!("-> {}", out.display());
+    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -216,7 +291,18 @@ fn main() -> ExitCode {
             out,
             preset,
             seed,
-        } => dataset::train_model(&dataset, &out, &preset, seed),
+            measurement,
+            mesh_pairs,
+            histories,
+        } => train(
+            &dataset,
+            &out,
+            &preset,
+            seed,
+            &measurement,
+            mesh_pairs.as_deref(),
+            histories.as_deref(),
+        ),
         Command::Calibrate {
             experiment,
             model,

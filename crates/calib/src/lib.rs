@@ -10,6 +10,7 @@ pub mod measurement;
 pub mod plot;
 pub mod scene;
 pub mod simulate;
+pub mod training;
 
 pub use calibrate::{Calibration, CalibrationOptions, calibrate};
 

@@ -1,0 +1,192 @@
+//! Training the inverse network on a simulated set, its inputs made through the measurement
+//! model ([`crate::measurement`]): each augmented copy of a sample is the record an
+//! instrument would write for it, cleaned by the code `oocyte calibrate` runs on an
+//! experiment.
+//!
+//! The scenes of the histories (indenter and protocol) come from the set's `spec.toml`
+//! templates (history names are template names, e.g. `"flat:fast"`). With a fine set of
+//! the same design (same count, seed and space, a finer mesh preset), the pairs of samples
+//! with the same id give the mesh discrepancy the measurement model adds: history
+//! `"flat:fast"` pairs with the fine set's history of the same kind, e.g. `"flat:balanced"`.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use surrogate::dataset::SPEC_FILE;
+use surrogate::rng::Rng;
+use surrogate::{
+    Dataset, DatasetSpec, Measurement, MeasurementModel, MeshDiscrepancy, SampleOutputs,
+    TrainConfig, TrainReport, TrainedModel, train_observed,
+};
+use thiserror::Error;
+
+use crate::dataset::template;
+use crate::experiment::Indenter;
+use crate::measurement::observe;
+use crate::scene::{IndenterSpec, ProtocolSpec, SHARP_TIP_RADIUS_UM};
+
+/// What can go wrong in [`train_model`]; each message is one line naming the directory.
+#[derive(Debug, Error)]
+pub enum TrainError {
+    /// Loading a set or training failed.
+    #[error("{path}: {source}")]
+    Surrogate {
+        /// The dataset directory.
+        path: PathBuf,
+        /// The cause.
+        source: surrogate::Error,
+    },
+    /// A template of a set's spec cannot be resolved.
+    #[error("{path}: {source}")]
+    Template {
+        /// The spec file.
+        path: PathBuf,
+        /// The cause.
+        source: crate::Error,
+    },
+    /// A history the network reads cannot be observed through the measurement model.
+    #[error("{path}: history `{name}`: {message}")]
+    History {
+        /// The dataset directory.
+        path: PathBuf,
+        /// The history name.
+        name: String,
+        /// What is wrong and what to do.
+        message: String,
+    },
+}
+
+/// The indenter and protocol of each template of the set in `dir` (names as in its
+/// `spec.toml`).
+pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, TrainError> {
+    let spec_path = dir.join(SPEC_FILE);
+    let spec = DatasetSpec::from_toml_file(&spec_path).map_err(|source| TrainError::Surrogate {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut out = BTreeMap::new();
+    for name in &spec.templates {
+        let t = template(name, dir).map_err(|source| TrainError::Template {
+            path: spec_path.clone(),
+            source,
+        })?;
+        let indenter = match t.scene.indenter {
+            IndenterSpec::Flat => Some(Indenter::Flat),
+            IndenterSpec::Sphere { radius_um } if radius_um == SHARP_TIP_RADIUS_UM => {
+                Some(Indenter::Sharp)
+            }
+            _ => None,
+        };
+        if let Some(i) = indenter {
+            out.insert(name.clone(), (i, t.scene.protocol));
+        }
+    }
+    Ok(out)
+}
+
+/// The history names the network will read: `config.histories`, or every history of the
+/// first sample.
+fn input_names(dataset: &Dataset, config: &TrainConfig) -> Vec<String> {
+    match &config.histories {
+        Some(h) => h.clone(),
+        None => dataset
+            .records
+            .first()
+            .and_then(|r| r.outputs.as_ref())
+            .map(|o| o.histories.keys().cloned().collect())
+            .unwrap_or_default(),
+    }
+}
+
+/// The kind of a template name: the part before `':'` (`"flat:fast"` -> `"flat"`).
+fn kind(name: &str) -> &str {
+    name.split_once(':').map_or(name, |(k, _)| k)
+}
+
+/// Trains on the set in `data_dir` with `config`. With `measurement`, every input is
+/// observed through it ([`observe`]: synthesised raw record, cleaned as `oocyte calibrate`
+/// cleans an experiment) and the model card records its ranges (`model.json` field
+/// `measurement`); with `mesh_pairs_dir` (a set of the same design on a finer mesh) the
+/// draws add the mesh discrepancy of its pairs. Without `measurement` the network learns
+/// from the clean histories (`mesh_pairs_dir` is then refused).
+pub fn train_model(
+    data_dir: &Path,
+    config: &TrainConfig,
+    measurement: Option<&MeasurementModel>,
+    mesh_pairs_dir: Option<&Path>,
+) -> Result<(TrainedModel, TrainReport), TrainError> {
+    let sur = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| TrainError::Surrogate { path, source }
+    };
+    let dataset = Dataset::load(data_dir).map_err(sur(data_dir))?;
+    let Some(model) = measurement else {
+        if let Some(fine) = mesh_pairs_dir {
+            return Err(TrainError::History {
+                path: fine.to_path_buf(),
+                name: "*".into(),
+                message: "mesh pairs are drawn by the measurement model: train with a measurement model (--measurement default) to use them".into(),
+            });
+        }
+        return train_observed(&dataset, config, None).map_err(sur(data_dir));
+    };
+    let names = input_names(&dataset, config);
+    let all = scenes(data_dir)?;
+    let mut used = BTreeMap::new();
+    for name in &names {
+        let s = all.get(name).ok_or_else(|| TrainError::History {
+            path: data_dir.to_path_buf(),
+            name: name.clone(),
+            message: format!(
+                "not a flat or sharp template of {SPEC_FILE} (its observable templates: {:?}): the measurement model needs the indenter and protocol",
+                all.keys().collect::<Vec<_>>()
+            ),
+        })?;
+        used.insert(name.clone(), *s);
+    }
+    let discrepancy = match mesh_pairs_dir {
+        Some(fine_dir) => {
+            let fine = Dataset::load(fine_dir).map_err(sur(fine_dir))?;
+            let fine_names: Vec<String> = scenes(fine_dir)?.into_keys().collect();
+            let mut pairs = Vec::new();
+            for name in &names {
+                let f = fine_names
+                    .iter()
+                    .find(|f| kind(f) == kind(name))
+                    .ok_or_else(|| TrainError::History {
+                        path: fine_dir.to_path_buf(),
+                        name: name.clone(),
+                        message: format!(
+                            "the fine set has no `{}` template to pair with (its templates: {fine_names:?})",
+                            kind(name)
+                        ),
+                    })?;
+                pairs.push((name.clone(), f.clone()));
+            }
+            Some(MeshDiscrepancy::from_pairs(&dataset, &fine, &pairs).map_err(sur(fine_dir))?)
+        }
+        None => None,
+    };
+    let observe_fn = |o: &SampleOutputs, rng: &mut Rng| -> Result<SampleOutputs, String> {
+        let read = SampleOutputs {
+            histories: o
+                .histories
+                .iter()
+                .filter(|(n, _)| used.contains_key(*n))
+                .map(|(n, h)| (n.clone(), h.clone()))
+                .collect(),
+            contours: o.contours.clone(),
+        };
+        observe(&read, &used, model, discrepancy.as_ref(), rng)
+    };
+    train_observed(
+        &dataset,
+        config,
+        Some(Measurement {
+            model,
+            observe: &observe_fn,
+            mesh_pairs: discrepancy.as_ref().map_or(0, MeshDiscrepancy::len),
+        }),
+    )
+    .map_err(sur(data_dir))
+}
