@@ -11,9 +11,15 @@
 //!    `sqrt((x - a)^2 + (y - b)^2) - r`) started from an algebraic (Kasa) fit, with iterative
 //!    trimming at 2.5 robust standard deviations (MAD): edges of the pipette, the polar body
 //!    and debris fall out as outliers;
-//! 4. the second, concentric circle from the radial histogram of the remaining edge points
-//!    about the first centre (the radius whose circle is best covered), refined the same way;
-//! 5. the larger circle is the outer zona boundary, the smaller the oolemma.
+//! 4. radial profiles about that centre and their median over the rays; on the median, the
+//!    outer boundary is the outermost strong edge or, when it opens a thin dark (or
+//!    bright) line up to 6 um wide, the centre of that line (a halo); the inner boundary is
+//!    the next edge inward read the same way (the dark band of the perivitelline space and
+//!    the oolemma: its middle is reported);
+//! 5. each ray matched to the median around each boundary (normalised correlation), one
+//!    point per ray and boundary, trimmed circle fits as in 3; three rounds about the new
+//!    outer centre. The crate README ("Measuring bright-field images") has the details and
+//!    the measured pixel errors.
 //!
 //! [`extract_contour`] turns an image of an indented cell into the outer meridian polyline
 //! `(r, z)` in um about a given centre, ready for [`crate::contour`].
@@ -151,8 +157,9 @@ pub fn measure_dynamic(image: &DynamicImage, pixel_size_um: f64) -> Result<Measu
     )
 }
 
-/// Stretches `[0, 1]` luma to 8 bits between its 0.5 and 99.5 percentiles.
-fn to_u8(gray: &ImageBuffer<Luma<f32>, Vec<f32>>) -> Result<GrayImage> {
+/// `[0, 1]` luma stretched to `[0, 1]` between its 0.5 and 99.5 percentiles (clamped),
+/// with the checks of [`measure_gray`] on size, finiteness and contrast.
+fn stretch(gray: &ImageBuffer<Luma<f32>, Vec<f32>>) -> Result<ImageBuffer<Luma<f32>, Vec<f32>>> {
     let (w, h) = gray.dimensions();
     if w == 0 || h == 0 {
         return Err(fail(format!("the image is empty ({w} x {h} pixels)")));
@@ -175,9 +182,443 @@ fn to_u8(gray: &ImageBuffer<Luma<f32>, Vec<f32>>) -> Result<GrayImage> {
         )));
     }
     Ok(ImageBuffer::from_fn(w, h, |x, y| {
-        let t = ((gray.get_pixel(x, y).0[0] - lo) / (hi - lo)).clamp(0.0, 1.0);
-        Luma([(t * 255.0).round() as u8])
+        Luma([((gray.get_pixel(x, y).0[0] - lo) / (hi - lo)).clamp(0.0, 1.0)])
     }))
+}
+
+/// Stretches `[0, 1]` luma to 8 bits between its 0.5 and 99.5 percentiles.
+fn to_u8(gray: &ImageBuffer<Luma<f32>, Vec<f32>>) -> Result<GrayImage> {
+    let s = stretch(gray)?;
+    Ok(ImageBuffer::from_fn(s.width(), s.height(), |x, y| {
+        Luma([(s.get_pixel(x, y).0[0] * 255.0).round() as u8])
+    }))
+}
+
+// ---------------------------------------------------------------------------------------
+// Radial profiles: the boundaries located on the median profile, then ray by ray.
+
+/// Radial sampling step of the profiles, px.
+const STEP: f64 = 0.5;
+/// Margin of the image left out of the profiles, px.
+const BORDER: f64 = 5.0;
+/// Widest dark (or bright) line read as one boundary, um: a halo line or the band of the
+/// perivitelline space and the oolemma. Wider bands are two boundaries.
+const MAX_LINE_UM: f64 = 6.0;
+
+/// Intensity profiles along rays from a centre, on a common radial grid.
+struct Profiles {
+    center: [f64; 2],
+    r0: f64,
+    n_r: usize,
+    /// Unit direction of each ray.
+    dirs: Vec<[f64; 2]>,
+    /// `data[k * n_r + i]`: ray k at radius `r0 + i STEP`; NaN outside the image.
+    data: Vec<f32>,
+}
+
+impl Profiles {
+    fn sample(
+        img: &ImageBuffer<Luma<f32>, Vec<f32>>,
+        center: [f64; 2],
+        r_lo: f64,
+        r_hi: f64,
+        n_rays: usize,
+    ) -> Self {
+        let n_r = ((r_hi - r_lo) / STEP).floor().max(1.0) as usize + 1;
+        let dirs: Vec<[f64; 2]> = (0..n_rays)
+            .map(|k| {
+                let t = std::f64::consts::TAU * k as f64 / n_rays as f64;
+                [t.cos(), t.sin()]
+            })
+            .collect();
+        let mut data = vec![f32::NAN; n_rays * n_r];
+        // Samples this close to the border are left out: blurs darken or brighten it.
+        let (w, h) = img.dimensions();
+        let (x_max, y_max) = (w as f64 - 1.0 - BORDER, h as f64 - 1.0 - BORDER);
+        for (k, d) in dirs.iter().enumerate() {
+            for i in 0..n_r {
+                let r = r_lo + i as f64 * STEP;
+                let (x, y) = (center[0] + r * d[0], center[1] + r * d[1]);
+                if x < BORDER || y < BORDER || x > x_max || y > y_max {
+                    continue;
+                }
+                if let Some(v) = bilinear(img, x, y) {
+                    data[k * n_r + i] = v as f32;
+                }
+            }
+        }
+        Self {
+            center,
+            r0: r_lo,
+            n_r,
+            dirs,
+            data,
+        }
+    }
+
+    fn ray(&self, k: usize) -> &[f32] {
+        &self.data[k * self.n_r..(k + 1) * self.n_r]
+    }
+
+    fn radius(&self, i: f64) -> f64 {
+        self.r0 + i * STEP
+    }
+
+    /// Median over the rays at each radius; NaN from the first radius on where fewer than
+    /// 90 % of the rays are inside the image (a median over a changing subset of rays
+    /// drifts with uneven light and makes false edges).
+    fn median(&self) -> Vec<f64> {
+        let n = self.dirs.len();
+        let mut col = Vec::with_capacity(n);
+        let mut cut = false;
+        (0..self.n_r)
+            .map(|i| {
+                col.clear();
+                col.extend(
+                    (0..n)
+                        .map(|k| self.data[k * self.n_r + i])
+                        .filter(|v| v.is_finite()),
+                );
+                if cut || col.len() * 10 < n * 9 {
+                    cut = i > 0;
+                    return f64::NAN;
+                }
+                let m = col.len() / 2;
+                let (_, v, _) = col.select_nth_unstable_by(m, f32::total_cmp);
+                *v as f64
+            })
+            .collect()
+    }
+}
+
+/// A significant extremum of the profile's derivative: an intensity edge.
+#[derive(Debug, Clone, Copy)]
+struct Edge {
+    /// Position, in samples (sub-sample).
+    at: f64,
+    /// Derivative there (intensity per sample): > 0 brighter outward.
+    slope: f64,
+    /// At least 20 % of the largest slope (else at least 8 %: only the second edge of a
+    /// thin line may be this weak).
+    strong: bool,
+}
+
+/// Edges of a profile, from the outside in: one per lobe of the derivative (a run of one
+/// sign above half the threshold) whose extremum reaches 8 % of the largest slope.
+fn profile_edges(m: &[f64]) -> Vec<Edge> {
+    let n = m.len();
+    let mut d = vec![0.0; n];
+    for i in 1..n.saturating_sub(1) {
+        d[i] = 0.5 * (m[i + 1] - m[i - 1]);
+        if !d[i].is_finite() {
+            d[i] = 0.0;
+        }
+    }
+    let top = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if top <= 0.0 {
+        return Vec::new();
+    }
+    let thr = 0.08 * top;
+    let mut out = Vec::new();
+    let mut i = 1;
+    while i + 1 < n {
+        if d[i].abs() < 0.5 * thr {
+            i += 1;
+            continue;
+        }
+        let sign = d[i].signum();
+        let mut best = i;
+        let mut j = i;
+        while j + 1 < n && d[j].signum() == sign && d[j].abs() >= 0.5 * thr {
+            if d[j].abs() > d[best].abs() {
+                best = j;
+            }
+            j += 1;
+        }
+        if d[best].abs() >= thr {
+            let mut at = best as f64;
+            if best > 0 && best + 1 < n {
+                let (a, b, c) = (d[best - 1].abs(), d[best].abs(), d[best + 1].abs());
+                let den = a - 2.0 * b + c;
+                if den < 0.0 {
+                    at += (0.5 * (a - c) / den).clamp(-0.5, 0.5);
+                }
+            }
+            out.push(Edge {
+                at,
+                slope: d[best],
+                strong: d[best].abs() >= 0.2 * top,
+            });
+        }
+        i = j.max(i + 1);
+    }
+    out.reverse();
+    out
+}
+
+/// Standard normal CDF (Abramowitz and Stegun 7.1.26, |error| < 1.5e-7).
+fn phi(x: f64) -> f64 {
+    let z = x.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * z);
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let erf = 1.0 - poly * (-z * z).exp();
+    if x >= 0.0 {
+        0.5 * (1.0 + erf)
+    } else {
+        0.5 * (1.0 - erf)
+    }
+}
+
+/// Sum of squared residuals of the blurred three-level line model (levels inside `a`,
+/// between `a` and `b`, outside `b`; Gaussian blur `s`), levels by linear least squares.
+fn line_model_cost(m: &[f64], lo: usize, hi: usize, p: [f64; 3]) -> f64 {
+    let [a, b, s] = p;
+    if b < a || !(0.2..=12.0).contains(&s) {
+        return f64::INFINITY;
+    }
+    let basis = |i: usize| {
+        let (pa, pb) = (phi((i as f64 - a) / s), phi((i as f64 - b) / s));
+        [1.0 - pa, pa - pb, pb]
+    };
+    let mut ata = [[0.0; 3]; 3];
+    let mut atb = [0.0; 3];
+    for (i, &mi) in m.iter().enumerate().take(hi + 1).skip(lo) {
+        let f = basis(i);
+        for r in 0..3 {
+            for c in 0..3 {
+                ata[r][c] += f[r] * f[c];
+            }
+            atb[r] += f[r] * mi;
+        }
+    }
+    for (r, row) in ata.iter_mut().enumerate() {
+        row[r] += 1e-9;
+    }
+    let Some(l) = solve3(ata, atb) else {
+        return f64::INFINITY;
+    };
+    (lo..=hi)
+        .map(|i| {
+            let f = basis(i);
+            (m[i] - (l[0] * f[0] + l[1] * f[1] + l[2] * f[2])).powi(2)
+        })
+        .sum()
+}
+
+/// Nelder-Mead minimisation in 3 dimensions.
+fn nelder_mead(f: impl Fn([f64; 3]) -> f64, start: [f64; 3], scale: [f64; 3]) -> [f64; 3] {
+    let mut pts: Vec<([f64; 3], f64)> = (0..4)
+        .map(|k| {
+            let mut p = start;
+            if k > 0 {
+                p[k - 1] += scale[k - 1];
+            }
+            (p, f(p))
+        })
+        .collect();
+    let lerp = |a: [f64; 3], b: [f64; 3], t: f64| {
+        [
+            a[0] + t * (b[0] - a[0]),
+            a[1] + t * (b[1] - a[1]),
+            a[2] + t * (b[2] - a[2]),
+        ]
+    };
+    for _ in 0..400 {
+        pts.sort_by(|x, y| x.1.total_cmp(&y.1));
+        let spread = (0..3)
+            .map(|j| (pts[3].0[j] - pts[0].0[j]).abs())
+            .fold(0.0, f64::max);
+        if spread < 1e-4 {
+            break;
+        }
+        let mut c = [0.0; 3];
+        for p in &pts[..3] {
+            for (cj, pj) in c.iter_mut().zip(p.0) {
+                *cj += pj / 3.0;
+            }
+        }
+        let worst = pts[3];
+        let refl = lerp(c, worst.0, -1.0);
+        let fr = f(refl);
+        if fr < pts[0].1 {
+            let exp = lerp(c, worst.0, -2.0);
+            let fe = f(exp);
+            pts[3] = if fe < fr { (exp, fe) } else { (refl, fr) };
+        } else if fr < pts[2].1 {
+            pts[3] = (refl, fr);
+        } else {
+            let con = lerp(c, worst.0, 0.5);
+            let fc = f(con);
+            if fc < worst.1 {
+                pts[3] = (con, fc);
+            } else {
+                let best = pts[0].0;
+                for p in pts.iter_mut().skip(1) {
+                    p.0 = lerp(best, p.0, 0.5);
+                    p.1 = f(p.0);
+                }
+            }
+        }
+    }
+    pts.sort_by(|x, y| x.1.total_cmp(&y.1));
+    pts[0].0
+}
+
+/// How a boundary looks on the median profile.
+#[derive(Debug, Clone, Copy)]
+struct Boundary {
+    /// Located position, samples.
+    at: f64,
+    /// Extent of the structure, samples: `[inner, outer]`.
+    span: [f64; 2],
+}
+
+/// The centre of a thin dark or bright line between edges `inner` and `outer` of `m`:
+/// the blurred three-level model fitted over `[lo, hi]`; the mean of the two edges if
+/// the fit wanders off.
+fn line_centre(m: &[f64], inner: Edge, outer: Edge, lo: usize, hi: usize) -> f64 {
+    let mid = 0.5 * (inner.at + outer.at);
+    let half = 0.5 * (outer.at - inner.at);
+    if hi <= lo + 6 {
+        return mid;
+    }
+    let p = nelder_mead(
+        |p| line_model_cost(m, lo, hi, p),
+        [inner.at + 0.3 * half, outer.at - 0.3 * half, 2.0],
+        [0.5, 0.5, 0.5],
+    );
+    let c = 0.5 * (p[0] + p[1]);
+    if c.is_finite() && (c - mid).abs() <= 0.5 * half + 1.0 {
+        c
+    } else {
+        mid
+    }
+}
+
+/// The two boundaries on a median profile, outer first: the outermost strong edge, or the
+/// thin line it opens (its centre) when the next edge has the opposite sign, at least a
+/// quarter of its slope, lies within
+/// `max_line` samples and the profile holds a further edge (the other boundary); then the
+/// next edge inward, or the thin line it opens. `None` with the outer boundary only.
+fn boundaries(m: &[f64], max_line: f64) -> (Option<Boundary>, Option<Boundary>) {
+    let edges = profile_edges(m);
+    let n = m.len();
+    let mut out = [None, None];
+    let mut k = 0;
+    for (slot, item) in out.iter_mut().enumerate() {
+        let Some(j) = (k..edges.len()).find(|&j| edges[j].strong) else {
+            break;
+        };
+        k = j;
+        let e1 = edges[k];
+        let line = edges.get(k + 1).copied().filter(|e2| {
+            e2.slope.signum() != e1.slope.signum()
+                && e2.slope.abs() >= 0.25 * e1.slope.abs()
+                && e1.at - e2.at < max_line
+                && (slot == 1 || edges[k + 2..].iter().any(|e| e.strong))
+        });
+        *item = Some(match line {
+            Some(e2) => {
+                // Fit window: 4 samples beyond the edges, at most halfway to the neighbours.
+                let before = edges.get(k + 2).map_or(0.0, |e| 0.5 * (e.at + e2.at));
+                let after = if k > 0 {
+                    0.5 * (edges[k - 1].at + e1.at)
+                } else {
+                    (n - 1) as f64
+                };
+                let lo = (e2.at - 8.0).max(before).max(0.0).ceil() as usize;
+                let hi = ((e1.at + 8.0).min(after).floor() as usize).min(n - 1);
+                let lo = (lo..=hi).find(|&i| m[i].is_finite()).unwrap_or(hi);
+                let hi = (lo..=hi)
+                    .take_while(|&i| m[i].is_finite())
+                    .last()
+                    .unwrap_or(lo);
+                k += 2;
+                Boundary {
+                    at: line_centre(m, e2, e1, lo, hi),
+                    span: [e2.at, e1.at],
+                }
+            }
+            None => {
+                k += 1;
+                Boundary {
+                    at: e1.at,
+                    span: [e1.at, e1.at],
+                }
+            }
+        });
+    }
+    (out[0], out[1])
+}
+
+/// Per-ray positions of a boundary: the shift (within `±search` samples) that best
+/// correlates each ray with the median profile over `[lo, hi]` (samples); rays whose
+/// best normalised correlation is below 0.3 are dropped. Returns image points.
+fn track(p: &Profiles, m: &[f64], at: f64, lo: usize, hi: usize, search: usize) -> Vec<[f64; 2]> {
+    let mut pts = Vec::new();
+    if hi <= lo + 2 || lo < search || hi + search >= p.n_r {
+        return pts;
+    }
+    let t: Vec<f64> = m[lo..=hi].to_vec();
+    if t.iter().any(|v| !v.is_finite()) {
+        return pts;
+    }
+    let tm = t.iter().sum::<f64>() / t.len() as f64;
+    let t: Vec<f64> = t.iter().map(|v| v - tm).collect();
+    let tn = t.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if tn <= 0.0 {
+        return pts;
+    }
+    let len = t.len() as f64;
+    let mut scores = vec![f64::NAN; 2 * search + 1];
+    for (k, d) in p.dirs.iter().enumerate() {
+        let ray = p.ray(k);
+        for (j, sc) in scores.iter_mut().enumerate() {
+            let w = &ray[lo + j - search..=hi + j - search];
+            let (mut s, mut s2, mut st) = (0.0, 0.0, 0.0);
+            let mut ok = true;
+            for (v, tv) in w.iter().zip(&t) {
+                let v = *v as f64;
+                if !v.is_finite() {
+                    ok = false;
+                    break;
+                }
+                s += v;
+                s2 += v * v;
+                st += v * tv;
+            }
+            let var = s2 - s * s / len;
+            *sc = if ok && var > 0.0 {
+                st / (var.sqrt() * tn)
+            } else {
+                f64::NAN
+            };
+        }
+        let Some((j, &best)) = scores
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .max_by(|a, b| a.1.total_cmp(b.1))
+        else {
+            continue;
+        };
+        if best < 0.3 || j == 0 || j == 2 * search {
+            continue;
+        }
+        let (a, b, c) = (scores[j - 1], best, scores[j + 1]);
+        let den = a - 2.0 * b + c;
+        let frac = if den < 0.0 && a.is_finite() && c.is_finite() {
+            (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+        } else {
+            0.0
+        };
+        let r = p.radius(at + (j as f64 - search as f64) + frac);
+        pts.push([p.center[0] + r * d[0], p.center[1] + r * d[1]]);
+    }
+    pts
 }
 
 /// Canny edge points `[x, y]` (px) of an 8-bit image, with automatic thresholds.
@@ -377,6 +818,9 @@ fn refine(points: &[[f64; 2]], start: Circle, band: f64) -> Option<(Circle, usiz
     Some((c, sel.len(), rms))
 }
 
+/// A fitted circle, its inlier count and RMS residual (px).
+type Fit = (Circle, usize, f64);
+
 /// Measures the two circles in a `[0, 1]` grayscale image (see the module docs).
 pub fn measure_gray(
     gray: &ImageBuffer<Luma<f32>, Vec<f32>>,
@@ -439,7 +883,7 @@ pub fn measure_gray(
             "no circle found among the edges: the image shows no round cell".to_string(),
         ));
     };
-    let (c1, n1, rms1) = refine(&pts, first, 3.0 * tol)
+    let (c1, n1, _) = refine(&pts, first, 3.0 * tol)
         .ok_or_else(|| fail("the circle fit did not converge: no round cell outline"))?;
     let coverage1 = n1 as f64 / (2.0 * std::f64::consts::PI * c1.radius_px);
     if coverage1 < 0.3 {
@@ -450,60 +894,106 @@ pub fn measure_gray(
         )));
     }
 
-    // 2. The concentric second circle from the radial histogram of the other points.
-    let rest: Vec<[f64; 2]> = pts
-        .iter()
-        .copied()
-        .filter(|&p| c1.residual(p).abs() > 3.0)
-        .collect();
-    let lo = (0.3 * c1.radius_px).max(r_min);
-    let hi = (1.7 * c1.radius_px).min(r_max);
-    let nb = ((hi - lo).max(1.0)).ceil() as usize + 1;
-    let mut hist = vec![0.0f64; nb];
-    for p in &rest {
-        let d = (p[0] - c1.center_px[0]).hypot(p[1] - c1.center_px[1]);
-        if d >= lo && d < hi {
-            hist[((d - lo) as usize).min(nb - 1)] += 1.0;
-        }
-    }
-    let mut second: Option<(f64, f64)> = None; // (coverage, radius)
-    for k in 1..nb.saturating_sub(1) {
-        let r = lo + k as f64 + 0.5;
-        if (r - c1.radius_px).abs() < 4.0 {
-            continue;
-        }
-        let cov = (hist[k - 1] + hist[k] + hist[k + 1]) / (2.0 * std::f64::consts::PI * r);
-        if second.is_none_or(|(c, _)| cov > c) {
-            second = Some((cov, r));
-        }
-    }
     let no_inner = || {
         fail(format!(
             "found one boundary (radius {:.1} px) but no second concentric circle: the zona's outer edge and the oolemma must both be visible",
             c1.radius_px
         ))
     };
-    let Some((cov2, r2)) = second else {
+
+    // 2. Radial profiles about the centre: the two boundaries on their median, located
+    //    ray by ray, robust circle fits; three rounds, each about the new outer centre.
+    let smooth = imageproc::filter::gaussian_blur_f32(&stretch(gray)?, 1.0);
+    let max_line = MAX_LINE_UM / pixel_size_um / STEP;
+    let mut center = c1.center_px;
+    let mut r_ref = c1.radius_px;
+    // The profiles reach 12 px (at least 10 %) beyond the outermost circle that the edge
+    // points cover (radial histogram about the first centre, 3 px wide, 30 % of the
+    // circumference): beyond the cell, medians over the rays left in the frame make
+    // false edges.
+    let r_cover = {
+        let lo = 0.3 * c1.radius_px;
+        let nb = (1.4 * c1.radius_px).ceil() as usize + 2;
+        let mut hist = vec![0.0f64; nb];
+        for p in &pts {
+            let d = (p[0] - c1.center_px[0]).hypot(p[1] - c1.center_px[1]) - lo;
+            if d >= 0.0 && (d as usize) < nb {
+                hist[d as usize] += 1.0;
+            }
+        }
+        (1..nb - 1)
+            .rev()
+            .map(|k| (k, lo + k as f64 + 0.5))
+            .find(|&(k, r)| {
+                (hist[k - 1] + hist[k] + hist[k + 1]) >= 0.3 * std::f64::consts::TAU * r
+            })
+            .map_or(c1.radius_px, |(_, r)| r.max(c1.radius_px))
+    };
+    let (r_lo, r_hi) = ((0.35 * r_ref).max(2.0), r_cover + (0.1 * r_cover).max(12.0));
+    let mut fits: Option<(Fit, Fit)> = None;
+    for round in 0..3 {
+        let n_rays = ((std::f64::consts::TAU * r_ref).round() as usize).clamp(360, 2048);
+        let prof = Profiles::sample(&smooth, center, r_lo, r_hi, n_rays);
+        let m = prof.median();
+        let (Some(b_out), b_in) = boundaries(&m, max_line) else {
+            return Err(fail(format!(
+                "no boundary found on the radial profile about ({:.1}, {:.1}) px",
+                center[0], center[1]
+            )));
+        };
+        let Some(b_in) = b_in else {
+            return Err(no_inner());
+        };
+        // Template windows: the structure plus 6 samples, at most 40 % of the way to the
+        // other boundary; search +-12 samples in the first round, +-5 later, within that.
+        let gap = (b_out.span[0] - b_in.span[1]).max(2.0);
+        let pad = 6.0f64.min(0.4 * gap).max(2.0);
+        let search = ((if round == 0 { 12.0f64 } else { 5.0 }).min(0.45 * gap) as usize).max(1);
+        let window = |b: &Boundary, outer: bool| {
+            let (in_pad, out_pad) = if outer { (pad, 8.0) } else { (8.0, pad) };
+            let lo = (b.span[0] - in_pad).floor().max(0.0) as usize;
+            let mut hi = ((b.span[1] + out_pad).ceil() as usize).min(m.len().saturating_sub(1));
+            while hi > lo && !m[hi].is_finite() {
+                hi -= 1;
+            }
+            (lo, hi)
+        };
+        let (lo, hi) = window(&b_out, true);
+        let pts_out = track(&prof, &m, b_out.at, lo, hi, search);
+        let (lo, hi) = window(&b_in, false);
+        let pts_in = track(&prof, &m, b_in.at, lo, hi, search);
+        let start = |b: &Boundary| Circle {
+            center_px: center,
+            radius_px: prof.radius(b.at),
+        };
+        let fo = refine(&pts_out, start(&b_out), 3.0).ok_or_else(|| {
+            fail("the outer boundary could not be followed around the cell: no round outline")
+        })?;
+        let fi = refine(&pts_in, start(&b_in), 3.0).ok_or_else(no_inner)?;
+        center = fo.0.center_px;
+        r_ref = fo.0.radius_px;
+        let covered = |n: usize| n as f64 >= 0.3 * n_rays as f64;
+        if !covered(fo.1) {
+            return Err(fail(format!(
+                "the outer boundary (radius {:.1} px) is found on only {} of {n_rays} rays: no round outline",
+                fo.0.radius_px, fo.1
+            )));
+        }
+        if !covered(fi.1) {
+            return Err(no_inner());
+        }
+        fits = Some((fo, fi));
+    }
+    let Some(((outer, no, rmso), (inner, ni, rmsi))) = fits else {
         return Err(no_inner());
     };
-    if cov2 < 0.3 {
+    let offset =
+        (outer.center_px[0] - inner.center_px[0]).hypot(outer.center_px[1] - inner.center_px[1]);
+    if inner.radius_px >= outer.radius_px
+        || offset > 0.5 * (outer.radius_px - inner.radius_px) + 3.0
+    {
         return Err(no_inner());
     }
-    let start2 = Circle {
-        center_px: c1.center_px,
-        radius_px: r2,
-    };
-    let (c2, n2, rms2) = refine(&rest, start2, 3.0).ok_or_else(no_inner)?;
-    let coverage2 = n2 as f64 / (2.0 * std::f64::consts::PI * c2.radius_px);
-    let offset = (c1.center_px[0] - c2.center_px[0]).hypot(c1.center_px[1] - c2.center_px[1]);
-    if coverage2 < 0.3 || offset > 0.5 * (c1.radius_px - c2.radius_px).abs() + 3.0 {
-        return Err(no_inner());
-    }
-    let ((outer, no, rmso), (inner, ni, rmsi)) = if c1.radius_px >= c2.radius_px {
-        ((c1, n1, rms1), (c2, n2, rms2))
-    } else {
-        ((c2, n2, rms2), (c1, n1, rms1))
-    };
     let rms = ((rmso * rmso * no as f64 + rmsi * rmsi * ni as f64) / (no + ni) as f64).sqrt();
     Ok(Measurement {
         outer_radius_um: outer.radius_px * pixel_size_um,
@@ -750,7 +1240,9 @@ pub fn extract_contour(
                 .map(|(a, b)| match (a, b) {
                     (Some(a), Some(b)) if (a - b).abs() < 2.0 => Some(0.5 * (a + b)),
                     (Some(a), _) => Some(*a),
-                    (None, b) => *b,
+                    // A left edge alone is not trusted (a pipette or the indenter may
+                    // have been tracked): the ray is interpolated from its neighbours.
+                    (None, _) => None,
                 })
                 .collect()
         }
