@@ -31,6 +31,7 @@ pub struct Flags {
     pub indenter: Option<String>,
     pub sharp: Option<PathBuf>,
     pub mesh: String,
+    pub sharp_mesh: String,
     pub refine: Option<String>,
     pub fix: Option<String>,
     pub max_simulations: Option<usize>,
@@ -69,11 +70,12 @@ pub fn flag_metadata(flags: &Flags) -> Result<Metadata, CliError> {
 }
 
 pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
-    if !["fast", "balanced", "reference"].contains(&flags.mesh.as_str()) {
-        return Err(CliError::Usage(format!(
-            "--mesh {}: use \"fast\", \"balanced\" or \"reference\"",
-            flags.mesh
-        )));
+    for (flag, value) in [("--mesh", &flags.mesh), ("--sharp-mesh", &flags.sharp_mesh)] {
+        if !["fast", "balanced", "reference"].contains(&value.as_str()) {
+            return Err(CliError::Usage(format!(
+                "{flag} {value}: use \"fast\", \"balanced\" or \"reference\""
+            )));
+        }
     }
     let mut fixed = std::collections::BTreeMap::new();
     if let Some(list) = &flags.fix {
@@ -92,23 +94,19 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
     Ok(CalibrationOptions {
         fixed,
         mesh_preset: flags.mesh.clone(),
+        sharp_mesh_preset: flags.sharp_mesh.clone(),
         surrogate_only: flags.surrogate_only,
-        refine: flags.refine.as_ref().map(|s| {
-            if s == "all" {
-                return vec![
-                    "g_zs".to_string(),
-                    "g_zd".into(),
-                    "k_z".into(),
-                    "kappa_z".into(),
-                    "g_c".into(),
-                    "k_c".into(),
-                ];
-            }
-            s.split(',')
-                .map(|p| p.trim().to_string())
-                .filter(|p| !p.is_empty())
-                .collect()
-        }),
+        // `all` (the default): every parameter of the model that is not fixed
+        refine: flags
+            .refine
+            .as_ref()
+            .filter(|s| s.as_str() != "all")
+            .map(|s| {
+                s.split(',')
+                    .map(|p| p.trim().to_string())
+                    .filter(|p| !p.is_empty())
+                    .collect()
+            }),
         max_simulations: match flags.max_simulations {
             Some(0) => {
                 return Err(CliError::Usage(
@@ -132,45 +130,51 @@ pub fn write_outputs(cal: &Calibration, dir: &Path) -> Result<(), CliError> {
     Ok(())
 }
 
-/// One line per parameter: value, surrogate interval, local interval, verdict.
+/// One line per parameter: the estimate, the final 90 % interval, the posterior contraction,
+/// the surrogate's 90 % interval, and how the value was obtained.
 pub fn table(cal: &Calibration) -> String {
     let mut s = format!(
-        "{:<8} {:>10} {:>23} {:>23}  {}\n",
-        "param", "value", "surrogate 90%", "local FE 90%", "status"
+        "{:<8} {:>10} {:>23} {:>7} {:>23}  {}\n",
+        "param", "estimate", "90% interval", "contr.", "surrogate 90%", "status"
     );
     for (n, v) in &cal.parameters {
         let u = &cal.uncertainty[n];
-        let fe = match (u.fe_lower90, u.fe_upper90) {
-            (Some(a), Some(b)) => format!("[{a:.4}, {b:.4}]"),
-            _ => "-".into(),
-        };
+        let (iv, contraction) = cal.posterior.get(n).map_or(("-".into(), "-".into()), |p| {
+            (
+                format!("[{:.4}, {:.4}]", p.q05, p.q95),
+                format!("{:.2}", p.contraction),
+            )
+        });
         let status = if cal.refined.contains(n) {
             "refined"
         } else if cal.fixed.contains_key(n) {
             "fixed (given)"
         } else {
-            "surrogate estimate"
+            "surrogate"
         };
         let verdict = if cal.identifiable.get(n).copied().unwrap_or(false) {
-            "identifiable"
+            "pinned"
         } else {
-            "not identifiable"
+            "prior-dominated"
         };
         s += &format!(
-            "{:<8} {:>10.4} {:>23} {:>23}  {status}, {verdict} ({})\n",
+            "{:<8} {:>10.4} {:>23} {:>7} {:>23}  {status}, {verdict} ({})\n",
             n,
             v,
+            iv,
+            contraction,
             format!("[{:.4}, {:.4}]", u.surrogate_lower90, u.surrogate_upper90),
-            fe,
             cal.units.get(n).map(String::as_str).unwrap_or("")
         );
     }
     let d = &cal.diagnostics;
     s += &format!(
-        "relative RMS error {:.3} % (surrogate estimate: {}); {} iterations, {} simulations, surrogate {:.3} s + refinement {:.1} s; {}\n",
+        "relative RMS error {:.3} % (surrogate estimate: {}), chi^2/n {:.2} at noise {:.3} nN; {} iterations, {} simulations, surrogate {:.3} s + refinement {:.1} s; {}\n",
         100.0 * cal.relative_error,
         d.surrogate_relative_error
             .map_or("-".into(), |e| format!("{:.3} %", 100.0 * e)),
+        d.chi2_per_sample,
+        cal.noise_nn,
         d.iterations,
         d.simulations,
         d.surrogate_seconds,

@@ -102,9 +102,10 @@ enum Command {
         histories: Option<String>,
     },
     /// Calibrate an experiment (CSV time_s,depth_um,force_nN or time_s,position_um,force_nN,
-    /// optional sidecar <name>.toml): the surrogate's estimate refined by least squares on
-    /// the finite element model; writes DIR/calibration.json and DIR/fit.png. A folder of
-    /// experiments: DIR/<name>/ each and DIR/summary.csv.
+    /// optional sidecar <name>.toml): the surrogate's posterior over all parameters, then a
+    /// maximum a posteriori fit of the finite element model with it as the prior; writes
+    /// DIR/calibration.json (estimate, 90 % intervals, contraction, noise) and DIR/fit.png.
+    /// A folder of experiments: DIR/<name>/ each and DIR/summary.csv.
     Calibrate {
         /// Experiment CSV file, or a folder of them.
         experiment: PathBuf,
@@ -135,16 +136,19 @@ enum Command {
         /// A sharp-indenter curve of the same oocyte, fitted jointly.
         #[arg(long)]
         sharp: Option<PathBuf>,
-        /// Mesh preset of the finite element model: fast, balanced or reference.
+        /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
         #[arg(long, default_value = "fast")]
         mesh: String,
-        /// Parameters to refine, comma separated, or "all" (default: the model's identifiable ones).
+        /// Mesh preset of the finite element model of sharp curves.
+        #[arg(long, default_value = "balanced")]
+        sharp_mesh: String,
+        /// Parameters to refine, comma separated, or "all" (default: every parameter not fixed).
         #[arg(long)]
         refine: Option<String>,
         /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
         #[arg(long)]
         fix: Option<String>,
-        /// Largest number of simulations of the refinement (default 30).
+        /// Largest number of simulations of the refinement (default 48).
         #[arg(long)]
         max_simulations: Option<usize>,
     },
@@ -315,6 +319,7 @@ fn main() -> ExitCode {
             indenter,
             sharp,
             mesh,
+            sharp_mesh,
             refine,
             fix,
             max_simulations,
@@ -331,6 +336,7 @@ fn main() -> ExitCode {
                 indenter,
                 sharp,
                 mesh,
+                sharp_mesh,
                 refine,
                 fix,
                 max_simulations,

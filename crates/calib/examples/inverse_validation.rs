@@ -1,0 +1,404 @@
+//! Validation of the inverse on data it was not made to fit.
+//!
+//! Held-out oocytes simulated on a mesh the networks never saw (the balanced preset; the
+//! shipped networks are trained on the fast mesh), from where measured oocytes lie (the
+//! centre of the default space: `examples/datasets/oocyte_holdout_balanced.toml`), are
+//! turned into experiment files with 1 % force noise, a baseline offset and drift, and for
+//! half of them raw indenter positions with a 6 s approach (contact found from the force
+//! signal); the rest start at an instrument's contact that is up to 0.2 s off. Each file goes
+//! through `calib::Experiment::from_file` and `calib::calibrate`, as a user's would.
+//!
+//! 1. Surrogate only, every held-out oocyte: R^2 of the log parameters (posterior mean),
+//!    coverage of the central 50 / 90 / 95 % intervals, the expected-coverage curve and the
+//!    rank (PIT) histogram per parameter.
+//! 2. The full calibration (all six parameters unknown) of the first `--fe N`: error of
+//!    every parameter, whether its 90 % interval covers the truth, fit RMS over the noise,
+//!    and the time split between surrogate and refinement.
+//!
+//! Writes `OUT/report.json`, `OUT/coverage.png`, `OUT/rank_histograms.png`, and prints
+//! Markdown tables (the ones in `docs/calibration.md`).
+//!
+//! Run (after `oocyte dataset examples/datasets/oocyte_holdout_balanced.toml --out
+//! data/holdout_balanced --threads 2`):
+//!
+//! ```text
+//! cargo run --release -p calib --example inverse_validation -- data/holdout_balanced \
+//!     models/oocyte-flat --fe 12 --out out/validation/flat
+//! cargo run --release -p calib --example inverse_validation -- data/holdout_balanced \
+//!     models/oocyte-flat-sharp --fe 8 --out out/validation/flat-sharp
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use calib::Experiment;
+use calib::calibrate::{CalibrationOptions, calibrate, load_model, surrogate_inputs};
+use calib::experiment::{Geometry, Indenter, Metadata};
+use calib::measurement::write_experiment;
+use calib::scene::ProtocolSpec;
+use calib::surrogate::rng::Rng;
+use calib::surrogate::{Dataset, ForceHistory, MeasurementModel};
+use plotters::prelude::*;
+use serde::Serialize;
+
+/// What the held-out experiments carry: 1 % white noise, a baseline offset of up to 5 % of
+/// the peak drifting by up to 0.02 %/s, half with a 6 s approach, contact up to 0.2 s off.
+fn validation_measurement() -> MeasurementModel {
+    MeasurementModel {
+        white_noise: [0.01, 0.01],
+        low_frequency_noise: 0.0,
+        low_frequency_time_s: [5.0, 5.0],
+        baseline_offset: 0.05,
+        baseline_drift_per_s: 2e-4,
+        approach_probability: 0.5,
+        approach_s: [6.0, 6.0],
+        contact_time_error_s: 0.2,
+        force_scale_error: 0.0,
+        mesh_discrepancy_scale: [0.0, 0.0],
+        copies: 1,
+    }
+}
+
+#[derive(Serialize, Default)]
+struct ParameterSummary {
+    name: String,
+    r2_log: f64,
+    coverage50: f64,
+    coverage90: f64,
+    coverage95: f64,
+    mean_contraction: f64,
+    rank_histogram: Vec<usize>,
+}
+
+#[derive(Serialize)]
+struct FeRow {
+    id: u64,
+    approach: bool,
+    truth: BTreeMap<String, f64>,
+    estimate: BTreeMap<String, f64>,
+    q05: BTreeMap<String, f64>,
+    q95: BTreeMap<String, f64>,
+    contraction: BTreeMap<String, f64>,
+    covered: BTreeMap<String, bool>,
+    rms_over_noise: Vec<f64>,
+    surrogate_seconds: f64,
+    refinement_seconds: f64,
+    simulations: usize,
+    stop_reason: String,
+}
+
+#[derive(Serialize)]
+struct Report {
+    holdout: String,
+    model: String,
+    curves: Vec<String>,
+    n_experiments: usize,
+    measurement: MeasurementModel,
+    surrogate: Vec<ParameterSummary>,
+    surrogate_coverage90_all: f64,
+    expected_coverage: Vec<(f64, f64)>,
+    fe: Vec<FeRow>,
+    fe_coverage90_all: Option<f64>,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--out DIR] [--seed S]";
+    let (Some(holdout), Some(model_dir)) = (args.first(), args.get(1)) else {
+        return Err(usage.into());
+    };
+    let flag = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let n_fe: usize = flag("--fe").map_or(Ok(0), |v| v.parse())?;
+    let seed: u64 = flag("--seed").map_or(Ok(1), |v| v.parse())?;
+    let out = PathBuf::from(flag("--out").unwrap_or_else(|| "out/validation".into()));
+    std::fs::create_dir_all(&out)?;
+    let data = Dataset::load(holdout.as_ref())?;
+    let model = load_model(model_dir.as_ref())?;
+    let card = model.card();
+    let space = &card.space;
+    let names = space.names();
+    let p = names.len();
+    // which held-out histories the model reads: by indenter
+    let wanted: Vec<Indenter> = card
+        .inputs
+        .histories
+        .iter()
+        .map(|h| {
+            if h.name.starts_with("sharp") {
+                Indenter::Sharp
+            } else {
+                Indenter::Flat
+            }
+        })
+        .collect();
+    let protocol = ProtocolSpec {
+        depth_um: 10.0,
+        rate_um_per_s: 1.0,
+        hold_s: 50.0,
+        sample_dt_s: 0.5,
+    };
+    let mm = validation_measurement();
+    let tmp = out.join("experiments");
+    let mut rng = Rng::with_stream(seed, 7);
+    let mut pits: Vec<Vec<f64>> = Vec::new();
+    let mut truth_u: Vec<Vec<f64>> = Vec::new();
+    let mut mean_u: Vec<Vec<f64>> = Vec::new();
+    let mut contraction = vec![0.0; p];
+    let mut fe_rows = Vec::new();
+    let mut experiments = Vec::new();
+    for r in &data.records {
+        let Some(o) = &r.outputs else { continue };
+        let mut curves: Vec<(Indenter, ForceHistory, ProtocolSpec)> = Vec::new();
+        for ind in &wanted {
+            let h = o
+                .histories
+                .iter()
+                .find(|(n, _)| n.starts_with(ind.name()))
+                .map(|(_, h)| h.clone())
+                .ok_or("the held-out set lacks a history the model reads")?;
+            curves.push((*ind, h, protocol));
+        }
+        let draw = mm.draw(&mut rng, 0);
+        let name = format!("holdout_{:03}", r.id);
+        let path = write_experiment(
+            &tmp,
+            &name,
+            &curves,
+            &draw,
+            Some(&r.parameters),
+            Geometry::default(),
+        )?;
+        let exp = Experiment::from_file(&path, &Metadata::default())?;
+        let inputs = surrogate_inputs(&model, &exp)?;
+        let post = model.posteriors(&[&inputs])?.pop().ok_or("no posterior")?;
+        let t = space.normalise(&space.values_from_map(&r.parameters)?)?;
+        pits.push((0..p).map(|j| post.marginal_cdf(j, t[j])).collect());
+        mean_u.push((0..p).map(|j| post.marginal_moments(j).0).collect());
+        for (j, c) in contraction.iter_mut().enumerate() {
+            *c += post.contraction(j);
+        }
+        truth_u.push(t);
+        experiments.push((r.id, draw.approach_s.is_some(), exp));
+    }
+    let n = pits.len();
+    let cov = |j: usize, level: f64| {
+        pits.iter()
+            .filter(|u| (u[j] - 0.5).abs() <= 0.5 * level)
+            .count() as f64
+            / n as f64
+    };
+    let mut summaries = Vec::new();
+    for j in 0..p {
+        let tr: Vec<f64> = truth_u.iter().map(|t| t[j]).collect();
+        let pr: Vec<f64> = mean_u.iter().map(|m| m[j]).collect();
+        let mt = tr.iter().sum::<f64>() / n as f64;
+        let ss_res: f64 = tr.iter().zip(&pr).map(|(a, b)| (a - b).powi(2)).sum();
+        let ss_tot: f64 = tr.iter().map(|a| (a - mt).powi(2)).sum();
+        let mut hist = vec![0usize; 10];
+        for u in &pits {
+            hist[((u[j] * 10.0) as usize).min(9)] += 1;
+        }
+        summaries.push(ParameterSummary {
+            name: names[j].clone(),
+            r2_log: 1.0 - ss_res / ss_tot.max(1e-300),
+            coverage50: cov(j, 0.5),
+            coverage90: cov(j, 0.9),
+            coverage95: cov(j, 0.95),
+            mean_contraction: contraction[j] / n as f64,
+            rank_histogram: hist,
+        });
+    }
+    let levels: Vec<f64> = (1..20).map(|i| f64::from(i) * 0.05).collect();
+    let expected: Vec<(f64, f64)> = levels
+        .iter()
+        .map(|&l| (l, (0..p).map(|j| cov(j, l)).sum::<f64>() / p as f64))
+        .collect();
+    let cov90_all = (0..p).map(|j| cov(j, 0.9)).sum::<f64>() / p as f64;
+    println!(
+        "## Surrogate only: {n} held-out oocytes (balanced mesh, 1 % noise), model {model_dir}\n"
+    );
+    println!("| parameter | R^2 (log) | 50 % | 90 % | 95 % | mean contraction |");
+    println!("|---|---|---|---|---|---|");
+    for s in &summaries {
+        println!(
+            "| {} | {:.3} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            s.name, s.r2_log, s.coverage50, s.coverage90, s.coverage95, s.mean_contraction
+        );
+    }
+    println!(
+        "| all | | {:.2} | {:.2} | {:.2} | |\n",
+        (0..p).map(|j| cov(j, 0.5)).sum::<f64>() / p as f64,
+        cov90_all,
+        (0..p).map(|j| cov(j, 0.95)).sum::<f64>() / p as f64
+    );
+
+    // 2. full calibrations
+    let options = CalibrationOptions::default();
+    for (id, approach, exp) in experiments.iter().take(n_fe) {
+        let t0 = Instant::now();
+        let cal = calibrate(exp, &model, &options)?;
+        let truth = exp.truth.clone().unwrap_or_default();
+        let covered: BTreeMap<String, bool> = cal.covers_truth().into_iter().collect();
+        let row = FeRow {
+            id: *id,
+            approach: *approach,
+            estimate: cal.parameters.clone(),
+            q05: cal
+                .posterior
+                .iter()
+                .map(|(k, v)| (k.clone(), v.q05))
+                .collect(),
+            q95: cal
+                .posterior
+                .iter()
+                .map(|(k, v)| (k.clone(), v.q95))
+                .collect(),
+            contraction: cal
+                .posterior
+                .iter()
+                .map(|(k, v)| (k.clone(), v.contraction))
+                .collect(),
+            covered,
+            rms_over_noise: cal.curves.iter().map(|c| c.rms_over_noise).collect(),
+            surrogate_seconds: cal.diagnostics.surrogate_seconds,
+            refinement_seconds: cal.diagnostics.refinement_seconds,
+            simulations: cal.diagnostics.simulations,
+            stop_reason: cal.diagnostics.stop_reason.clone(),
+            truth,
+        };
+        eprintln!(
+            "{} ({:.1} s): {}",
+            id,
+            t0.elapsed().as_secs_f64(),
+            names
+                .iter()
+                .map(|n| format!(
+                    "{n} {:+.1}%{}",
+                    100.0 * (row.estimate[n] / row.truth[n] - 1.0),
+                    if row.covered[n] { "" } else { "!" }
+                ))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        fe_rows.push(row);
+    }
+    let fe_cov = (!fe_rows.is_empty()).then(|| {
+        let c: usize = fe_rows
+            .iter()
+            .map(|r| r.covered.values().filter(|v| **v).count())
+            .sum();
+        c as f64 / (fe_rows.len() * p) as f64
+    });
+    if !fe_rows.is_empty() {
+        println!(
+            "## Full calibration, all six unknown: {} experiments\n",
+            fe_rows.len()
+        );
+        let mut head = "| id | approach |".to_string();
+        for n in &names {
+            head += &format!(" {n} err % |");
+        }
+        head += " RMS / noise | surrogate s | refinement s | sims |";
+        println!("{head}");
+        println!("|{}", "---|".repeat(names.len() + 6));
+        for r in &fe_rows {
+            let mut line = format!("| {} | {} |", r.id, if r.approach { "yes" } else { "no" });
+            for n in &names {
+                line += &format!(
+                    " {:+.1}{} |",
+                    100.0 * (r.estimate[n] / r.truth[n] - 1.0),
+                    if r.covered[n] { "" } else { " (out)" }
+                );
+            }
+            line += &format!(
+                " {} | {:.2} | {:.1} | {} |",
+                r.rms_over_noise
+                    .iter()
+                    .map(|v| format!("{v:.2}"))
+                    .collect::<Vec<_>>()
+                    .join(" / "),
+                r.surrogate_seconds,
+                r.refinement_seconds,
+                r.simulations
+            );
+            println!("{line}");
+        }
+        println!(
+            "\n90 % intervals covering the truth: {:.1} % of (experiment, parameter) pairs",
+            100.0 * fe_cov.unwrap_or(0.0)
+        );
+    }
+    let report = Report {
+        holdout: holdout.clone(),
+        model: model_dir.clone(),
+        curves: wanted.iter().map(|i| i.name().to_string()).collect(),
+        n_experiments: n,
+        measurement: mm,
+        surrogate: summaries,
+        surrogate_coverage90_all: cov90_all,
+        expected_coverage: expected,
+        fe: fe_rows,
+        fe_coverage90_all: fe_cov,
+    };
+    std::fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&report)?,
+    )?;
+    plots(&report, &out)?;
+    Ok(())
+}
+
+fn plots(report: &Report, out: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
+    let path = out.join("coverage.png");
+    let root = BitMapBackend::new(&path, (520, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .margin(15)
+        .x_label_area_size(35)
+        .y_label_area_size(45)
+        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+    if calib::surrogate::report::font_available() {
+        chart.configure_mesh().draw()?;
+    }
+    chart.draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.4)))?;
+    chart.draw_series(LineSeries::new(
+        report.expected_coverage.iter().copied(),
+        BLUE.stroke_width(2),
+    ))?;
+    chart.draw_series(
+        report
+            .expected_coverage
+            .iter()
+            .map(|&(x, y)| Circle::new((x, y), 3, BLUE.filled())),
+    )?;
+    root.present()?;
+    let path = out.join("rank_histograms.png");
+    let root = BitMapBackend::new(&path, (900, 520)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((2, 3));
+    for (panel, s) in panels.iter().zip(&report.surrogate) {
+        let top = s.rank_histogram.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.2;
+        let mut chart = ChartBuilder::on(panel)
+            .margin(10)
+            .x_label_area_size(25)
+            .y_label_area_size(35)
+            .build_cartesian_2d(0.0..1.0, 0.0..top)?;
+        if calib::surrogate::report::font_available() {
+            chart.configure_mesh().disable_mesh().draw()?;
+        }
+        chart.draw_series(s.rank_histogram.iter().enumerate().map(|(i, &c)| {
+            let x0 = i as f64 / 10.0;
+            Rectangle::new([(x0, 0.0), (x0 + 0.1, c as f64)], BLUE.mix(0.5).filled())
+        }))?;
+        let expected = report.n_experiments as f64 / 10.0;
+        chart.draw_series(LineSeries::new([(0.0, expected), (1.0, expected)], RED))?;
+    }
+    root.present()?;
+    Ok(())
+}
