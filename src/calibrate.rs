@@ -35,6 +35,7 @@ pub struct Flags {
     pub refine: Option<String>,
     pub fix: Option<String>,
     pub max_simulations: Option<usize>,
+    pub fe_dt_s: Option<f64>,
 }
 
 fn calib_err(file: &Path) -> impl Fn(oocyte::calib::Error) -> CliError + '_ {
@@ -115,6 +116,15 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
             }
             Some(n) => n,
             None => CalibrationOptions::default().max_simulations,
+        },
+        sample_dt_s: match flags.fe_dt_s {
+            Some(dt) if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) => {
+                return Err(CliError::Usage(format!(
+                    "--fe-dt-s {dt}: use a time step in (0, 10] s"
+                )));
+            }
+            Some(dt) => dt,
+            None => CalibrationOptions::default().sample_dt_s,
         },
         ..CalibrationOptions::default()
     })
@@ -228,10 +238,12 @@ pub struct Outcome {
 }
 
 /// Calibrates every experiment of `files` into `out/<name>/` (in parallel), with a
-/// progress bar; writes `out/summary.csv`.
+/// progress bar; writes `out/summary.csv`. Experiments with a sharp curve use `sharp_model`
+/// when it is given.
 pub fn run_batch(
     files: &[PathBuf],
     model: &TrainedModel,
+    sharp_model: Option<&TrainedModel>,
     flags: &Flags,
     over: &Metadata,
     opts: &CalibrationOptions,
@@ -252,7 +264,11 @@ pub fn run_batch(
         let t = Instant::now();
         let result = (|| -> Result<(Calibration, f64), String> {
             let e = Experiment::from_file(f, over).map_err(|e| e.to_string())?;
-            let cal = calibrate(&e, model, opts).map_err(|e| format!("{}: {e}", f.display()))?;
+            let m = match sharp_model {
+                Some(m) if e.curve(Indenter::Sharp).is_some() => m,
+                _ => model,
+            };
+            let cal = calibrate(&e, m, opts).map_err(|e| format!("{}: {e}", f.display()))?;
             write_outputs(&cal, &flags.out.join(&name)).map_err(|e| e.to_string())?;
             Ok((cal, t.elapsed().as_secs_f64()))
         })();
@@ -312,7 +328,7 @@ pub fn run(experiment: &Path, flags: &Flags) -> Result<(), CliError> {
         }
         let files = experiments_in(experiment)?;
         let model = load_model(&flags.model).map_err(calib_err(&flags.model))?;
-        let outcomes = run_batch(&files, &model, flags, &over, &opts)?;
+        let outcomes = run_batch(&files, &model, None, flags, &over, &opts)?;
         let failed: Vec<&Outcome> = outcomes.iter().filter(|o| o.result.is_err()).collect();
         for o in &outcomes {
             match &o.result {

@@ -151,17 +151,25 @@ enum Command {
         /// Largest number of simulations of the refinement (default 48).
         #[arg(long)]
         max_simulations: Option<usize>,
+        /// Time step of the finite element model, s (default 1; the ramp's step is also
+        /// capped against the fastest network's rate).
+        #[arg(long, allow_negative_numbers = true)]
+        fe_dt_s: Option<f64>,
     },
     /// Calibrate the synthetic experiments embedded in the repository (examples/experiments)
-    /// with the shipped model; prints fitted vs true parameters, writes the plots.
+    /// with the shipped models, all parameters unknown; prints truth, estimate, 90 %
+    /// interval and whether it covers the truth, writes the plots.
     Demo {
         /// Output directory.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        /// Model directory (default: the repository's models/oocyte-flat).
+        /// Model of the flat-only experiments (default: the repository's models/oocyte-flat).
         #[arg(long)]
         model: Option<PathBuf>,
-        /// Parameters to refine, comma separated, or "all" ("": the model's identifiable ones).
+        /// Model of the flat + sharp experiments (default: models/oocyte-flat-sharp).
+        #[arg(long)]
+        sharp_model: Option<PathBuf>,
+        /// Parameters to refine, comma separated, or "all" (every parameter not fixed).
         #[arg(long, default_value = demo::DEMO_REFINE)]
         refine: String,
         /// Parameters taken as known, name=value, comma separated ("": none).
@@ -323,6 +331,7 @@ fn main() -> ExitCode {
             refine,
             fix,
             max_simulations,
+            fe_dt_s,
         } => calibrate::run(
             &experiment,
             &calibrate::Flags {
@@ -340,14 +349,16 @@ fn main() -> ExitCode {
                 refine,
                 fix,
                 max_simulations,
+                fe_dt_s,
             },
         ),
         Command::Demo {
             out,
             model,
+            sharp_model,
             refine,
             fix,
-        } => demo::run(&out, model.as_deref(), refine, fix),
+        } => demo::run(&out, model.as_deref(), sharp_model.as_deref(), refine, fix),
         Command::DemoExperiments { out } => demo::make_experiments(&out),
     };
     match result {

@@ -42,24 +42,6 @@ use calib::surrogate::{Dataset, ForceHistory, MeasurementModel};
 use plotters::prelude::*;
 use serde::Serialize;
 
-/// What the held-out experiments carry: 1 % white noise, a baseline offset of up to 5 % of
-/// the peak drifting by up to 0.02 %/s, half with a 6 s approach, contact up to 0.2 s off.
-fn validation_measurement() -> MeasurementModel {
-    MeasurementModel {
-        white_noise: [0.01, 0.01],
-        low_frequency_noise: 0.0,
-        low_frequency_time_s: [5.0, 5.0],
-        baseline_offset: 0.05,
-        baseline_drift_per_s: 2e-4,
-        approach_probability: 0.5,
-        approach_s: [6.0, 6.0],
-        contact_time_error_s: 0.2,
-        force_scale_error: 0.0,
-        mesh_discrepancy_scale: [0.0, 0.0],
-        copies: 1,
-    }
-}
-
 #[derive(Serialize, Default)]
 struct ParameterSummary {
     name: String,
@@ -143,7 +125,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         hold_s: 50.0,
         sample_dt_s: 0.5,
     };
-    let mm = validation_measurement();
+    let mm = MeasurementModel::validation();
     let tmp = out.join("experiments");
     let mut rng = Rng::with_stream(seed, 7);
     let mut pits: Vec<Vec<f64>> = Vec::new();

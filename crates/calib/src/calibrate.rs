@@ -21,18 +21,25 @@
 //!    * the prior: the surrogate posterior's mean and covariance over the free parameters
 //!      (from joint samples), `L^-1 (u - m)` with `C = L L^T`; a contact shift has a weak
 //!      `N(0, (0.3 s)^2)` prior.
-//! 3. **Fit**: Levenberg-Marquardt from the best of several starting points (the
-//!    posterior's median and joint samples, simulated in parallel), a box `u in [0, 1]`
+//! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 with at
+//!    most 36 simulations for a flat + sharp pair) of several
+//!    starting points (the posterior's median and joint samples, simulated in parallel;
+//!    the simulation budget is shared), a box `u in [0, 1]`
 //!    and a trust region of 0.25 in `u` per step. The Jacobian is by forward differences
 //!    (all columns in parallel, one simulation per core), refreshed when Broyden's secant
 //!    update stops predicting the decrease. It stops when chi^2 / n of the data is within
-//!    the noise band (`1 + 3 sqrt(2 / n)`) and the last step gained less than 1 %, when a
-//!    step gains less than `tolerance`, or at the simulation budget.
-//! 4. **Uncertainty** (Laplace): the covariance of `(u, shifts)` is the inverse of `J^T J`
-//!    at the optimum (data, nuisances and prior rows; a fresh Jacobian), multiplied by
-//!    `max(1, chi^2 / n)` so that a misfit widens the intervals. The 90 % interval is the
-//!    MAP +- 1.645 sd in `u`, clipped to the model space (an interval never leaves the
-//!    prior's range), mapped back to physical units. `contraction = 1 - var_post /
+//!    the noise band (`1 + 3 sqrt(2 / n)`) and the last step lowered the objective (a chi^2)
+//!    by less than 0.5, when a step gains less than `tolerance` (relative), or at the
+//!    simulation budget.
+//! 4. **Uncertainty** (Laplace): at each optimum the covariance of `(u, shifts)` is the
+//!    inverse of `J^T J` (data, nuisances and prior rows; a fresh Jacobian), multiplied by
+//!    `max(1, chi^2 / n)` so that a misfit widens the intervals. The final posterior is the
+//!    mixture of the optima's Gaussians, weighted by their mass `exp(-cost / 2) sqrt(det
+//!    C)` and truncated to the model space (an interval never leaves the prior's range): a
+//!    flat curve leaves ridges along which two optima can sit far apart with the same
+//!    misfit, and one local curvature would then claim a precision the data do not have.
+//!    The point estimate (`parameters`) is the best optimum; the 90 % interval the mixture's
+//!    5 % and 95 % quantiles, mapped back to physical units. `contraction = 1 - var_post /
 //!    var_prior` (prior variance 1/12 in `u`) is the per-experiment identifiability verdict.
 
 use std::collections::BTreeMap;
@@ -42,13 +49,12 @@ use std::time::Instant;
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use surrogate::posterior::PRIOR_VARIANCE;
 use surrogate::rng::Rng;
 use surrogate::{ParameterPoint, ParameterSpace, Posterior, SampleOutputs, TrainedModel};
 
 use crate::dataset::apply;
 use crate::error::{Error, Result, invalid};
-use crate::experiment::{Curve, Experiment, Indenter, history_from_curve, interp};
+use crate::experiment::{Curve, Experiment, Indenter, history_from_curve, interp, median};
 use crate::scene::{GeometrySpec, ProtocolSpec, Scene};
 use crate::simulate::{SimulationOptions, simulate};
 
@@ -57,9 +63,6 @@ pub const MAX_CONTACT_SHIFT_S: f64 = 0.5;
 
 /// Prior standard deviation of a contact-time correction, s.
 pub const CONTACT_SHIFT_PRIOR_S: f64 = 0.3;
-
-/// Two-sided 90 % standard normal quantile.
-const Z90: f64 = 1.644_853_626_951_472_2;
 
 /// Residual baseline offset prior of a curve recorded without an approach, fraction of its
 /// peak force (the instrument's baseline is unknown there).
@@ -102,6 +105,11 @@ pub struct CalibrationOptions {
     pub sample_dt_s: f64,
     /// Posterior samples the fit may start from, besides the posterior median.
     pub starts: usize,
+    /// Local optima searched, each from one of the best starts (the simulation budget is
+    /// shared); the final posterior is the mixture of their Laplace approximations. None:
+    /// 2 for one curve, 1 for a flat + sharp pair (whose simulations cost about five times
+    /// as much).
+    pub optima: Option<usize>,
     /// Relative standard deviation of the force sensor's calibration (a force-scale error
     /// shared by nothing else; added in quadrature to the mesh's force error). Default 0.
     pub force_scale_error: f64,
@@ -119,7 +127,8 @@ impl Default for CalibrationOptions {
             refine: None,
             fixed: BTreeMap::new(),
             tolerance: 1e-3,
-            max_simulations: 48,
+            max_simulations: 60,
+            optima: None,
             fit_contact: true,
             fd_step: 0.01,
             sample_dt_s: 1.0,
@@ -244,6 +253,9 @@ pub struct Diagnostics {
     /// See `starts`.
     #[serde(default)]
     pub chosen_start: usize,
+    /// Local optima found (see [`CalibrationOptions::optima`]).
+    #[serde(default)]
+    pub optima: usize,
     /// Why the refinement stopped.
     pub stop_reason: String,
 }
@@ -390,19 +402,6 @@ fn relative_error(measured: &[f64], fitted: &[f64]) -> f64 {
         .sum();
     let den: f64 = measured.iter().map(|m| m * m).sum();
     (num / den.max(1e-300)).sqrt()
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 /// Noise of a force curve from its own samples: the median absolute second difference,
@@ -967,8 +966,9 @@ pub fn calibrate(
         let evals = problem.evaluate_many(&starts);
         diagnostics.simulations += starts.len();
         diagnostics.starts = starts.len();
-        let mut best: Option<(usize, Evaluation)> = None;
+        let mut best: Option<usize> = None;
         let mut first_error = None;
+        let mut ranked_evals = Vec::new();
         for (i, e) in evals.into_iter().enumerate() {
             match e {
                 Ok(e) => {
@@ -976,9 +976,8 @@ pub fn calibrate(
                         diagnostics.surrogate_relative_error =
                             Some(total_relative_error(experiment, &e.fitted));
                     }
-                    if best.as_ref().is_none_or(|b| e.cost() < b.1.cost()) {
-                        best = Some((i, e));
-                    }
+                    best.get_or_insert(i);
+                    ranked_evals.push((i, e));
                 }
                 Err(err) => {
                     notes.push(format!("start {i} failed to simulate ({err})"));
@@ -986,36 +985,101 @@ pub fn calibrate(
                 }
             }
         }
-        let Some((chosen, mut at)) = best else {
+        if best.is_none() {
             return Err(
                 first_error.unwrap_or_else(|| invalid("calibration", "(starts)", "a start"))
             );
-        };
-        diagnostics.chosen_start = chosen;
-        theta = starts[chosen].clone();
-        let (stop, jac, fresh) = fit(&problem, &mut theta, &mut at, &mut diagnostics, &mut notes)?;
-        diagnostics.stop_reason = stop;
-        // 4. uncertainty: a fresh Jacobian at the optimum
-        let jac = if fresh {
-            jac
-        } else {
-            diagnostics.simulations += theta.len();
-            diagnostics.jacobians += 1;
-            problem.jacobian(&theta, &at)?
-        };
-        let n = theta.len();
-        let mut h = DMatrix::<f64>::zeros(n, n);
-        for i in 0..n {
-            for j in 0..=i {
-                let v: f64 = jac[i].iter().zip(&jac[j]).map(|(a, b)| a * b).sum();
-                h[(i, j)] = v;
-                h[(j, i)] = v;
-            }
         }
-        let misfit = (at.chi2 / at.n_data.max(1) as f64).max(1.0);
-        match h.clone().cholesky().map(|c| c.inverse()) {
-            Some(cov) => {
-                let cov = cov * misfit;
+        // the best starts by objective, one local optimum from each
+        let mut ranked: Vec<(usize, Evaluation)> = ranked_evals;
+        ranked.sort_by(|a, b| a.1.cost().total_cmp(&b.1.cost()));
+        let n_opt = options
+            .optima
+            .unwrap_or(if experiment.curves.len() > 1 { 1 } else { 2 })
+            .clamp(1, ranked.len());
+        let max_sims = if options.optima.is_none() && experiment.curves.len() > 1 {
+            options.max_simulations.min(36)
+        } else {
+            options.max_simulations
+        };
+        let budget = (max_sims / n_opt).max(2 * (k + problem.shifted.len()) + 4);
+        let mut optima: Vec<Optimum> = Vec::new();
+        for (si, e0) in ranked.into_iter().take(n_opt) {
+            let mut th = starts[si].clone();
+            let mut at = e0;
+            let mut d = Diagnostics::default();
+            let (stop, jac, fresh) = fit(&problem, &mut th, &mut at, &mut d, budget, &mut notes)?;
+            let jac = if fresh {
+                jac
+            } else {
+                d.simulations += th.len();
+                d.jacobians += 1;
+                problem.jacobian(&th, &at)?
+            };
+            diagnostics.simulations += d.simulations;
+            diagnostics.jacobians += d.jacobians;
+            diagnostics.iterations += d.iterations;
+            let cov = laplace(&jac, &at);
+            optima.push(Optimum {
+                start: si,
+                theta: th,
+                eval: at,
+                cov,
+                stop,
+                error_history: d.error_history,
+            });
+        }
+        diagnostics.optima = optima.len();
+        let best_m = (0..optima.len())
+            .min_by(|&a, &b| optima[a].eval.cost().total_cmp(&optima[b].eval.cost()))
+            .unwrap_or(0);
+        let best = optima.swap_remove(best_m);
+        optima.insert(0, best);
+        diagnostics.chosen_start = optima[0].start;
+        diagnostics.stop_reason = optima[0].stop.clone();
+        diagnostics.error_history = optima[0].error_history.clone();
+        theta = optima[0].theta.clone();
+        // 4. uncertainty: the mixture of the optima's Laplace approximations (weights: their
+        // posterior mass, exp(-cost / 2) sqrt(det C))
+        let with_cov: Vec<&Optimum> = optima.iter().filter(|o| o.cov.is_some()).collect();
+        if with_cov.is_empty() {
+            notes.push(
+                "the Laplace Hessian is singular: the surrogate's intervals are reported".into(),
+            );
+        } else {
+            let c0 = with_cov
+                .iter()
+                .map(|o| o.eval.cost())
+                .fold(f64::INFINITY, f64::min);
+            let logw: Vec<f64> = with_cov
+                .iter()
+                .map(|o| {
+                    let c = o.cov.as_ref().map_or(0.0, |c| {
+                        c.clone().cholesky().map_or(0.0, |ch| {
+                            (0..c.nrows()).map(|i| ch.l()[(i, i)].ln()).sum::<f64>()
+                        })
+                    });
+                    -0.5 * (o.eval.cost() - c0) + c
+                })
+                .collect();
+            let mx = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let w: Vec<f64> = logw.iter().map(|l| (l - mx).exp()).collect();
+            let total: f64 = w.iter().sum();
+            let mix = Posterior {
+                weights: w.iter().map(|v| v / total).collect(),
+                means: with_cov.iter().map(|o| o.theta[..k].to_vec()).collect(),
+                stds: with_cov
+                    .iter()
+                    .map(|o| {
+                        let c = o
+                            .cov
+                            .as_ref()
+                            .map_or_else(|| DMatrix::zeros(k, k), Clone::clone);
+                        (0..k).map(|i| c[(i, i)].max(1e-18).sqrt()).collect()
+                    })
+                    .collect(),
+            };
+            if let Some(cov) = &optima[0].cov {
                 let sd: Vec<f64> = (0..k).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
                 correlation = (0..k)
                     .map(|i| {
@@ -1024,32 +1088,28 @@ pub fn calibrate(
                             .collect()
                     })
                     .collect();
-                for (q, &i) in free.iter().enumerate() {
-                    let par = &space.parameters()[i];
-                    let u = theta[q];
-                    let (lo, hi) = ((u - Z90 * sd[q]).max(0.0), (u + Z90 * sd[q]).min(1.0));
-                    let pp = ParameterPosterior {
-                        median: par.from_unit(u),
-                        q05: par.from_unit(lo),
-                        q95: par.from_unit(hi),
-                        contraction: 1.0 - (sd[q] * sd[q]).min(PRIOR_VARIANCE) / PRIOR_VARIANCE,
-                    };
-                    if let Some(un) = uncertainty.get_mut(&par.name) {
-                        un.fe_std_relative = Some(match par.scale {
-                            surrogate::Scale::Log => sd[q] * (par.high / par.low).ln(),
-                            surrogate::Scale::Linear => {
-                                sd[q] * (par.high - par.low) / par.from_unit(u).abs().max(1e-300)
-                            }
-                        });
-                        un.fe_lower90 = Some(pp.q05);
-                        un.fe_upper90 = Some(pp.q95);
-                    }
-                    posterior.insert(par.name.clone(), pp);
-                }
             }
-            None => notes.push(
-                "the Laplace Hessian is singular: the surrogate's intervals are reported".into(),
-            ),
+            for (q, &i) in free.iter().enumerate() {
+                let par = &space.parameters()[i];
+                let pp = ParameterPosterior {
+                    median: par.from_unit(mix.quantile(q, 0.5)),
+                    q05: par.from_unit(mix.quantile(q, 0.05)),
+                    q95: par.from_unit(mix.quantile(q, 0.95)),
+                    contraction: mix.contraction(q),
+                };
+                let sd = mix.marginal_moments(q).1.sqrt();
+                if let Some(un) = uncertainty.get_mut(&par.name) {
+                    un.fe_std_relative = Some(match par.scale {
+                        surrogate::Scale::Log => sd * (par.high / par.low).ln(),
+                        surrogate::Scale::Linear => {
+                            sd * (par.high - par.low) / par.from_unit(theta[q]).abs().max(1e-300)
+                        }
+                    });
+                    un.fe_lower90 = Some(pp.q05);
+                    un.fe_upper90 = Some(pp.q95);
+                }
+                posterior.insert(par.name.clone(), pp);
+            }
         }
         for (q, &i) in free.iter().enumerate() {
             if theta[q] <= 1e-9 || theta[q] >= 1.0 - 1e-9 {
@@ -1061,6 +1121,7 @@ pub fn calibrate(
                 ));
             }
         }
+        let at = optima.swap_remove(0).eval;
         final_eval = Some(at);
     } else if !options.surrogate_only || options.simulate_surrogate_only {
         let e = problem.evaluate(&theta)?;
@@ -1183,6 +1244,32 @@ fn total_relative_error(experiment: &Experiment, fitted: &[Vec<f64>]) -> f64 {
     (num / den.max(1e-300)).sqrt()
 }
 
+/// One local optimum of the objective.
+struct Optimum {
+    start: usize,
+    theta: Vec<f64>,
+    eval: Evaluation,
+    /// Laplace covariance of theta (None: singular Hessian).
+    cov: Option<DMatrix<f64>>,
+    stop: String,
+    error_history: Vec<f64>,
+}
+
+/// `(J^T J)^-1 max(1, chi^2 / n)` from the Jacobian columns at an optimum.
+fn laplace(jac: &[Vec<f64>], at: &Evaluation) -> Option<DMatrix<f64>> {
+    let n = jac.len();
+    let mut h = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        for j in 0..=i {
+            let v: f64 = jac[i].iter().zip(&jac[j]).map(|(a, b)| a * b).sum();
+            h[(i, j)] = v;
+            h[(j, i)] = v;
+        }
+    }
+    let misfit = (at.chi2 / at.n_data.max(1) as f64).max(1.0);
+    h.cholesky().map(|c| c.inverse() * misfit)
+}
+
 /// Levenberg-Marquardt from `theta` (evaluated as `at`); returns why it stopped, the last
 /// Jacobian and whether it is a finite-difference one at the final `theta`.
 fn fit(
@@ -1190,6 +1277,7 @@ fn fit(
     theta: &mut Vec<f64>,
     at: &mut Evaluation,
     diagnostics: &mut Diagnostics,
+    budget: usize,
     notes: &mut Vec<String>,
 ) -> Result<(String, Vec<Vec<f64>>, bool)> {
     let options = problem.options;
@@ -1208,9 +1296,9 @@ fn fit(
         e.chi2 / n <= 1.0 + 3.0 * (2.0 / n).sqrt()
     };
     loop {
-        if diagnostics.simulations + 2 > options.max_simulations {
+        if diagnostics.simulations + 2 > budget {
             return Ok((
-                format!("simulation budget ({}) reached", options.max_simulations),
+                format!("simulation budget ({}) reached", budget),
                 jac,
                 fresh,
             ));
@@ -1278,12 +1366,12 @@ fn fit(
                 fresh = false;
                 lambda = (trials[i].0 / 3.0).max(1e-7);
                 diagnostics.error_history.push(rel(at));
-                if noise_band(at) && gain_rel < 0.01 {
+                if noise_band(at) && cost - at.cost() < 0.5 {
                     return Ok((
                         format!(
-                            "chi^2 / n = {:.3} within the noise band and the last step gained {:.2e}",
+                            "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< 0.5)",
                             at.chi2 / at.n_data.max(1) as f64,
-                            gain_rel
+                            cost - at.cost()
                         ),
                         jac,
                         fresh,
@@ -1302,9 +1390,7 @@ fn fit(
                 if moved < 1e-5 {
                     return Ok(("step below 1e-5 in u".into(), jac, fresh));
                 }
-                if quality < 0.25
-                    && diagnostics.simulations + n_theta + 2 <= options.max_simulations
-                {
+                if quality < 0.25 && diagnostics.simulations + n_theta + 2 <= budget {
                     jac = problem.jacobian(theta, at)?;
                     diagnostics.simulations += n_theta;
                     diagnostics.jacobians += 1;
@@ -1322,9 +1408,9 @@ fn fit(
                         ));
                     }
                 } else {
-                    if diagnostics.simulations + n_theta + 2 > options.max_simulations {
+                    if diagnostics.simulations + n_theta + 2 > budget {
                         return Ok((
-                            format!("simulation budget ({}) reached", options.max_simulations),
+                            format!("simulation budget ({}) reached", budget),
                             jac,
                             fresh,
                         ));

@@ -806,7 +806,8 @@ fn detect_contact(
     Ok((tc, interp(t, x, tc)))
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median (0 for an empty vector).
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
         return 0.0;
     }

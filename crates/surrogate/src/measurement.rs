@@ -134,6 +134,27 @@ impl MeasurementModel {
         }
     }
 
+    /// The measurement of the held-out validation and demo experiments: 1 % white noise, a
+    /// baseline offset of up to 5 % of the peak drifting up to 0.02 % of the peak per s, half
+    /// the records with a 6 s approach, the others from an instrument's contact up to 0.2 s
+    /// off; no force-scale error, no mesh discrepancy (the experiments come from a finer
+    /// mesh themselves).
+    pub fn validation() -> Self {
+        MeasurementModel {
+            white_noise: [0.01, 0.01],
+            low_frequency_noise: 0.0,
+            low_frequency_time_s: [5.0, 5.0],
+            baseline_offset: 0.05,
+            baseline_drift_per_s: 2e-4,
+            approach_probability: 0.5,
+            approach_s: [6.0, 6.0],
+            contact_time_error_s: 0.2,
+            force_scale_error: 0.0,
+            mesh_discrepancy_scale: [0.0, 0.0],
+            copies: 1,
+        }
+    }
+
     /// Checks the ranges: finite, non-negative where they must be, `low <= high`.
     pub fn validate(&self) -> Result<()> {
         let bad = |message: String| Error::InvalidConfig {
