@@ -1,5 +1,5 @@
 //! Every corner of the default parameter space (DESIGN.md) indented by the flat (or sharp)
-//! indenter with exact contact (issue 5).
+//! indenter with exact contact.
 //!
 //! Run: `cargo run --release -p axifem --example contact_corners -- [fast|balanced] [flat|sharp] [hold_s]`
 //!

@@ -2,7 +2,7 @@
 //!
 //! Run: `cargo run --release -p axifem --example oocyte_ramp -- [fast|balanced|reference] [threads]`
 //!
-//! Scene (no contact yet, issue 5): half section, pipette (clamped far cap, r <= 20 um);
+//! Scene (no contact): half section, pipette (clamped far cap, r <= 20 um);
 //! the top cap (r <= 20 um) is pushed down 10 um at 1 um/s (u_z prescribed, u_r free: a
 //! frictionless flat punch in full contact), samples every 0.5 s. Zona: Table 2 (static
 //! 1.3 kPa, dynamic 0.51 kPa at 1/8.9 1/s, K = 50 kPa, mixed u-p); cytoplasm: incompressible

@@ -143,7 +143,7 @@ impl Condition {
 /// A constraint `u . n = value` at one node in a frame rotated to the unit normal `n`
 /// (the tangential component stays free). Imposed exactly by elimination; its multiplier is
 /// the residual's normal component (nN), reported by `Simulation::nodal_reaction`.
-/// This is the hook issue 5's frictionless contact uses.
+/// This is the hook the frictionless contact ([`crate::contact`]) uses.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct NodalConstraint {
     /// Node index.

@@ -1,4 +1,4 @@
-//! Frictionless contact of the cell's outer surface with rigid indenters (issue 5): exact
+//! Frictionless contact of the cell's outer surface with rigid indenters: exact
 //! Lagrange multipliers with an active set (default), penalty, or augmented Lagrangian.
 //!
 //! **Lagrange.** Each active node carries the constraint that it lies on the rigid surface,

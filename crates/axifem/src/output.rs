@@ -26,7 +26,7 @@ pub struct SolverStats {
     pub cutbacks: usize,
     /// Augmented-Lagrangian multiplier updates.
     pub uzawa_updates: usize,
-    /// Active-set passes (issue 5's contact).
+    /// Active-set passes (contact).
     pub active_set_passes: usize,
     /// Line-search halvings.
     pub line_search_backtracks: usize,

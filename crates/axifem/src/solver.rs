@@ -223,7 +223,7 @@ pub struct NodalTerm {
 }
 
 /// Hook that chooses nodal constraints in rotated frames and adds nodal contact forces
-/// (issue 5: contact active sets, penalty and augmented-Lagrangian contact).
+/// (contact active sets, penalty and augmented-Lagrangian contact).
 pub trait ActiveSet {
     /// Called at the start of every step attempt (`converged == false`) and after every
     /// converged Newton solve. Rewrites `constraints`; returns true if they changed, in which
@@ -1958,7 +1958,7 @@ impl Simulation {
         self.run_with(outputs, &mut NoActiveSet)
     }
 
-    /// [`Simulation::run`] with an active-set hook (issue 5's contact).
+    /// [`Simulation::run`] with an active-set hook (contact).
     pub fn run_with(&mut self, outputs: &Outputs, hook: &mut dyn ActiveSet) -> Result<RunOutput> {
         let wall = Instant::now();
         for w in outputs.sample_times.windows(2) {

@@ -1,4 +1,4 @@
-//! Accuracy and cost of the three contact methods (issue 5) on the default oocyte
+//! Accuracy and cost of the three contact methods on the default oocyte
 //! (DESIGN.md), flat and sharp (5 um sphere) indenters, Fast mesh, 10 um at 1 um/s, then a
 //! hold (default 50 s), samples every 0.5 s.
 //!

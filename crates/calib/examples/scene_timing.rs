@@ -1,4 +1,4 @@
-//! Cost and accuracy of the default indentation scenes (issue 5, Benchmarks).
+//! Cost and accuracy of the default indentation scenes.
 //!
 //! Run: `cargo run --release -p calib --example scene_timing -- [PRESET[:ORDER] ...] [--save DIR]`
 //! (presets `fast`, `balanced`, `reference`; default `balanced reference`; `:1` reads the
@@ -24,10 +24,10 @@
 //! Expected on this machine (2 cores, unloaded, one thread): flat balanced 3738 dofs, sharp
 //! balanced 5906 dofs, 123 steps; balanced within 1 % of reference on both scenes.
 //!
-//! The speed work of issue 5, measured on the meshes before the mesh-preset change (2 cores
+//! The solver speed work, measured on the meshes before the mesh-preset change (2 cores
 //! shared with other jobs, load average 4-6, one thread;
 //! `cargo run --release -p calib --example scene_timing -- fast balanced`, the second of two
-//! interleaved rounds of the solver before and after the speed work of issue 5; CPU s is
+//! interleaved rounds of the solver before and after the solver speed work; CPU s is
 //! the whole `simulate` call, mesh generation included; the shares are of the wall time):
 //!
 //! | scene | preset | dofs | Newton its | Uzawa | assemblies | factorizations | wall s | CPU s | assembly | material | factorization |

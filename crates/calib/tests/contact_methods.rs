@@ -1,4 +1,4 @@
-//! `solver.contact` = penalty | augmented through `calib::simulate` (issue 5): the default
+//! `solver.contact` = penalty | augmented through `calib::simulate`: the default
 //! oocyte under the flat indenter, Fast mesh, 2 um at 1 um/s, 1 s hold. The penalty force is
 //! within its ~1/eps error of the exact (Lagrange) one, the augmented force within 1e-4 (the
 //! adaptive steps differ between methods and the viscous force depends on them at ~1e-5),

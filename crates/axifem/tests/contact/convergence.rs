@@ -1,4 +1,4 @@
-//! Mesh convergence of the contact force (issue 5): the default oocyte geometry (elastic:
+//! Mesh convergence of the contact force: the default oocyte geometry (elastic:
 //! neo-Hookean zona 1.3 kPa, kappa 50 kPa, incompressible neo-Hookean cytoplasm 0.1 kPa), on
 //! a symmetry plane (quarter section), flat indenter to 10 um (an elastic scene: the ramp is
 //! taken at 5 um/s in 7 steps), on the Fast mesh refined by halving every element size

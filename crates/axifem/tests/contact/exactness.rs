@@ -1,4 +1,4 @@
-//! Exactness of the Lagrange-multiplier active set (issue 5) on the default oocyte (Fast
+//! Exactness of the Lagrange-multiplier active set on the default oocyte (Fast
 //! mesh, Table 2 zona with kappa 50 kPa, incompressible Maxwell cytoplasm 0.1 kPa at 1 1/s),
 //! for a flat and a 5 um sphere ("sharp") indenter, on the pipette (clamped far cap, half
 //! section) and on a symmetry plane (quarter section): 3 um at 1 um/s, 1 s hold.

@@ -1,4 +1,4 @@
-//! Hard cases of issue 5 that must converge with default solver options (no tuning), no NaN,
+//! Hard cases of contact that must converge with default solver options (no tuning), no NaN,
 //! and the contact exact at every sample: the sharp (5 um sphere) indenter to 10 um on the
 //! default oocyte; the flat indenter to 40 um; the paper's section 6.1 (a rigid sphere of
 //! radius R/2 pressed to depth R into a compressible neo-Hookean sphere on a rigid plate);
@@ -413,9 +413,9 @@ fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() 
 ///   fix needs the surface under the sphere resolved much finer than even Reference (or
 ///   contact on the element edges and a Jacobian check between the Gauss points), which
 ///   changes the mesh presets and so the default scenes' forces: not done. The nodal
-///   Jacobian check ([`axifem::element::FOLD_RATIO`], session 5) does not move the failures
+///   Jacobian check ([`axifem::element::FOLD_RATIO`]) does not move the failures
 ///   (Newton stalls first: corner 24 Fast still at 8.6515 s).
-/// - Session 6 (Balanced, corner 24): at 8.65 um the highest contact node is still 5.7
+/// - Balanced, corner 24: at 8.65 um the highest contact node is still 5.7
 ///   degrees below the sphere's equator, so a stalk on the sphere changes nothing before the
 ///   failure. With the axis node held, one eigenvalue of the tangent falls from 0.096 nN/um
 ///   at 8.656 um to -0.0008 at the failing step, in a mode (90 %) on the surface nodes of
@@ -425,7 +425,7 @@ fn sharp_soft_zona_stiff_cytoplasm_stops_at_the_fold_instead_of_a_wrong_force() 
 ///   sags below the apex (0.66 um by 8 um), and two surface nodes further out swap order
 ///   by 7 um. Holding it in contact keeps the surface in order, but the run still stops at
 ///   8.665 um (axifem README, "Non-goals and limits"). Run with `--ignored`.
-/// - Session 7: bilinear elements at the axis do not collapse (README, "Element order"). On
+/// - Bilinear elements at the axis do not collapse (README, "Element order"). On
 ///   the balanced mesh with calib's tip refinement all four soft-zona sharp corners then
 ///   reach 10 um (`crates/calib/tests/axis_fallback.rs`); on this fast mesh, which has no
 ///   tip refinement, the tip then passes about 3 um between surface nodes instead, so this

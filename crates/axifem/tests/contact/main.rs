@@ -1,4 +1,4 @@
-//! Rigid indenters and exact frictionless contact (issue 5): Hertz, Lee-Radok, exactness of
+//! Rigid indenters and exact frictionless contact: Hertz, Lee-Radok, exactness of
 //! the Lagrange-multiplier active set (zero gap at active nodes, non-negative multipliers,
 //! equilibrium with the support), mesh convergence, plate supports and hard cases.
 

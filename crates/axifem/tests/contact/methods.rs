@@ -1,4 +1,4 @@
-//! Penalty and augmented-Lagrangian contact against the exact (Lagrange) method (issue 5),
+//! Penalty and augmented-Lagrangian contact against the exact (Lagrange) method,
 //! on a Hertz-like scene (rigid 10 um sphere on a neo-Hookean sphere R = 50 um, G = 1 kPa,
 //! K = 3 kPa, quarter mesh, 0.5 um) and on the default oocyte under the flat indenter (Fast
 //! mesh, pipette, 3 um at 1 um/s, 1 s hold).

@@ -1,4 +1,4 @@
-//! A rigid frictionless plate as the support (issue 5): a neo-Hookean sphere (R = 50 um,
+//! A rigid frictionless plate as the support: a neo-Hookean sphere (R = 50 um,
 //! G = 1 kPa, K = 3 kPa, as in `hertz.rs`) held only by the axis and two contacts, a flat top
 //! indenter travelling `D` and a `Side::Bottom` flat plate under the far pole. By symmetry
 //! each contact takes half the approach (REFERENCES.md, Hertz between two plates: `d = D/2`),

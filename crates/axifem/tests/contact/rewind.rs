@@ -1,4 +1,4 @@
-//! A failed step attempt leaves no trace in the contact state (issue 5, sharp corners 24 and
+//! A failed step attempt leaves no trace in the contact state (sharp corners 24 and
 //! 28): the solver restores its displacements and multipliers after a failed step and cuts
 //! the step back; the contact hook must start the retry from the active set, normals and
 //! multipliers of the last accepted step, not from those of the failed attempt (a node

@@ -1,7 +1,7 @@
 //! Newton on a curved (spherical) indenter converges quadratically: the constraint frames
 //! follow the nodes inside the Newton loop and the constraint's curvature stiffness
 //! `-(lambda / |x - c|) (I - n n^T)` is in the tangent, so a step whose active set does not
-//! change needs one Newton solve, no frame-update passes (issue 5).
+//! change needs one Newton solve, no frame-update passes.
 //!
 //! Scene: the default oocyte (Fast mesh) under the 5 um sphere, 1 um/s. After 2 s (2 um,
 //! several active nodes) one more step of 0.25 s is traced: the relative residuals must fall

@@ -1,4 +1,4 @@
-//! The active-set hook that issue 5's contact builds on, exercised by a minimal rigid flat
+//! The active-set hook that the contact builds on, exercised by a minimal rigid flat
 //! punch written in the test: nodes of the outer surface that would cross the plane
 //! z = z_top - d(t) are constrained (u . e_z = g, exact elimination), released when their
 //! multiplier turns tensile. Quarter sphere R = 10 um (oocyte-geom, balanced preset) on the
