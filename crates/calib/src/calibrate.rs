@@ -901,10 +901,11 @@ pub fn calibrate(
         offset_sd: experiment
             .curves
             .iter()
-            .map(|c| {
+            .zip(&noise)
+            .map(|(c, &sigma)| {
                 let peak = c.force_nn.iter().fold(0.0f64, |a, f| a.max(f.abs()));
                 if c.preprocessing.pre_contact_samples >= 3 {
-                    (3.0 * c.preprocessing.offset_se_nn).max(noise_estimate(&c.force_nn) * 0.1)
+                    (3.0 * c.preprocessing.offset_se_nn).max(0.1 * sigma)
                 } else {
                     OFFSET_PRIOR_NO_APPROACH * peak
                 }
@@ -966,7 +967,6 @@ pub fn calibrate(
         let evals = problem.evaluate_many(&starts);
         diagnostics.simulations += starts.len();
         diagnostics.starts = starts.len();
-        let mut best: Option<usize> = None;
         let mut first_error = None;
         let mut ranked_evals = Vec::new();
         for (i, e) in evals.into_iter().enumerate() {
@@ -976,7 +976,6 @@ pub fn calibrate(
                         diagnostics.surrogate_relative_error =
                             Some(total_relative_error(experiment, &e.fitted));
                     }
-                    best.get_or_insert(i);
                     ranked_evals.push((i, e));
                 }
                 Err(err) => {
@@ -985,7 +984,7 @@ pub fn calibrate(
                 }
             }
         }
-        if best.is_none() {
+        if ranked_evals.is_empty() {
             return Err(
                 first_error.unwrap_or_else(|| invalid("calibration", "(starts)", "a start"))
             );

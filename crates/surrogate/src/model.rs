@@ -19,7 +19,7 @@ use crate::features::{
     ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening, raw_features,
 };
 use crate::measurement::MeasurementModel;
-use crate::posterior::Posterior;
+use crate::posterior::{PRIOR_VARIANCE, Posterior};
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
 
@@ -919,7 +919,8 @@ impl TrainedModel {
                 let q =
                     |level: f64| -> Vec<f64> { (0..p).map(|j| post.quantile(j, level)).collect() };
                 let moments: Vec<(f64, f64)> = (0..p).map(|j| post.marginal_moments(j)).collect();
-                let contraction: Vec<f64> = (0..p).map(|j| post.contraction(j)).collect();
+                let contraction: Vec<f64> =
+                    moments.iter().map(|m| 1.0 - m.1 / PRIOR_VARIANCE).collect();
                 Ok(Prediction {
                     names: space.names(),
                     mean: space.denormalise(&q(0.5))?,
@@ -1319,8 +1320,8 @@ pub fn train_observed(
     };
     let mut contraction = vec![0.0; p];
     for (q, t) in test_post.iter().zip(&y_test) {
-        held.mean
-            .push((0..p).map(|j| q.marginal_moments(j).0).collect());
+        let moments: Vec<(f64, f64)> = (0..p).map(|j| q.marginal_moments(j)).collect();
+        held.mean.push(moments.iter().map(|m| m.0).collect());
         held.lower
             .push((0..p).map(|j| q.quantile(j, 0.05)).collect());
         held.upper
@@ -1328,7 +1329,7 @@ pub fn train_observed(
         held.pit
             .push((0..p).map(|j| q.marginal_cdf(j, t[j])).collect());
         for (j, c) in contraction.iter_mut().enumerate() {
-            *c += q.contraction(j) / test_post.len() as f64;
+            *c += (1.0 - moments[j].1 / PRIOR_VARIANCE) / test_post.len() as f64;
         }
     }
     let metrics: Vec<ParameterMetrics> = (0..p)

@@ -131,25 +131,31 @@ impl Posterior {
             .collect()
     }
 
-    /// Log density of the untruncated mixture at `u` (normalised units).
-    pub fn log_density(&self, u: &[f64]) -> f64 {
-        let terms: Vec<f64> = self
-            .weights
+    /// Per component: log weight plus the log density of the coordinates `(index, value)`
+    /// (normalised units, untruncated), (K,).
+    fn component_log_densities(&self, coords: &[(usize, f64)]) -> Vec<f64> {
+        self.weights
             .iter()
             .zip(&self.means)
             .zip(&self.stds)
             .map(|((w, m), s)| {
                 w.max(1e-300).ln()
-                    + u.iter()
-                        .zip(m)
-                        .zip(s)
-                        .map(|((x, m), s)| {
-                            let z = (x - m) / s;
-                            -0.5 * z * z - s.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
+                    + coords
+                        .iter()
+                        .map(|&(j, v)| {
+                            let sj = s[j].max(1e-12);
+                            let z = (v - m[j]) / sj;
+                            -0.5 * z * z - sj.ln() - 0.5 * (2.0 * std::f64::consts::PI).ln()
                         })
                         .sum::<f64>()
             })
-            .collect();
+            .collect()
+    }
+
+    /// Log density of the untruncated mixture at `u` (normalised units).
+    pub fn log_density(&self, u: &[f64]) -> f64 {
+        let coords: Vec<(usize, f64)> = u.iter().copied().enumerate().collect();
+        let terms = self.component_log_densities(&coords);
         let mx = terms.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         mx + terms.iter().map(|t| (t - mx).exp()).sum::<f64>().ln()
     }
@@ -180,22 +186,7 @@ impl Posterior {
     /// mixture of diagonal Gaussians), and the known coordinates are set to their values
     /// with a negligible spread.
     pub fn condition(&self, known: &[(usize, f64)]) -> Posterior {
-        let logw: Vec<f64> = self
-            .weights
-            .iter()
-            .zip(&self.means)
-            .zip(&self.stds)
-            .map(|((w, m), s)| {
-                w.max(1e-300).ln()
-                    + known
-                        .iter()
-                        .map(|&(j, v)| {
-                            let z = (v - m[j]) / s[j].max(1e-12);
-                            -0.5 * z * z - s[j].max(1e-12).ln()
-                        })
-                        .sum::<f64>()
-            })
-            .collect();
+        let logw = self.component_log_densities(known);
         let mx = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = logw.iter().map(|l| (l - mx).exp()).collect();
         let total: f64 = w.iter().sum();
