@@ -477,22 +477,10 @@ pub struct Experiment {
     pub truth: Option<BTreeMap<String, f64>>,
 }
 
-/// Linear interpolation in a table with increasing `x` (clamped at the ends).
+/// Linear interpolation in a table with increasing `x` (clamped at the ends; 0 for an
+/// empty table): [`surrogate::measurement::interpolate`].
 pub fn interp(x: &[f64], y: &[f64], t: f64) -> f64 {
-    if x.is_empty() {
-        return 0.0;
-    }
-    if t <= x[0] {
-        return y[0];
-    }
-    let n = x.len();
-    if t >= x[n - 1] {
-        return y[n - 1];
-    }
-    let j = x.partition_point(|&v| v <= t).clamp(1, n - 1);
-    let (x0, x1) = (x[j - 1], x[j]);
-    let w = (t - x0) / (x1 - x0);
-    y[j - 1] * (1.0 - w) + y[j] * w
+    surrogate::measurement::interpolate(x, y, t)
 }
 
 /// Raw columns of a CSV file.
