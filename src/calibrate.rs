@@ -31,6 +31,7 @@ pub struct Flags {
     pub sharp: Option<PathBuf>,
     pub mesh: String,
     pub sharp_mesh: String,
+    pub sharp_tip_fraction: Option<f64>,
     pub refine: Option<String>,
     pub fix: Option<String>,
     pub max_simulations: Option<usize>,
@@ -79,6 +80,9 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         },
         mesh_preset: flags.mesh.clone(),
         sharp_mesh_preset: flags.sharp_mesh.clone(),
+        sharp_tip_size_fraction: flags
+            .sharp_tip_fraction
+            .unwrap_or(defaults.sharp_tip_size_fraction),
         surrogate_only: flags.surrogate_only,
         // `all` (the default): every parameter of the model that is not fixed
         refine: flags.refine.as_deref().and_then(parse_names),

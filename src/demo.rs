@@ -109,7 +109,7 @@ pub fn run(
         model: model_dir.clone(),
         out: out.join("calibrations"),
         mesh: "fast".into(),
-        sharp_mesh: "balanced".into(),
+        sharp_mesh: "fast".into(),
         refine: Some(refine.clone()).filter(|r| !r.is_empty()),
         fix: Some(fix.clone()).filter(|f| !f.is_empty()),
         ..Flags::default()

@@ -139,16 +139,22 @@ enum Command {
         /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
         #[arg(long, default_value = "fast")]
         mesh: String,
-        /// Mesh preset of the finite element model of sharp curves.
-        #[arg(long, default_value = "balanced")]
+        /// Mesh preset of the finite element model of sharp curves (refined under the tip,
+        /// see --sharp-tip-fraction).
+        #[arg(long, default_value = "fast")]
         sharp_mesh: String,
+        /// Element size under the sharp curves' sphere indenter, as a fraction of its radius
+        /// (default 0.2).
+        #[arg(long, allow_negative_numbers = true)]
+        sharp_tip_fraction: Option<f64>,
         /// Parameters to refine, comma separated, or "all" (default: every parameter not fixed).
         #[arg(long)]
         refine: Option<String>,
         /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
         #[arg(long)]
         fix: Option<String>,
-        /// Largest number of simulations of the refinement (default 48).
+        /// Largest number of simulations of the refinement (default 60; 36 for a flat + sharp
+        /// pair).
         #[arg(long)]
         max_simulations: Option<usize>,
         /// Time step of the finite element model, s (default 1; the ramp's step is also
@@ -331,6 +337,7 @@ fn main() -> ExitCode {
             sharp,
             mesh,
             sharp_mesh,
+            sharp_tip_fraction,
             refine,
             fix,
             max_simulations,
@@ -349,6 +356,7 @@ fn main() -> ExitCode {
                 sharp,
                 mesh,
                 sharp_mesh,
+                sharp_tip_fraction,
                 refine,
                 fix,
                 max_simulations,

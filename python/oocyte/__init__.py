@@ -211,7 +211,7 @@ def calibrate(
     image: Optional[PathLike] = None,
     pixel_size_um: Optional[float] = None,
     mesh: str = "fast",
-    sharp_mesh: str = "balanced",
+    sharp_mesh: str = "fast",
     max_simulations: Optional[int] = None,
     samples: int = 2000,
     seed: int = 0,
@@ -254,7 +254,8 @@ def calibrate(
     image, pixel_size_um:
         A bright-field image and its pixel size (um per pixel): geometry measured from it.
     mesh, sharp_mesh:
-        Mesh presets of flat and sharp curves: ``"fast"``, ``"balanced"``, ``"reference"``.
+        Mesh presets of flat and sharp curves: ``"fast"``, ``"balanced"``, ``"reference"``
+        (sharp curves are refined under the tip to 0.2 of its radius whatever the preset).
     max_simulations:
         Largest number of simulations of the refinement.
     samples:

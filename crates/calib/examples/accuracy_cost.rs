@@ -6,7 +6,8 @@
 //! ```
 //!
 //! Knobs: the mesh (the three presets and a sweep of the element size at the pole, the far
-//! size and grading following it), the element order (each preset read as Q9 or as four
+//! size and grading following it; for the sharp tip also the `fast` preset refined under
+//! the tip, `[mesh] tip_size_fraction`), the element order (each preset read as Q9 or as four
 //! bilinear sub-elements per Q9, `[mesh] order`), the time step (the sample interval, which bounds the
 //! step), the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
 //! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the
@@ -71,7 +72,13 @@ fn errors(coarse: &[ForceSample], fine: &[ForceSample]) -> (f64, f64) {
 }
 
 fn print_group(rows: &[Row], finest: usize) {
-    let fine = rows[finest].result.as_ref().ok().map(|r| r.force.clone());
+    print_against(rows, &rows[finest], Some(finest));
+}
+
+/// The rows' errors against `reference` (`finest`: its index in `rows`, if it is one).
+fn print_against(rows: &[Row], reference: &Row, finest: Option<usize>) {
+    let finest = finest.unwrap_or(usize::MAX);
+    let fine = reference.result.as_ref().ok().map(|r| r.force.clone());
     for (i, row) in rows.iter().enumerate() {
         match &row.result {
             Ok(r) => {
@@ -156,6 +163,18 @@ fn main() {
     }
     let finest = presets.len() - 1;
     print_group(&mesh_rows, finest);
+    if sharp {
+        // The contact zone under the tip (`[mesh] tip_size_fraction`) on the fast preset:
+        // the sharp curves' model of a calibration (fraction 0.2), against the finest mesh.
+        let mut tip_rows = Vec::new();
+        for f in [0.3, 0.25, 0.2, 0.15] {
+            let mut s = base.clone();
+            s.mesh.preset = Some("fast".into());
+            s.mesh.tip_size_fraction = Some(f);
+            tip_rows.push(run("tip", format!("fast, tip fraction {f}"), &s));
+        }
+        print_against(&tip_rows, &mesh_rows[finest], None);
+    }
 
     // Element order: each preset's mesh read as Q9 or as bilinear sub-elements (`[mesh]
     // order = 1`: the same nodes and dofs), against the finest Q9.

@@ -391,19 +391,20 @@ impl Scene {
     /// radius ([`MeshSpec::resolve`]), the far-cap radius set to the pipette's inner radius,
     /// and, for a sphere indenter, the contact-zone refinement below.
     ///
-    /// **Contact-zone refinement** (sphere indenter of radius `r_tip`, preset `balanced` or
-    /// `reference`, default `balanced`): the contact radius grows to about `a_max = min(r_tip,
+    /// **Contact-zone refinement** (sphere indenter of radius `r_tip`; preset `balanced` or
+    /// `reference`, default `balanced`, or any preset with `tip_size_fraction`): the contact radius grows to about `a_max = min(r_tip,
     /// sqrt(2 r_tip depth))`, and the force is exact to 1 % only if the surface elements in
     /// contact are small against the tip, so the outer surface gets a refined zone of extent
     /// `refine_radius_um = 1.2 a_max` (arc length from the top pole) with elements of at most
-    /// `h_tip = f r_tip` (`f` = [`TIP_SIZE_FRACTION_BALANCED`] or
-    /// [`TIP_SIZE_FRACTION_REFERENCE`]): `size_at_pole_um = min(preset pole size, h_tip)`,
+    /// `h_tip = f r_tip` (`f` = `[mesh] tip_size_fraction` if set, else
+    /// [`TIP_SIZE_FRACTION_BALANCED`] or [`TIP_SIZE_FRACTION_REFERENCE`]):
+    /// `size_at_pole_um = min(preset pole size, h_tip)`,
     /// and the sizes grow inside the zone only up to `h_tip` (`refine_growth = 1 + (h_tip -
     /// pole) / refine_radius_um`, at most the preset growth). Applied only when the preset's
     /// own grading is coarser than `h_tip` at the zone's edge, and only for a small tip,
     /// `r_tip <= `[`SMALL_TIP_FRACTION`]` R` (a larger tip's contact, like the flat punch's,
-    /// is resolved by the preset's grading). The preset `fast` is never refined (it is the
-    /// datasets' mesh).
+    /// is resolved by the preset's grading). The preset `fast` is refined only when the scene
+    /// sets `tip_size_fraction` (unrefined, it is the datasets' mesh).
     ///
     /// **Explicit keys win**: a `[mesh]` key the scene sets is never changed. Setting
     /// `size_um` turns the refinement off; setting `size_at_pole_um`, `refine_radius_um` or
@@ -414,10 +415,14 @@ impl Scene {
         if let SupportSpec::Pipette { inner_radius_um } = self.support {
             o.far_cap_radius_um = inner_radius_um;
         }
-        let fraction = match self.mesh.preset.as_deref().unwrap_or("balanced") {
-            "balanced" => TIP_SIZE_FRACTION_BALANCED,
-            "reference" => TIP_SIZE_FRACTION_REFERENCE,
-            _ => return Ok(o),
+        let fraction = match (
+            self.mesh.tip_size_fraction,
+            self.mesh.preset.as_deref().unwrap_or("balanced"),
+        ) {
+            (Some(f), _) => f,
+            (None, "balanced") => TIP_SIZE_FRACTION_BALANCED,
+            (None, "reference") => TIP_SIZE_FRACTION_REFERENCE,
+            (None, _) => return Ok(o),
         };
         let IndenterSpec::Sphere { radius_um: tip } = self.indenter else {
             return Ok(o);

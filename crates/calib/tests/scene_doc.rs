@@ -243,6 +243,24 @@ fn sharp_example_takes_the_documented_defaults() {
         plates.solver.penalty_factor_in_use(),
         Some(SolverSpec::DEFAULT_AUGMENTED_FACTOR)
     );
+    // `tip_size_fraction` refines the fast preset: h_tip = 0.2 x 5 um over the same zone,
+    // the rest of the sizes the fast preset's
+    let f = named("sharp-fast-tip")
+        .mesh_options()
+        .expect("mesh options");
+    let fast = MeshPreset::Fast.options();
+    assert!((f.size_at_pole_um - 1.0).abs() < 1e-12, "{f:?}");
+    assert!((f.refine_radius_um - 6.0).abs() < 1e-12, "{f:?}");
+    assert!((f.refine_growth - 1.0).abs() < 1e-12, "{f:?}");
+    assert_eq!(
+        (f.size_far_um, f.growth, f.zona_layers),
+        (fast.size_far_um, fast.growth, fast.zona_layers)
+    );
+    // without the key the fast preset is not refined
+    let mut plain = named("sharp-fast-tip");
+    plain.mesh.tip_size_fraction = None;
+    let p = plain.mesh_options().expect("mesh options");
+    assert_eq!((p.size_at_pole_um, p.refine_radius_um), (2.5, 0.0), "{p:?}");
 }
 
 /// The rows of the key tables (header `| key | ...`): `section.key` paths with `[]` removed,

@@ -348,6 +348,11 @@ pub struct MeshSpec {
     /// to the indenter radius when a Q9 run under a deep sphere fails). Checked >= 0 by
     /// [`MeshSpec::resolve`].
     pub linear_axis_radius_um: Option<f64>,
+    /// Not a meshing option: the element size of the contact zone under a small sphere
+    /// indenter as a fraction of its radius, read by `calib::Scene::mesh_options` (which
+    /// sets the refined zone from it); `None` keeps the preset's own (`balanced` 0.15,
+    /// `reference` 0.075, `fast` none). Checked in (0, 1] by [`MeshSpec::resolve`].
+    pub tip_size_fraction: Option<f64>,
 }
 
 impl MeshSpec {
@@ -400,6 +405,16 @@ impl MeshSpec {
                     name: "linear_axis_radius_um",
                     value: v,
                     expected: "must be >= 0 (um; 0: no linear elements)".into(),
+                });
+            }
+        }
+        if let Some(v) = self.tip_size_fraction {
+            finite("tip_size_fraction", v)?;
+            if !(v > 0.0 && v <= 1.0) {
+                return Err(GeomError::OutOfRange {
+                    name: "tip_size_fraction",
+                    value: v,
+                    expected: "must be in (0, 1] (a fraction of the indenter radius)".into(),
                 });
             }
         }

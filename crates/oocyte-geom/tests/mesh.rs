@@ -408,6 +408,20 @@ fn user_visible_errors() {
     .resolve(R)
     .unwrap_err();
     assert!(matches!(e, GeomError::UnknownPreset { .. }));
+    for bad in [0.0, -0.1, 1.5, f64::NAN] {
+        let e = MeshSpec {
+            tip_size_fraction: Some(bad),
+            ..MeshSpec::default()
+        }
+        .resolve(R)
+        .unwrap_err();
+        assert!(e.to_string().contains("tip_size_fraction"), "{e}");
+    }
+    let ok = MeshSpec {
+        tip_size_fraction: Some(0.2),
+        ..MeshSpec::default()
+    };
+    assert!(ok.resolve(R).is_ok());
     let e = two_layer(R, 1.2, Section::Half, &o).unwrap_err();
     assert_eq!(
         e.to_string(),

@@ -69,7 +69,8 @@ use uncertainty::mixture;
 
 pub use options::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, MESH_PRESETS,
-    OFFSET_PRIOR_NO_APPROACH, mesh_force_error, parse_assignments, parse_names,
+    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_force_error, parse_assignments,
+    parse_names,
 };
 pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
 

@@ -15,6 +15,11 @@ pub const MAX_CONTACT_SHIFT_S: f64 = 0.5;
 /// Prior standard deviation of a contact-time correction, s.
 pub const CONTACT_SHIFT_PRIOR_S: f64 = 0.3;
 
+/// Default [`CalibrationOptions::sharp_tip_size_fraction`]: the `fast` preset with 1 um
+/// elements under the paper's 5 um tip is 0.38 % from the reference preset on the default
+/// sharp scene at 4218 dofs, against 0.37 % for `balanced` (5906 dofs) and 5.35 % unrefined.
+pub const SHARP_TIP_SIZE_FRACTION: f64 = 0.2;
+
 /// Residual baseline offset prior of a curve recorded without an approach, fraction of its
 /// peak force (the instrument's baseline is unknown there).
 pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
@@ -25,9 +30,13 @@ pub struct CalibrationOptions {
     /// Mesh preset of the finite element model of flat curves: `"fast"` (default),
     /// `"balanced"`, `"reference"`.
     pub mesh_preset: String,
-    /// Mesh preset of sharp (sphere) curves (default `"balanced"`: the fast mesh has no
-    /// refinement under the tip and is about 5 % off there).
+    /// Mesh preset of sharp (sphere) curves (default `"fast"`, refined under the tip by
+    /// [`CalibrationOptions::sharp_tip_size_fraction`]).
     pub sharp_mesh_preset: String,
+    /// Element size under the sphere indenter of sharp curves, as a fraction of its radius
+    /// (the scene key `[mesh] tip_size_fraction`, `calib::Scene::mesh_options`), in (0, 1];
+    /// default [`SHARP_TIP_SIZE_FRACTION`]. Applied whatever the preset.
+    pub sharp_tip_size_fraction: f64,
     /// Skip the finite element refinement (the surrogate's curve is still simulated once
     /// unless `simulate_surrogate_only` is false).
     pub surrogate_only: bool,
@@ -72,7 +81,8 @@ impl Default for CalibrationOptions {
     fn default() -> Self {
         CalibrationOptions {
             mesh_preset: "fast".into(),
-            sharp_mesh_preset: "balanced".into(),
+            sharp_mesh_preset: "fast".into(),
+            sharp_tip_size_fraction: SHARP_TIP_SIZE_FRACTION,
             surrogate_only: false,
             simulate_surrogate_only: true,
             refine: None,
@@ -91,7 +101,8 @@ impl Default for CalibrationOptions {
 }
 
 impl CalibrationOptions {
-    /// Checks the options a user sets: mesh preset names, `max_simulations >= 1`, a time
+    /// Checks the options a user sets: mesh preset names, a tip fraction in (0, 1],
+    /// `max_simulations >= 1`, a time
     /// step in (0, 10] s, finite fixed values. Each error names the command-line flag.
     pub fn check(&self) -> Result<()> {
         for (flag, value) in [
@@ -105,6 +116,14 @@ impl CalibrationOptions {
                     "use \"fast\", \"balanced\" or \"reference\"",
                 ));
             }
+        }
+        let f = self.sharp_tip_size_fraction;
+        if !(f.is_finite() && f > 0.0 && f <= 1.0) {
+            return Err(option(
+                "--sharp-tip-fraction",
+                f,
+                "use a fraction of the tip radius in (0, 1]",
+            ));
         }
         if self.max_simulations == 0 {
             return Err(option("--max-simulations", 0, "use at least 1"));
@@ -128,19 +147,45 @@ impl CalibrationOptions {
             Indenter::Sharp => &self.sharp_mesh_preset,
         }
     }
+
+    /// The contact-zone element size (fraction of the tip radius) for curves of `indenter`:
+    /// [`CalibrationOptions::sharp_tip_size_fraction`] for sharp curves, none for flat ones.
+    pub fn tip_fraction_for(&self, indenter: Indenter) -> Option<f64> {
+        match indenter {
+            Indenter::Flat => None,
+            Indenter::Sharp => Some(self.sharp_tip_size_fraction),
+        }
+    }
 }
 
 /// Relative force error of the finite element model on a mesh preset, against a converged
-/// reference: the largest error over the default scenes' samples (docs/verification.md,
-/// "Element order": fast 1.13 % flat, 5.35 % sharp; balanced 0.57 % and 0.37 %; the
-/// reference preset is the reference, taken as 0.1 %). The scale nuisance's prior width.
-pub fn mesh_force_error(preset: &str, indenter: Indenter) -> f64 {
+/// reference: the largest error over the default scenes' samples above 1 % of the peak
+/// (docs/verification.md, "Element order", and docs/calibration.md, "The sharp curves'
+/// mesh"). Flat: fast 1.13 %, balanced 0.57 %. Sharp, by the contact-zone element size
+/// `tip_size_fraction` (None: the preset's own): 0.15 0.37 %, 0.2 0.38 %, 0.25 0.69 %,
+/// 0.3 1.46 %, the unrefined fast mesh 5.35 %. The reference preset is the reference, taken
+/// as 0.1 %. The scale nuisance's prior width.
+pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
+    let floor = 0.001;
     match (preset, indenter) {
         ("fast", Indenter::Flat) => 0.0113,
-        ("fast", Indenter::Sharp) => 0.0535,
         ("balanced", Indenter::Flat) => 0.0057,
-        ("balanced", Indenter::Sharp) => 0.0037,
-        _ => 0.001,
+        (_, Indenter::Flat) => floor,
+        (_, Indenter::Sharp) => {
+            let f = tip_size_fraction.or(match preset {
+                "balanced" => Some(crate::scene::TIP_SIZE_FRACTION_BALANCED),
+                "reference" => Some(crate::scene::TIP_SIZE_FRACTION_REFERENCE),
+                _ => None,
+            });
+            let e = match f {
+                Some(f) if f <= 0.15 => 0.0037,
+                Some(f) if f <= 0.2 => 0.0038,
+                Some(f) if f <= 0.25 => 0.0069,
+                Some(f) if f <= 0.3 => 0.0146,
+                _ => 0.0535,
+            };
+            if preset == "reference" { floor } else { e }
+        }
     }
 }
 

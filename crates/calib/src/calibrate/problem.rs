@@ -33,6 +33,7 @@ pub fn curve_scene(
         zona_thickness_um: experiment.geometry.zona_thickness_um,
     };
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
+    scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
     let p = curve.protocol;
     let ramp = p.ramp_s();
     let n_ramp = (ramp / options.sample_dt_s).ceil().max(1.0);
@@ -117,6 +118,8 @@ pub(super) struct Evaluation {
     pub(super) fitted: Vec<Vec<f64>>,
     /// Per curve: (scale a, offset b).
     pub(super) nuisance: Vec<(f64, f64)>,
+    /// Per curve: the simulated force before the nuisances, at the curve's sample times.
+    pub(super) simulated: Vec<Vec<f64>>,
     /// Sum of squared data residuals, and their count.
     pub(super) chi2: f64,
     pub(super) n_data: usize,
@@ -191,7 +194,11 @@ impl<'a> Problem<'a> {
                 .curves
                 .iter()
                 .map(|c| {
-                    let e = mesh_force_error(options.preset_for(c.indenter), c.indenter);
+                    let e = mesh_force_error(
+                        options.preset_for(c.indenter),
+                        c.indenter,
+                        options.tip_fraction_for(c.indenter),
+                    );
                     (e * e + options.force_scale_error.powi(2)).sqrt()
                 })
                 .collect(),
@@ -255,14 +262,27 @@ impl Problem<'_> {
 
     /// Simulates every curve at `theta` and eliminates the nuisances.
     pub(super) fn evaluate(&self, theta: &[f64]) -> Result<Evaluation> {
+        self.evaluate_reusing(theta, None)
+    }
+
+    /// As [`Problem::evaluate`]; with `reuse = Some((at, j))`, `theta` differs from `at`'s
+    /// point only in curve `j`'s contact shift, and the other curves' forces are `at`'s.
+    fn evaluate_reusing(
+        &self,
+        theta: &[f64],
+        reuse: Option<(&Evaluation, usize)>,
+    ) -> Result<Evaluation> {
         let params = self.params(theta);
         let mut r = Vec::new();
         let mut fitted = Vec::new();
         let mut nuisance = Vec::new();
+        let mut simulated = Vec::new();
         let (mut chi2, mut n_data) = (0.0, 0);
         for (i, c) in self.experiment.curves.iter().enumerate() {
             let e = self.shift(theta, i);
-            let sim = if e == 0.0 {
+            let sim = if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
+                at.simulated[i].clone()
+            } else if e == 0.0 {
                 simulate_curve(self.experiment, c, &params, self.options)?
             } else {
                 // contact earlier by e: times from contact + e, depth + rate e
@@ -294,6 +314,7 @@ impl Problem<'_> {
             });
             fitted.push(f);
             nuisance.push((a, b));
+            simulated.push(sim);
         }
         let k = self.k();
         let u = DVector::from_iterator(k, theta[..k].iter().copied());
@@ -306,6 +327,7 @@ impl Problem<'_> {
             r,
             fitted,
             nuisance,
+            simulated,
             chi2,
             n_data,
         })
@@ -316,7 +338,8 @@ impl Problem<'_> {
     }
 
     /// Forward-difference Jacobian columns at `theta` (evaluation `at` there), in parallel;
-    /// steps inwards at an upper bound.
+    /// steps inwards at an upper bound. A contact shift's column simulates only its own
+    /// curve.
     pub(super) fn jacobian(&self, theta: &[f64], at: &Evaluation) -> Result<Vec<Vec<f64>>> {
         let pts: Vec<Vec<f64>> = (0..theta.len())
             .map(|j| {
@@ -331,7 +354,16 @@ impl Problem<'_> {
                 t
             })
             .collect();
-        self.evaluate_many(&pts)
+        let k = self.k();
+        let evals: Vec<Result<Evaluation>> = pts
+            .par_iter()
+            .enumerate()
+            .map(|(j, t)| {
+                let reuse = (j >= k).then(|| (at, self.shifted[j - k]));
+                self.evaluate_reusing(t, reuse)
+            })
+            .collect();
+        evals
             .into_iter()
             .enumerate()
             .map(|(j, res)| {

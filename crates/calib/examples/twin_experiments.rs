@@ -1,0 +1,249 @@
+//! Twin experiments: what the data can tell, apart from any model error.
+//!
+//! One oocyte of the demo (`calib::synthetic::DEMO_OOCYTES`, its six parameters known) is
+//! simulated once on exactly the finite element model a calibration fits with (flat curve on
+//! the `fast` mesh, sharp curve on `fast` refined to `SHARP_TIP_SIZE_FRACTION` of the tip),
+//! so that the fit's model is the truth's. The curves are then recorded `N` times with
+//! independent white noise of the given level (no offset, drift or contact error), and once
+//! without noise, and each record is calibrated with all six parameters unknown
+//! (`calib::calibrate`, default options).
+//!
+//! - The noise-free twin shows the bias of the fit itself (prior, optimiser, stopping rule).
+//! - The spread of the noisy twins is the information the curve carries at that noise:
+//!   a parameter whose estimates scatter by more than a target cannot be brought within it
+//!   by any fit of such data. Beside it, the mean half-width of the reported 90 % interval
+//!   and how often it covers the truth say whether the intervals are honest.
+//!
+//! Run:
+//!
+//! ```text
+//! cargo run --release -p calib --example twin_experiments -- models/oocyte-flat-sharp \
+//!     --oocyte oocyte4 --n 6 --noise 0.01 --out out/twins/oocyte4
+//! cargo run --release -p calib --example twin_experiments -- models/oocyte-flat \
+//!     --oocyte oocyte1 --n 6 --noise 0.01 --out out/twins/oocyte1
+//! ```
+//!
+//! `--data-mesh balanced` (or `fast`, `reference`) simulates the truth on that preset instead
+//! (sharp curves with the preset's own tip refinement): the noise-free row is then the bias
+//! that the fit's mesh error alone causes.
+//!
+//! Prints a Markdown table per parameter and writes `OUT/twins.json`.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use calib::Experiment;
+use calib::calibrate::{CalibrationOptions, SHARP_TIP_SIZE_FRACTION, calibrate, load_model};
+use calib::dataset::apply;
+use calib::experiment::{Geometry, Indenter, Metadata};
+use calib::measurement::write_experiment;
+use calib::scene::{IndenterSpec, SHARP_TIP_RADIUS_UM, Scene};
+use calib::simulate::{SimulationOptions, simulate};
+use calib::surrogate::{ForceHistory, MeasurementDraw, ParameterPoint};
+use calib::synthetic::{DEMO_OOCYTES, PARAMETER_NAMES};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct Twin {
+    noise: f64,
+    seed: u64,
+    estimate: BTreeMap<String, f64>,
+    q05: BTreeMap<String, f64>,
+    q95: BTreeMap<String, f64>,
+    covered: BTreeMap<String, bool>,
+    rms_over_noise: Vec<f64>,
+    simulations: usize,
+    seconds: f64,
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let usage = "usage: twin_experiments MODEL_DIR [--oocyte NAME] [--n N] [--noise X] [--data-mesh fit|fast|balanced|reference] [--out DIR]";
+    let Some(model_dir) = args.first() else {
+        return Err(usage.into());
+    };
+    let flag = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .cloned()
+    };
+    let name = flag("--oocyte").unwrap_or_else(|| "oocyte4".into());
+    let n: u64 = flag("--n").map_or(Ok(6), |v| v.parse())?;
+    let noise: f64 = flag("--noise").map_or(Ok(0.01), |v| v.parse())?;
+    let data_mesh = flag("--data-mesh").unwrap_or_else(|| "fit".into());
+    if !["fit", "fast", "balanced", "reference"].contains(&data_mesh.as_str()) {
+        return Err(format!("--data-mesh {data_mesh}: {usage}").into());
+    }
+    let out = PathBuf::from(flag("--out").unwrap_or_else(|| format!("out/twins/{name}")));
+    let oocyte = DEMO_OOCYTES
+        .iter()
+        .find(|o| o.name == name)
+        .ok_or_else(|| format!("--oocyte {name}: use one of oocyte1 .. oocyte5"))?;
+    let model = load_model(model_dir.as_ref())?;
+    let options = CalibrationOptions::default();
+    let truth: BTreeMap<String, f64> = PARAMETER_NAMES
+        .iter()
+        .zip(oocyte.values)
+        .map(|(n, v)| (n.to_string(), v))
+        .collect();
+    let point = ParameterPoint {
+        id: 0,
+        values: truth.clone(),
+    };
+
+    // the truth, simulated on the calibration's own finite element model (or a preset's)
+    let mut kinds = vec![(Indenter::Flat, IndenterSpec::Flat)];
+    if oocyte.sharp {
+        kinds.push((
+            Indenter::Sharp,
+            IndenterSpec::Sphere {
+                radius_um: SHARP_TIP_RADIUS_UM,
+            },
+        ));
+    }
+    let mut curves = Vec::new();
+    for (ind, spec) in kinds {
+        let mut scene = Scene::default_oocyte(spec);
+        if data_mesh == "fit" {
+            scene.mesh.preset = Some(options.preset_for(ind).to_string());
+            scene.mesh.tip_size_fraction = match ind {
+                Indenter::Sharp => Some(SHARP_TIP_SIZE_FRACTION),
+                Indenter::Flat => None,
+            };
+        } else {
+            scene.mesh.preset = Some(data_mesh.clone());
+        }
+        let scene = apply(&scene, &point)?;
+        let r = simulate(&scene, &SimulationOptions::default())?;
+        let h = ForceHistory {
+            time_s: r.force.iter().map(|f| f.time_s).collect(),
+            force_nn: r.force.iter().map(|f| f.force_nn).collect(),
+        };
+        curves.push((ind, h, scene.protocol));
+    }
+
+    let mut twins = Vec::new();
+    for k in 0..=n {
+        let level = if k == 0 { 0.0 } else { noise };
+        let draw = MeasurementDraw {
+            white_noise: level,
+            low_frequency_noise: 0.0,
+            low_frequency_time_s: 5.0,
+            baseline_offset: 0.0,
+            baseline_drift_per_s: 0.0,
+            approach_s: None,
+            contact_time_error_s: 0.0,
+            force_scale: 1.0,
+            mesh_discrepancy: None,
+            noise_seed: 100 + k,
+        };
+        let stem = format!("{name}_twin{k}");
+        let path = write_experiment(
+            &out,
+            &stem,
+            &curves,
+            &draw,
+            Some(&truth),
+            Geometry::default(),
+        )?;
+        let exp = Experiment::from_file(&path, &Metadata::default())?;
+        let t0 = Instant::now();
+        let cal = calibrate(&exp, &model, &options)?;
+        let twin = Twin {
+            noise: level,
+            seed: draw.noise_seed,
+            estimate: cal.parameters.clone(),
+            q05: cal
+                .posterior
+                .iter()
+                .map(|(k, v)| (k.clone(), v.q05))
+                .collect(),
+            q95: cal
+                .posterior
+                .iter()
+                .map(|(k, v)| (k.clone(), v.q95))
+                .collect(),
+            covered: cal.covers_truth().into_iter().collect(),
+            rms_over_noise: cal.curves.iter().map(|c| c.rms_over_noise).collect(),
+            simulations: cal.diagnostics.simulations,
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        eprintln!(
+            "twin {k} (noise {level}, {:.1} s, {} simulations): {}",
+            twin.seconds,
+            twin.simulations,
+            PARAMETER_NAMES
+                .iter()
+                .map(|p| format!(
+                    "{p} {:+.1}%{}",
+                    100.0 * (twin.estimate[*p] / truth[*p] - 1.0),
+                    if twin.covered[*p] { "" } else { "!" }
+                ))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+        twins.push(twin);
+    }
+
+    let noisy = &twins[1..];
+    let m = noisy.len().max(1) as f64;
+    println!(
+        "## Twin experiments: {name} ({}), data on {}, {} records at {:.1} % white noise and one without\n",
+        if oocyte.sharp { "flat + sharp" } else { "flat" },
+        if data_mesh == "fit" {
+            "the fit's own finite element model".to_string()
+        } else {
+            format!("the `{data_mesh}` mesh")
+        },
+        noisy.len(),
+        100.0 * noise
+    );
+    println!(
+        "| parameter | truth | noise-free error % | mean error % | sd of the error % | mean 90 % half-width % | covered | within 5 % | within 10 % |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for p in PARAMETER_NAMES {
+        let t = truth[p];
+        let errs: Vec<f64> = noisy
+            .iter()
+            .map(|w| 100.0 * (w.estimate[p] / t - 1.0))
+            .collect();
+        let mean = errs.iter().sum::<f64>() / m;
+        let sd = (errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0)).sqrt();
+        let half: f64 = noisy
+            .iter()
+            .map(|w| 50.0 * (w.q95[p] - w.q05[p]) / t)
+            .sum::<f64>()
+            / m;
+        let covered = noisy.iter().filter(|w| w.covered[p]).count();
+        let within = |lim: f64| errs.iter().filter(|e| e.abs() <= lim).count();
+        println!(
+            "| {p} | {t} | {:+.1} | {mean:+.1} | {sd:.1} | {half:.1} | {covered}/{} | {}/{} | {}/{} |",
+            100.0 * (twins[0].estimate[p] / t - 1.0),
+            noisy.len(),
+            within(5.0),
+            noisy.len(),
+            within(10.0),
+            noisy.len()
+        );
+    }
+    let rms: Vec<f64> = noisy
+        .iter()
+        .flat_map(|w| w.rms_over_noise.clone())
+        .collect();
+    let secs: Vec<f64> = noisy.iter().map(|w| w.seconds).collect();
+    println!(
+        "\nFit RMS / noise {:.2}-{:.2}; {:.1}-{:.1} s per calibration.",
+        rms.iter().copied().fold(f64::INFINITY, f64::min),
+        rms.iter().copied().fold(0.0, f64::max),
+        secs.iter().copied().fold(f64::INFINITY, f64::min),
+        secs.iter().copied().fold(0.0, f64::max),
+    );
+    std::fs::write(
+        out.join("twins.json"),
+        serde_json::to_string_pretty(&twins)?,
+    )?;
+    Ok(())
+}
