@@ -116,7 +116,7 @@ pub fn run(
     };
     let opts = options(&flags)?;
     println!(
-        "oocyte demo: {} embedded synthetic experiments (1 % noise, baseline offset and drift, made on finer meshes than the fit's), models {} and {} (flat + sharp); finite element fit of {} on the `{}` (flat) and `{}` (sharp) meshes; known: {}",
+        "oocyte demo: {} embedded synthetic experiments (1 % noise, baseline offset and drift, made on finer meshes than the fit's), models {} and {} (flat + sharp); finite element fit of {} on the `{}` (flat) and `{}` (sharp, refined under the tip to {} of its radius) meshes; known: {}",
         files.len(),
         model_dir.display(),
         sharp_dir.display(),
@@ -127,6 +127,7 @@ pub fn run(
         },
         opts.mesh_preset,
         opts.sharp_mesh_preset,
+        opts.sharp_tip_size_fraction,
         if fix.is_empty() { "nothing" } else { &fix },
     );
     let outcomes = run_batch(

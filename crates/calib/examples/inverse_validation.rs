@@ -15,6 +15,8 @@
 //!    every parameter, whether its 90 % interval covers the truth, fit RMS over the noise,
 //!    and the time split between surrogate and refinement.
 //!
+//! `--mesh PRESET` sets the flat curves' mesh of the fit (`CalibrationOptions::mesh_preset`).
+//!
 //! Writes `OUT/report.json`, `OUT/coverage.png`, `OUT/rank_histograms.png`, and prints
 //! Markdown tables (the ones in `docs/calibration.md`).
 //!
@@ -86,7 +88,7 @@ struct Report {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--out DIR] [--seed S]";
+    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--out DIR] [--seed S] [--mesh PRESET]";
     let (Some(holdout), Some(model_dir)) = (args.first(), args.get(1)) else {
         return Err(usage.into());
     };
@@ -221,7 +223,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
 
     // 2. full calibrations
-    let options = CalibrationOptions::default();
+    let mut options = CalibrationOptions::default();
+    if let Some(m) = flag("--mesh") {
+        options.mesh_preset = m;
+        options.check()?;
+    }
     for (id, approach, exp) in experiments.iter().take(n_fe) {
         let t0 = Instant::now();
         let cal = calibrate(exp, &model, &options)?;

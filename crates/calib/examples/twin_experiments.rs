@@ -2,8 +2,9 @@
 //!
 //! One oocyte of the demo (`calib::synthetic::DEMO_OOCYTES`, its six parameters known) is
 //! simulated once on exactly the finite element model a calibration fits with (flat curve on
-//! the `fast` mesh, sharp curve on `fast` refined to `SHARP_TIP_SIZE_FRACTION` of the tip),
-//! so that the fit's model is the truth's. The curves are then recorded `N` times with
+//! the `fast` mesh, sharp curve on `fast` refined to `SHARP_TIP_SIZE_FRACTION` of the tip,
+//! and the fit's time step set to the data's 0.5 s sample interval instead of 1 s), so that
+//! the fit's model is the truth's. The curves are then recorded `N` times with
 //! independent white noise of the given level (no offset, drift or contact error), and once
 //! without noise, and each record is calibrated with all six parameters unknown
 //! (`calib::calibrate`, default options).
@@ -22,6 +23,12 @@
 //! cargo run --release -p calib --example twin_experiments -- models/oocyte-flat \
 //!     --oocyte oocyte1 --n 6 --noise 0.01 --out out/twins/oocyte1
 //! ```
+//!
+//! `--max-simulations M` gives the fit one optimum and M simulations (the default: two
+//! optima and 60 for one curve, one and 36 for a pair), to tell a fit that stopped early
+//! from one that converged.
+//!
+//! `--fit-mesh balanced` fits the flat curves on that preset instead of `fast`.
 //!
 //! `--data-mesh balanced` (or `fast`, `reference`) simulates the truth on that preset instead
 //! (sharp curves with the preset's own tip refinement): the noise-free row is then the bias
@@ -59,7 +66,7 @@ struct Twin {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let usage = "usage: twin_experiments MODEL_DIR [--oocyte NAME] [--n N] [--noise X] [--data-mesh fit|fast|balanced|reference] [--out DIR]";
+    let usage = "usage: twin_experiments MODEL_DIR [--oocyte NAME] [--n N] [--noise X] [--data-mesh fit|fast|balanced|reference] [--max-simulations M] [--fit-mesh PRESET] [--out DIR]";
     let Some(model_dir) = args.first() else {
         return Err(usage.into());
     };
@@ -82,7 +89,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .find(|o| o.name == name)
         .ok_or_else(|| format!("--oocyte {name}: use one of oocyte1 .. oocyte5"))?;
     let model = load_model(model_dir.as_ref())?;
-    let options = CalibrationOptions::default();
+    let mut options = CalibrationOptions::default();
+    if data_mesh == "fit" {
+        // the fit's model samples as the data do, so that it is the truth's exactly
+        options.sample_dt_s = Scene::default_oocyte(IndenterSpec::Flat)
+            .protocol
+            .sample_dt_s;
+    }
+    if let Some(m) = flag("--fit-mesh") {
+        // the flat curves' preset of the fit
+        options.mesh_preset = m;
+        options.check()?;
+    }
+    if let Some(m) = flag("--max-simulations") {
+        // one optimum with the whole budget (the default caps a flat + sharp pair at 36)
+        options.max_simulations = m.parse()?;
+        options.optima = Some(1);
+    }
     let truth: BTreeMap<String, f64> = PARAMETER_NAMES
         .iter()
         .zip(oocyte.values)

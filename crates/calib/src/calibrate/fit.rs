@@ -52,6 +52,24 @@ pub(super) fn broyden(jac: &mut [Vec<f64>], s: &[f64], y: &[f64]) {
     }
 }
 
+/// The decrease of the objective that the linear model `r + J s` predicts for the
+/// Gauss-Newton step `s` from `theta`, kept inside the box.
+fn predicted_gain(problem: &Problem, jac: &[Vec<f64>], theta: &[f64], r: &[f64]) -> f64 {
+    let Some(d) = lm_step(jac, r, 1e-9) else {
+        return 0.0;
+    };
+    let mut t: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + b).collect();
+    problem.clamp(&mut t);
+    let st: Vec<f64> = t.iter().zip(theta).map(|(a, b)| a - b).collect();
+    let after: f64 = (0..r.len())
+        .map(|q| {
+            let v = r[q] + jac.iter().zip(&st).map(|(c, sj)| c[q] * sj).sum::<f64>();
+            v * v
+        })
+        .sum();
+    (norm2(r) - after).max(0.0)
+}
+
 /// One local optimum of the objective.
 pub(super) struct Optimum {
     pub(super) start: usize,
@@ -159,10 +177,16 @@ pub(super) fn fit(
                 fresh = false;
                 lambda = (trials[i].0 / 3.0).max(1e-7);
                 diagnostics.error_history.push(rel(at));
-                if noise_band(at) && cost - at.cost() < 0.5 {
+                // Within the noise band, stop when the last step gained little and the
+                // Gauss-Newton model sees little left to gain either: a slow step along a
+                // ridge (the moduli against the force-scale nuisance) is not the optimum.
+                if noise_band(at)
+                    && cost - at.cost() < 0.5
+                    && predicted_gain(problem, &jac, theta, &at.r) < 0.5
+                {
                     return Ok((
                         format!(
-                            "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< 0.5)",
+                            "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< 0.5, and less predicted)",
                             at.chi2 / at.n_data.max(1) as f64,
                             cost - at.cost()
                         ),

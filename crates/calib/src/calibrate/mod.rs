@@ -29,9 +29,11 @@
 //!    and a trust region of 0.25 in `u` per step. The Jacobian is by forward differences
 //!    (all columns in parallel, one simulation per core), refreshed when Broyden's secant
 //!    update stops predicting the decrease. It stops when chi^2 / n of the data is within
-//!    the noise band (`1 + 3 sqrt(2 / n)`) and the last step lowered the objective (a chi^2)
-//!    by less than 0.5, when a step gains less than `tolerance` (relative), or at the
-//!    simulation budget.
+//!    the noise band (`1 + 3 sqrt(2 / n)`), the last step lowered the objective (a chi^2)
+//!    by less than 0.5 and the Gauss-Newton step from there is predicted to lower it by less
+//!    than 0.5 too (a slow step along a ridge is not the optimum: without noise the moduli
+//!    and the force-scale nuisance trade along one), when a step gains less than
+//!    `tolerance` (relative), or at the simulation budget.
 //! 4. **Uncertainty** (Laplace): at each optimum the covariance of `(u, shifts)` is the
 //!    inverse of `J^T J` (data, nuisances and prior rows; a fresh Jacobian), multiplied by
 //!    `max(1, chi^2 / n)` so that a misfit widens the intervals. The final posterior is the

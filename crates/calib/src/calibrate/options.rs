@@ -159,12 +159,12 @@ impl CalibrationOptions {
 }
 
 /// Relative force error of the finite element model on a mesh preset, against a converged
-/// reference: the largest error over the default scenes' samples above 1 % of the peak
-/// (docs/verification.md, "Element order", and docs/calibration.md, "The sharp curves'
-/// mesh"). Flat: fast 1.13 %, balanced 0.57 %. Sharp, by the contact-zone element size
-/// `tip_size_fraction` (None: the preset's own): 0.15 0.37 %, 0.2 0.38 %, 0.25 0.69 %,
-/// 0.3 1.46 %, the unrefined fast mesh 5.35 %. The reference preset is the reference, taken
-/// as 0.1 %. The scale nuisance's prior width.
+/// reference: the largest error over the default scenes' samples above 1 % of the peak, as
+/// a calibration samples them (every 1 s; docs/verification.md, "Element order", and
+/// docs/calibration.md, "The sharp curves' mesh"). Flat: fast 1.13 %, balanced 0.57 %.
+/// Sharp, by the contact-zone element size `tip_size_fraction` (None: the preset's own):
+/// 0.15 0.37 %, 0.2 0.38 %, 0.25 0.69 %, 0.3 1.46 %, the unrefined fast mesh 5.35 %. The
+/// reference preset is the reference, taken as 0.1 %. The scale nuisance's prior width.
 pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
     let floor = 0.001;
     match (preset, indenter) {
