@@ -141,7 +141,7 @@ def test_failing_simulation_raises_runtime_error(fast_scene_dict: dict):
 # interruption
 
 
-def test_ctrl_c_interrupts_a_long_simulation(fast_scene_dict: dict):
+def test_ctrl_c_interrupts_a_long_simulation(fast_scene_dict: dict, sigint_raises):
     # several seconds on the reference mesh (the abandoned worker finishes it meanwhile)
     long = json.loads(json.dumps(fast_scene_dict))
     long["mesh"] = {"preset": "reference"}
@@ -314,7 +314,7 @@ def test_dataset_runs_with_progress(tmp_path: Path, capsys):
     assert again["skipped"] == 2 and again["ran"] == 0
 
 
-def test_ctrl_c_stops_a_dataset_run(tmp_path: Path):
+def test_ctrl_c_stops_a_dataset_run(tmp_path: Path, sigint_raises):
     """An interrupted dataset run starts no further samples; resume continues it."""
     spec = tmp_path / "tiny.toml"
     spec.write_text((ROOT / "examples/datasets/oocyte_flat_fast.toml").read_text())
