@@ -41,7 +41,7 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use calib::Experiment;
-use calib::calibrate::{CalibrationOptions, SHARP_TIP_SIZE_FRACTION, calibrate, load_model};
+use calib::calibrate::{CalibrationOptions, ParameterPosterior, calibrate, load_model};
 use calib::dataset::apply;
 use calib::experiment::{Geometry, Indenter, Metadata};
 use calib::measurement::write_experiment;
@@ -49,6 +49,7 @@ use calib::scene::{IndenterSpec, SHARP_TIP_RADIUS_UM, Scene};
 use calib::simulate::{SimulationOptions, simulate};
 use calib::surrogate::{ForceHistory, MeasurementDraw, ParameterPoint};
 use calib::synthetic::{DEMO_OOCYTES, PARAMETER_NAMES};
+
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -56,8 +57,7 @@ struct Twin {
     noise: f64,
     seed: u64,
     estimate: BTreeMap<String, f64>,
-    q05: BTreeMap<String, f64>,
-    q95: BTreeMap<String, f64>,
+    posterior: BTreeMap<String, ParameterPosterior>,
     covered: BTreeMap<String, bool>,
     rms_over_noise: Vec<f64>,
     simulations: usize,
@@ -106,11 +106,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         options.max_simulations = m.parse()?;
         options.optima = Some(1);
     }
-    let truth: BTreeMap<String, f64> = PARAMETER_NAMES
-        .iter()
-        .zip(oocyte.values)
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
+    let truth = oocyte.parameters();
     let point = ParameterPoint {
         id: 0,
         values: truth.clone(),
@@ -131,10 +127,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut scene = Scene::default_oocyte(spec);
         if data_mesh == "fit" {
             scene.mesh.preset = Some(options.preset_for(ind).to_string());
-            scene.mesh.tip_size_fraction = match ind {
-                Indenter::Sharp => Some(SHARP_TIP_SIZE_FRACTION),
-                Indenter::Flat => None,
-            };
+            scene.mesh.tip_size_fraction = options.tip_fraction_for(ind);
         } else {
             scene.mesh.preset = Some(data_mesh.clone());
         }
@@ -178,16 +171,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             noise: level,
             seed: draw.noise_seed,
             estimate: cal.parameters.clone(),
-            q05: cal
-                .posterior
-                .iter()
-                .map(|(k, v)| (k.clone(), v.q05))
-                .collect(),
-            q95: cal
-                .posterior
-                .iter()
-                .map(|(k, v)| (k.clone(), v.q95))
-                .collect(),
+            posterior: cal.posterior.clone(),
             covered: cal.covers_truth().into_iter().collect(),
             rms_over_noise: cal.curves.iter().map(|c| c.rms_over_noise).collect(),
             simulations: cal.diagnostics.simulations,
@@ -237,7 +221,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sd = (errs.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (m - 1.0).max(1.0)).sqrt();
         let half: f64 = noisy
             .iter()
-            .map(|w| 50.0 * (w.q95[p] - w.q05[p]) / t)
+            .map(|w| 50.0 * (w.posterior[p].q95 - w.posterior[p].q05) / t)
             .sum::<f64>()
             / m;
         let covered = noisy.iter().filter(|w| w.covered[p]).count();

@@ -40,6 +40,18 @@ pub const TIP_SIZE_FRACTION_BALANCED: f64 = 0.15;
 /// As [`TIP_SIZE_FRACTION_BALANCED`] for the `reference` preset: half of it.
 pub const TIP_SIZE_FRACTION_REFERENCE: f64 = 0.075;
 
+/// The contact-zone element size, as a fraction of a small sphere indenter's radius, that a
+/// `[mesh]` table with this `preset` (None: `balanced`) and `tip_size_fraction` refines with
+/// ([`Scene::mesh_options`]): the explicit fraction, else [`TIP_SIZE_FRACTION_BALANCED`] or
+/// [`TIP_SIZE_FRACTION_REFERENCE`]; None for `fast` without one (no refinement).
+pub fn tip_fraction_in_use(preset: Option<&str>, tip_size_fraction: Option<f64>) -> Option<f64> {
+    tip_size_fraction.or(match preset.unwrap_or("balanced") {
+        "balanced" => Some(TIP_SIZE_FRACTION_BALANCED),
+        "reference" => Some(TIP_SIZE_FRACTION_REFERENCE),
+        _ => None,
+    })
+}
+
 /// Sphere indenters of radius up to this fraction of the cell radius get the contact-zone
 /// refinement of [`Scene::mesh_options`] (the paper's 5 um tip on a 75 um cell: 0.067).
 pub const SMALL_TIP_FRACTION: f64 = 0.2;
@@ -415,14 +427,10 @@ impl Scene {
         if let SupportSpec::Pipette { inner_radius_um } = self.support {
             o.far_cap_radius_um = inner_radius_um;
         }
-        let fraction = match (
-            self.mesh.tip_size_fraction,
-            self.mesh.preset.as_deref().unwrap_or("balanced"),
-        ) {
-            (Some(f), _) => f,
-            (None, "balanced") => TIP_SIZE_FRACTION_BALANCED,
-            (None, "reference") => TIP_SIZE_FRACTION_REFERENCE,
-            (None, _) => return Ok(o),
+        let Some(fraction) =
+            tip_fraction_in_use(self.mesh.preset.as_deref(), self.mesh.tip_size_fraction)
+        else {
+            return Ok(o);
         };
         let IndenterSpec::Sphere { radius_um: tip } = self.indenter else {
             return Ok(o);

@@ -31,6 +31,17 @@ pub struct SyntheticOocyte {
     pub sharp: bool,
 }
 
+impl SyntheticOocyte {
+    /// The parameters by name ([`PARAMETER_NAMES`]), kPa and 1/s.
+    pub fn parameters(&self) -> BTreeMap<String, f64> {
+        PARAMETER_NAMES
+            .iter()
+            .zip(self.values)
+            .map(|(n, v)| (n.to_string(), v))
+            .collect()
+    }
+}
+
 /// Parameter order of [`SyntheticOocyte::values`].
 pub const PARAMETER_NAMES: [&str; 6] = ["g_zs", "g_zd", "k_z", "kappa_z", "g_c", "k_c"];
 
@@ -90,11 +101,7 @@ pub fn write_synthetic(
     flat_mesh: &str,
     sharp_mesh: &str,
 ) -> Result<PathBuf> {
-    let values: BTreeMap<String, f64> = PARAMETER_NAMES
-        .iter()
-        .zip(oocyte.values)
-        .map(|(n, v)| (n.to_string(), v))
-        .collect();
+    let values = oocyte.parameters();
     let point = ParameterPoint {
         id: 0,
         values: values.clone(),

@@ -52,8 +52,18 @@ pub(super) fn broyden(jac: &mut [Vec<f64>], s: &[f64], y: &[f64]) {
     }
 }
 
-/// The decrease of the objective that the linear model `r + J s` predicts for the
-/// Gauss-Newton step `s` from `theta`, kept inside the box.
+/// The objective `|r + J s|^2` that the linear model predicts after the step `s`.
+fn model_cost(jac: &[Vec<f64>], r: &[f64], s: &[f64]) -> f64 {
+    (0..r.len())
+        .map(|q| {
+            let v = r[q] + jac.iter().zip(s).map(|(c, sj)| c[q] * sj).sum::<f64>();
+            v * v
+        })
+        .sum()
+}
+
+/// The decrease of the objective that the linear model predicts for the Gauss-Newton step
+/// from `theta`, kept inside the box.
 fn predicted_gain(problem: &Problem, jac: &[Vec<f64>], theta: &[f64], r: &[f64]) -> f64 {
     let Some(d) = lm_step(jac, r, 1e-9) else {
         return 0.0;
@@ -61,13 +71,7 @@ fn predicted_gain(problem: &Problem, jac: &[Vec<f64>], theta: &[f64], r: &[f64])
     let mut t: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + b).collect();
     problem.clamp(&mut t);
     let st: Vec<f64> = t.iter().zip(theta).map(|(a, b)| a - b).collect();
-    let after: f64 = (0..r.len())
-        .map(|q| {
-            let v = r[q] + jac.iter().zip(&st).map(|(c, sj)| c[q] * sj).sum::<f64>();
-            v * v
-        })
-        .sum();
-    (norm2(r) - after).max(0.0)
+    (norm2(r) - model_cost(jac, r, &st)).max(0.0)
 }
 
 /// One local optimum of the objective.
@@ -134,12 +138,7 @@ pub(super) fn fit(
             .iter()
             .map(|t| {
                 let st: Vec<f64> = t.iter().zip(theta.iter()).map(|(a, b)| a - b).collect();
-                (0..at.r.len())
-                    .map(|q| {
-                        let v = at.r[q] + jac.iter().zip(&st).map(|(c, sj)| c[q] * sj).sum::<f64>();
-                        v * v
-                    })
-                    .sum()
+                model_cost(&jac, &at.r, &st)
             })
             .collect();
         let results = problem.evaluate_many(&pts);

@@ -172,12 +172,7 @@ pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
         ("balanced", Indenter::Flat) => 0.0057,
         (_, Indenter::Flat) => floor,
         (_, Indenter::Sharp) => {
-            let f = tip_size_fraction.or(match preset {
-                "balanced" => Some(crate::scene::TIP_SIZE_FRACTION_BALANCED),
-                "reference" => Some(crate::scene::TIP_SIZE_FRACTION_REFERENCE),
-                _ => None,
-            });
-            let e = match f {
+            let e = match crate::scene::tip_fraction_in_use(Some(preset), tip_size_fraction) {
                 Some(f) if f <= 0.15 => 0.0037,
                 Some(f) if f <= 0.2 => 0.0038,
                 Some(f) if f <= 0.25 => 0.0069,
