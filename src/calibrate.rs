@@ -86,7 +86,7 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         surrogate_only: flags.surrogate_only,
         // `all` (the default): every parameter of the model that is not fixed
         refine: flags.refine.as_deref().and_then(parse_names),
-        max_simulations: flags.max_simulations.unwrap_or(defaults.max_simulations),
+        max_simulations: flags.max_simulations,
         sample_dt_s: flags.fe_dt_s.unwrap_or(defaults.sample_dt_s),
         ..defaults
     };

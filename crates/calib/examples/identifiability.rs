@@ -41,7 +41,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let space = model.card().space.clone();
     let options = CalibrationOptions {
         refine: Some(space.names()),
-        max_simulations: budget,
+        max_simulations: Some(budget),
         ..CalibrationOptions::default()
     };
     println!(

@@ -102,9 +102,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         options.check()?;
     }
     if let Some(m) = flag("--max-simulations") {
-        // one optimum with the whole budget (the default caps a flat + sharp pair at 36)
-        options.max_simulations = m.parse()?;
-        options.optima = Some(1);
+        options.max_simulations = Some(m.parse()?);
     }
     let truth = oocyte.parameters();
     let point = ParameterPoint {

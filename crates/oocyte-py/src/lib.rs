@@ -393,7 +393,7 @@ fn calibrate_experiment(
         sharp_mesh_preset: sharp_mesh,
         surrogate_only,
         refine,
-        max_simulations: max_simulations.unwrap_or(CalibrationOptions::default().max_simulations),
+        max_simulations,
         ..CalibrationOptions::default()
     };
     // read and check everything before the long part

@@ -290,11 +290,7 @@ pub(super) fn search(
         .optima
         .unwrap_or(if experiment.curves.len() > 1 { 1 } else { 2 })
         .clamp(1, ranked.len());
-    let max_sims = if options.optima.is_none() && experiment.curves.len() > 1 {
-        options.max_simulations.min(36)
-    } else {
-        options.max_simulations
-    };
+    let max_sims = options.simulation_budget(experiment.curves.len());
     let budget = (max_sims / n_opt).max(2 * (k + problem.shifted.len()) + 4);
     let mut optima: Vec<Optimum> = Vec::new();
     for (si, e0) in ranked.into_iter().take(n_opt) {

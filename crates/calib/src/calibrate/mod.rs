@@ -70,9 +70,9 @@ pub use problem::{curve_scene, noise_estimate, simulate_curve, simulate_curves};
 use uncertainty::mixture;
 
 pub use options::{
-    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, MESH_PRESETS,
-    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_force_error, parse_assignments,
-    parse_names,
+    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE,
+    MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION,
+    mesh_force_error, parse_assignments, parse_names,
 };
 pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
 

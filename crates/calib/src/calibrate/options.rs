@@ -24,6 +24,13 @@ pub const SHARP_TIP_SIZE_FRACTION: f64 = 0.2;
 /// peak force (the instrument's baseline is unknown there).
 pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
 
+/// Default simulation budget of the refinement of one curve.
+pub const MAX_SIMULATIONS_ONE_CURVE: usize = 60;
+
+/// Default simulation budget of the refinement of a flat + sharp pair (whose simulations
+/// cost about five times as much as a flat curve's).
+pub const MAX_SIMULATIONS_PAIR: usize = 36;
+
 /// Options of [`calibrate`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationOptions {
@@ -51,8 +58,10 @@ pub struct CalibrationOptions {
     /// Stop when an accepted step lowers the objective by less than this fraction.
     pub tolerance: f64,
     /// Largest number of simulations of the refinement (all curves of one parameter point
-    /// count as one).
-    pub max_simulations: usize,
+    /// count as one). None: [`MAX_SIMULATIONS_ONE_CURVE`] for one curve,
+    /// [`MAX_SIMULATIONS_PAIR`] for a flat + sharp pair (see
+    /// [`CalibrationOptions::simulation_budget`]).
+    pub max_simulations: Option<usize>,
     /// Refine the contact time of curves whose contact was found from the force signal
     /// (within +-[`MAX_CONTACT_SHIFT_S`]; default true).
     pub fit_contact: bool,
@@ -88,7 +97,7 @@ impl Default for CalibrationOptions {
             refine: None,
             fixed: BTreeMap::new(),
             tolerance: 1e-3,
-            max_simulations: 60,
+            max_simulations: None,
             optima: None,
             fit_contact: true,
             fd_step: 0.01,
@@ -125,7 +134,7 @@ impl CalibrationOptions {
                 "use a fraction of the tip radius in (0, 1]",
             ));
         }
-        if self.max_simulations == 0 {
+        if self.max_simulations == Some(0) {
             return Err(option("--max-simulations", 0, "use at least 1"));
         }
         let dt = self.sample_dt_s;
@@ -138,6 +147,24 @@ impl CalibrationOptions {
             }
         }
         Ok(())
+    }
+
+    /// The refinement's simulation budget for an experiment of `curves` curves: the one set
+    /// in [`CalibrationOptions::max_simulations`], else the default for that many curves.
+    ///
+    /// ```
+    /// use calib::CalibrationOptions;
+    /// let mut o = CalibrationOptions::default();
+    /// assert_eq!((o.simulation_budget(1), o.simulation_budget(2)), (60, 36));
+    /// o.max_simulations = Some(100);
+    /// assert_eq!(o.simulation_budget(2), 100);
+    /// ```
+    pub fn simulation_budget(&self, curves: usize) -> usize {
+        self.max_simulations.unwrap_or(if curves > 1 {
+            MAX_SIMULATIONS_PAIR
+        } else {
+            MAX_SIMULATIONS_ONE_CURVE
+        })
     }
 
     /// The mesh preset for curves of `indenter`.
