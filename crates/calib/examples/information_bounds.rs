@@ -72,96 +72,65 @@ struct Design {
     scale: bool,
 }
 
+/// The flat + sharp pair with the fit's nuisances and 1 % noise: the base of the designs.
+const PAIR: Design = Design {
+    name: "flat + sharp",
+    sharp: true,
+    known: &[],
+    drift: false,
+    noise_factor: 1.0,
+    box_prior: false,
+    scale: true,
+};
+
+const FLAT: Design = Design {
+    name: "flat only",
+    sharp: false,
+    ..PAIR
+};
+
 const DESIGNS: [Design; 10] = [
-    Design {
-        name: "flat only",
-        sharp: false,
-        known: &[],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
-    },
+    FLAT,
     Design {
         name: "flat only, box prior",
-        sharp: false,
-        known: &[],
-        drift: false,
-        noise_factor: 1.0,
         box_prior: true,
-        scale: true,
+        ..FLAT
     },
-    Design {
-        name: "flat + sharp",
-        sharp: true,
-        known: &[],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
-    },
+    PAIR,
     Design {
         name: "flat + sharp, drift a nuisance",
-        sharp: true,
-        known: &[],
         drift: true,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, cytoplasm known",
-        sharp: true,
         known: &["g_c", "k_c"],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, kappa_z known",
-        sharp: true,
         known: &["kappa_z"],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, kappa_z and cytoplasm known",
-        sharp: true,
         known: &["kappa_z", "g_c", "k_c"],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
-        scale: true,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, force scale exact",
-        sharp: true,
-        known: &[],
-        drift: false,
-        noise_factor: 1.0,
-        box_prior: false,
         scale: false,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, noise 0.3 %",
-        sharp: true,
-        known: &[],
-        drift: false,
         noise_factor: 0.3,
-        box_prior: false,
-        scale: true,
+        ..PAIR
     },
     Design {
         name: "flat + sharp, box prior",
-        sharp: true,
-        known: &[],
-        drift: false,
-        noise_factor: 1.0,
         box_prior: true,
-        scale: true,
+        ..PAIR
     },
 ];
 
@@ -413,7 +382,7 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
     }
     let n_ok = ids.len();
     println!(
-        "Cramér-Rao bounds at {n_ok} held-out oocytes, noise {:.1} % of the peak, {hold} s hold",
+        "Cramér-Rao bounds at {n_ok} oocytes, noise {:.1} % of the peak, {hold} s hold",
         100.0 * noise
     );
     println!();
@@ -454,7 +423,7 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
     let col = |t: &str| names.iter().position(|x| x == t);
     let pair = DESIGNS
         .iter()
-        .position(|d| d.name == "flat + sharp")
+        .position(|d| d.name == PAIR.name)
         .ok_or("no flat + sharp design")?;
     for (i, id) in ids.iter().enumerate() {
         let b = &all[pair][i];
