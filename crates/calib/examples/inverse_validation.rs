@@ -39,6 +39,7 @@ use calib::calibrate::{CalibrationOptions, calibrate, load_model, surrogate_inpu
 use calib::experiment::{Geometry, Indenter, Metadata};
 use calib::measurement::write_experiment;
 use calib::scene::ProtocolSpec;
+use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::{Dataset, ForceHistory, MeasurementModel};
 use plotters::prelude::*;
@@ -343,50 +344,68 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn plots(report: &Report, out: &std::path::Path) -> Result<(), Box<dyn std::error::Error>> {
-    let path = out.join("coverage.png");
-    let root = BitMapBackend::new(&path, (520, 480)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .margin(15)
-        .x_label_area_size(35)
-        .y_label_area_size(45)
-        .build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    if calib::surrogate::report::font_available() {
-        chart.configure_mesh().draw()?;
-    }
-    chart.draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.4)))?;
-    chart.draw_series(LineSeries::new(
-        report.expected_coverage.iter().copied(),
-        BLUE.stroke_width(2),
-    ))?;
-    chart.draw_series(
-        report
-            .expected_coverage
-            .iter()
-            .map(|&(x, y)| Circle::new((x, y), 3, BLUE.filled())),
-    )?;
-    root.present()?;
-    let path = out.join("rank_histograms.png");
-    let root = BitMapBackend::new(&path, (900, 520)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((2, 3));
-    for (panel, s) in panels.iter().zip(&report.surrogate) {
-        let top = s.rank_histogram.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.2;
-        let mut chart = ChartBuilder::on(panel)
-            .margin(10)
-            .x_label_area_size(25)
-            .y_label_area_size(35)
-            .build_cartesian_2d(0.0..1.0, 0.0..top)?;
-        if calib::surrogate::report::font_available() {
-            chart.configure_mesh().disable_mesh().draw()?;
+    let s = |e: &dyn std::fmt::Display| e.to_string();
+    let labels = calib::surrogate::report::font_available();
+    render_png(&out.join("coverage.png"), (520, 480), |root| {
+        root.fill(&WHITE).map_err(|e| s(&e))?;
+        let mut chart = ChartBuilder::on(root)
+            .margin(15)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+            .map_err(|e| s(&e))?;
+        if labels {
+            chart.configure_mesh().draw().map_err(|e| s(&e))?;
         }
-        chart.draw_series(s.rank_histogram.iter().enumerate().map(|(i, &c)| {
-            let x0 = i as f64 / 10.0;
-            Rectangle::new([(x0, 0.0), (x0 + 0.1, c as f64)], BLUE.mix(0.5).filled())
-        }))?;
-        let expected = report.n_experiments as f64 / 10.0;
-        chart.draw_series(LineSeries::new([(0.0, expected), (1.0, expected)], RED))?;
-    }
-    root.present()?;
+        chart
+            .draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.4)))
+            .map_err(|e| s(&e))?;
+        chart
+            .draw_series(LineSeries::new(
+                report.expected_coverage.iter().copied(),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(|e| s(&e))?;
+        chart
+            .draw_series(
+                report
+                    .expected_coverage
+                    .iter()
+                    .map(|&(x, y)| Circle::new((x, y), 3, BLUE.filled())),
+            )
+            .map_err(|e| s(&e))?;
+        Ok(())
+    })?;
+    render_png(&out.join("rank_histograms.png"), (900, 520), |root| {
+        root.fill(&WHITE).map_err(|e| s(&e))?;
+        let panels = root.split_evenly((2, 3));
+        for (panel, p) in panels.iter().zip(&report.surrogate) {
+            let top = p.rank_histogram.iter().copied().max().unwrap_or(1).max(1) as f64 * 1.2;
+            let mut chart = ChartBuilder::on(panel)
+                .margin(10)
+                .x_label_area_size(25)
+                .y_label_area_size(35)
+                .build_cartesian_2d(0.0..1.0, 0.0..top)
+                .map_err(|e| s(&e))?;
+            if labels {
+                chart
+                    .configure_mesh()
+                    .disable_mesh()
+                    .draw()
+                    .map_err(|e| s(&e))?;
+            }
+            chart
+                .draw_series(p.rank_histogram.iter().enumerate().map(|(i, &c)| {
+                    let x0 = i as f64 / 10.0;
+                    Rectangle::new([(x0, 0.0), (x0 + 0.1, c as f64)], BLUE.mix(0.5).filled())
+                }))
+                .map_err(|e| s(&e))?;
+            let expected = report.n_experiments as f64 / 10.0;
+            chart
+                .draw_series(LineSeries::new([(0.0, expected), (1.0, expected)], RED))
+                .map_err(|e| s(&e))?;
+        }
+        Ok(())
+    })?;
     Ok(())
 }

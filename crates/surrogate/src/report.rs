@@ -1,4 +1,5 @@
-//! Predicted-vs-true plots (PNG, plotters bitmap backend) of a [`TrainReport`].
+//! Predicted-vs-true plots (PNG, plotters bitmap backend) of a [`TrainReport`], and
+//! [`render_png`], the one place where the workspace's plots are encoded.
 //!
 //! Text needs a font: the DejaVu Sans file of the system is used when present
 //! (`/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf`); without it the plots are drawn
@@ -7,6 +8,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
@@ -34,6 +36,31 @@ pub fn font_available() -> bool {
     })
 }
 
+/// Draws a picture of `size` (width, height, pixels) with `draw` into an RGB buffer and
+/// writes it to `path` as PNG (encoded with `image`, whatever the file name's extension).
+/// Errors are the drawing's or the encoder's message.
+pub fn render_png<F>(path: &Path, size: (u32, u32), draw: F) -> std::result::Result<(), String>
+where
+    F: for<'b> FnOnce(&DrawingArea<BitMapBackend<'b>, Shift>) -> std::result::Result<(), String>,
+{
+    let (w, h) = size;
+    let mut buffer = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    image::save_buffer_with_format(
+        path,
+        &buffer,
+        w,
+        h,
+        image::ExtendedColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| e.to_string())
+}
+
 /// Write `pred_vs_true_<name>.png` (600 x 600) per parameter into `dir`: held-out
 /// predicted mean against the truth in the normalised space, with the 90 % intervals as
 /// vertical bars and the identity line. Returns the paths written. Each file is written to a
@@ -53,10 +80,9 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
             path: path.clone(),
             message: e,
         };
-        {
-            let root = BitMapBackend::new(&tmp, (600, 600)).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| plot_err(e.to_string()))?;
-            let mut builder = ChartBuilder::on(&root);
+        render_png(&tmp, (600, 600), |root| {
+            root.fill(&WHITE).map_err(|e| e.to_string())?;
+            let mut builder = ChartBuilder::on(root);
             builder.margin(20);
             if labels {
                 let verdict = if m.identifiable {
@@ -77,7 +103,7 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
             }
             let mut chart = builder
                 .build_cartesian_2d(0f64..1f64, 0f64..1f64)
-                .map_err(|e| plot_err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
             let mut mesh = chart.configure_mesh();
             if labels {
                 mesh.x_desc("true (normalised)")
@@ -89,7 +115,7 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
                     .y_labels(0);
             }
             if labels {
-                mesh.draw().map_err(|e| plot_err(e.to_string()))?;
+                mesh.draw().map_err(|e| e.to_string())?;
             }
             let h = &report.held_out;
             chart
@@ -105,10 +131,10 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
                             )
                         }),
                 )
-                .map_err(|e| plot_err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
             chart
                 .draw_series(LineSeries::new(vec![(0.0, 0.0), (1.0, 1.0)], BLACK))
-                .map_err(|e| plot_err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
             chart
                 .draw_series(
                     h.truth
@@ -116,9 +142,10 @@ pub fn write_plots(report: &TrainReport, dir: &Path) -> Result<Vec<PathBuf>> {
                         .zip(&h.mean)
                         .map(|(t, p)| Circle::new((t[j], p[j]), 3, BLUE.filled())),
                 )
-                .map_err(|e| plot_err(e.to_string()))?;
-            root.present().map_err(|e| plot_err(e.to_string()))?;
-        }
+                .map_err(|e| e.to_string())?;
+            Ok(())
+        })
+        .map_err(plot_err)?;
         std::fs::rename(&tmp, &path).map_err(|e| Error::io("rename into", &path, e))?;
         paths.push(path);
     }

@@ -6,6 +6,7 @@
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::calibrate::Calibration;
@@ -31,11 +32,18 @@ pub fn write_plot(cal: &Calibration, path: &Path) -> Result<()> {
 }
 
 fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
-    let err = |e: String| invalid("plot", tmp.display(), e);
-    let labels = surrogate::report::font_available();
     let n = cal.curves.len().max(1) as u32;
-    let root = BitMapBackend::new(tmp, (800, 600 * n)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+    surrogate::report::render_png(tmp, (800, 600 * n), |root| draw(cal, root, n))
+        .map_err(|e| invalid("plot", tmp.display(), e))
+}
+
+fn draw(
+    cal: &Calibration,
+    root: &DrawingArea<BitMapBackend<'_>, Shift>,
+    n: u32,
+) -> std::result::Result<(), String> {
+    let labels = surrogate::report::font_available();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
     let panels = root.split_evenly((n as usize, 1));
     for (c, panel) in cal.curves.iter().zip(panels) {
         let (top, bottom) = panel.split_vertically(420);
@@ -65,13 +73,13 @@ fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
         }
         let mut chart = b
             .build_cartesian_2d(0f64..t_max, f_lo..f_hi)
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         if labels {
             chart
                 .configure_mesh()
                 .y_desc("force (nN)")
                 .draw()
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         chart
             .draw_series(
@@ -80,14 +88,14 @@ fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
                     .zip(&c.measured_nn)
                     .map(|(&t, &f)| Circle::new((t, f), 2, RGBColor(120, 120, 120).filled())),
             )
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         if !c.fitted_nn.is_empty() {
             chart
                 .draw_series(LineSeries::new(
                     c.time_s.iter().copied().zip(c.fitted_nn.iter().copied()),
                     RED.stroke_width(2),
                 ))
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         let mut b = ChartBuilder::on(&bottom);
         b.margin(15);
@@ -96,18 +104,18 @@ fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
         }
         let mut chart = b
             .build_cartesian_2d(0f64..t_max, r_lo..r_hi)
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         if labels {
             chart
                 .configure_mesh()
                 .x_desc("time from contact (s)")
                 .y_desc("residual (nN)")
                 .draw()
-                .map_err(|e| err(e.to_string()))?;
+                .map_err(|e| e.to_string())?;
         }
         chart
             .draw_series(LineSeries::new(vec![(0.0, 0.0), (t_max, 0.0)], BLACK))
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
         chart
             .draw_series(
                 c.time_s
@@ -115,8 +123,7 @@ fn draw_into(cal: &Calibration, tmp: &Path) -> Result<()> {
                     .zip(&resid)
                     .map(|(&t, &r)| Circle::new((t, r), 2, BLUE.filled())),
             )
-            .map_err(|e| err(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
     }
-    root.present().map_err(|e| err(e.to_string()))?;
     Ok(())
 }
