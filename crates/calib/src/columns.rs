@@ -70,7 +70,11 @@ impl Experiment {
     pub fn add_sharp_csv(&mut self, text: &str, path: &Path, meta: &Metadata) -> crate::Result<()> {
         if self.curves.iter().any(|c| c.indenter == Indenter::Sharp) {
             return Err(ExperimentError::Metadata {
-                origin: self.name.clone(),
+                // the main curve's file (or the name the columns were given)
+                origin: self
+                    .curves
+                    .first()
+                    .map_or_else(|| self.name.clone(), |c| c.source.display().to_string()),
                 key: "sharp".into(),
                 value: path.display().to_string(),
                 requirement:

@@ -158,25 +158,7 @@ impl Experiment {
         let text = read_text(csv)?;
         let mut e = Experiment::from_csv_str(&text, csv, &meta)?;
         if let Some(sharp) = &meta.sharp {
-            if e.curves[0].indenter == Indenter::Sharp {
-                return Err(ExperimentError::Metadata {
-                    origin: csv.display().to_string(),
-                    key: "sharp".into(),
-                    value: sharp.display().to_string(),
-                    requirement:
-                        "the main curve is already sharp: give the flat curve as the experiment"
-                            .into(),
-                }
-                .into());
-            }
-            let raw = parse_csv(&read_text(sharp)?, sharp)?;
-            // protocol overrides belong to the main curve
-            let sharp_meta = Metadata {
-                depth: meta.depth,
-                ..Metadata::default()
-            };
-            e.curves
-                .push(process_curve(&raw, Indenter::Sharp, &sharp_meta, sharp)?);
+            e.add_sharp_csv(&read_text(sharp)?, sharp, &meta)?;
         }
         Ok(e)
     }
@@ -239,6 +221,33 @@ mod tests {
 
     fn load(text: &str) -> crate::Result<Experiment> {
         Experiment::from_csv_str(text, "x.csv".as_ref(), &Metadata::default())
+    }
+
+    /// A sidecar's sharp curve is read with the main curve's cleaning, and refused beside a
+    /// main curve that is itself sharp, with a message naming the main file and the key.
+    #[test]
+    fn sidecar_sharp_curve_added_or_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let (main, sharp) = (dir.path().join("cell.csv"), dir.path().join("cell_s.csv"));
+        std::fs::write(&main, synthetic(3.0, 1.0, 0.0, 0.05, 1)).unwrap();
+        std::fs::write(&sharp, synthetic(4.0, 2.0, 0.0, 0.05, 2)).unwrap();
+        let with_sharp = Metadata {
+            sharp: Some(sharp.clone()),
+            ..Metadata::default()
+        };
+        let e = Experiment::from_file(&main, &with_sharp).unwrap();
+        let kinds: Vec<Indenter> = e.curves.iter().map(|c| c.indenter).collect();
+        assert_eq!(kinds, [Indenter::Flat, Indenter::Sharp]);
+        assert!((e.curves[1].preprocessing.contact_time_s - 4.0).abs() < 0.05);
+        let both_sharp = Metadata {
+            indenter: Some(Indenter::Sharp),
+            ..with_sharp
+        };
+        let msg = Experiment::from_file(&main, &both_sharp)
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("cell.csv") && msg.contains("sharp"), "{msg}");
+        assert!(msg.contains("already sharp"), "{msg}");
     }
 
     #[test]
