@@ -37,8 +37,13 @@ pub fn run(
         ..RunOptions::default()
     };
     let outputs = spec.outputs.clone();
-    let summary =
-        run_dataset(&spec, out, |p| forward(&templates, &outputs, p), &options).map_err(sur)?;
+    let summary = run_dataset(
+        &spec,
+        out,
+        |p| forward(&templates, &outputs, &spec.space, p),
+        &options,
+    )
+    .map_err(sur)?;
     println!(
         "{}: {} of {} samples in this shard: {} ran ({} ok, {} failed), {} skipped, {:.1} s, {:.1} simulations/min -> {}",
         spec_file.display(),

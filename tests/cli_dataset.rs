@@ -207,3 +207,99 @@ fn a_killed_run_resumes_to_the_uninterrupted_result() {
     assert_eq!(text.lines().count(), 6, "{text}");
     assert_eq!(records(&killed), reference);
 }
+
+/// A space over another scene: a one-body sphere file as the template, its modulus `G` and
+/// bulk modulus `kappa` given their scene keys (`sets`). Every sample is ok, carries `G` and
+/// `kappa` only, and its force follows `G`: pressed between plates, the force is
+/// proportional to `E* = 2 G / (1 - nu)` (Hertz), and with `kappa / G` from 2 to 500 the
+/// Poisson ratio stays in [0.29, 0.5), so the force per unit `G` varies by less than 1.42.
+#[test]
+fn spaces_over_any_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("sphere.toml"),
+        r#"
+[geometry]
+kind = "sphere"
+radius_um = 50.0
+[mesh]
+preset = "fast"
+[[material]]
+region = "body"
+volumetric = { kind = "compressible", bulk_kpa = 10.0 }
+networks = [ { kind = "static", shear_kpa = 1.0 } ]
+[indenter]
+kind = "flat"
+[support]
+kind = "symmetry"
+[protocol]
+depth_um = 2.0
+rate_um_per_s = 1.0
+hold_s = 0.0
+sample_dt_s = 0.5
+"#,
+    )
+    .unwrap();
+    let spec = dir.path().join("spec.toml");
+    std::fs::write(
+        &spec,
+        r#"
+templates = ["sphere.toml"]
+count = 4
+seed = 3
+[[space.parameters]]
+name = "G"
+low = 0.1
+high = 10.0
+unit = "kPa"
+sets = [{ region = "body", key = "static.shear_kpa" }]
+[[space.parameters]]
+name = "kappa"
+low = 20.0
+high = 50.0
+unit = "kPa"
+sets = [{ region = "body", key = "bulk_kpa" }]
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("data");
+    let o = oocyte(&[
+        "dataset",
+        spec.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(out.join("samples.jsonl")).unwrap();
+    let mut rows: Vec<(f64, f64, f64)> = text
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            assert_eq!(v["status"], "ok", "{v}");
+            let p = v["parameters"].as_object().unwrap();
+            assert_eq!(p.len(), 2, "{v}");
+            let f = v["outputs"]["histories"]["sphere.toml"]["force_nN"]
+                .as_array()
+                .unwrap();
+            assert_eq!(f.len(), 5);
+            (
+                p["G"].as_f64().unwrap(),
+                p["kappa"].as_f64().unwrap(),
+                f[4].as_f64().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(rows.len(), 4);
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(
+        rows[3].0 / rows[0].0 > 5.0,
+        "G spread over the space: {rows:?}"
+    );
+    let per_g: Vec<f64> = rows.iter().map(|r| r.2 / r.0).collect();
+    let (lo, hi) = per_g
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(hi / lo < 1.5, "{rows:?}");
+}

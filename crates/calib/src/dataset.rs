@@ -4,14 +4,19 @@
 //! Templates (the dataset spec's `templates`): `"flat"` and `"sharp"` are the default
 //! oocyte with a flat or a 5 um spherical indenter; a suffix `:fast`, `:balanced` or
 //! `:reference` picks the mesh preset (default `balanced`); anything else is a scene file
-//! path (relative to the spec's directory). Parameter names (docs/architecture.md): `g_zs`, `g_zd`, `k_z`,
-//! `kappa_z` (zona static and dynamic moduli, detachment rate, bulk modulus), `g_c`, `k_c`
-//! (cytoplasm modulus and rate); a parameter a template lacks is an error.
+//! path (relative to the spec's directory).
+//!
+//! Parameters: a parameter of the space with `sets` ([`surrogate::SceneTarget`]) writes
+//! each of its scene keys (region, network and key, times a factor: ties), so a space can
+//! range over any scene: a one-body sphere's `G` and `kappa`, a two-layer sphere's rates.
+//! Without `sets` the name must be one of the oocyte's (docs/architecture.md): `g_zs`,
+//! `g_zd`, `k_z`, `kappa_z` (zona static and dynamic moduli, detachment rate, bulk modulus),
+//! `g_c`, `k_c` (cytoplasm modulus and rate). A key a template lacks is an error.
 
 use std::path::{Path, PathBuf};
 
 use surrogate::{ForceHistory, OutputRequest, ParameterPoint, SampleOutputs};
-use tnt_constitutive::spec::{NetworkSpec, VolumetricSpec};
+use tnt_constitutive::spec::{KineticsSpec, NetworkSpec, VolumetricSpec};
 
 use crate::error::{Result, invalid};
 use crate::scene::{IndenterSpec, SHARP_TIP_RADIUS_UM, Scene};
@@ -57,43 +62,163 @@ pub fn template(name: &str, base: &Path) -> Result<Template> {
     })
 }
 
-/// Writes the parameters of `point` into a copy of `scene`.
+/// Writes the parameters of `point` into a copy of `scene`, by the oocyte's names
+/// (module docs); [`apply_space`] also reads a space's own scene keys.
 pub fn apply(scene: &Scene, point: &ParameterPoint) -> std::result::Result<Scene, String> {
     let mut s = scene.clone();
     for (name, &value) in &point.values {
-        let (region, slot) = match name.as_str() {
-            "g_zs" => ("zona", Slot::Static),
-            "g_zd" => ("zona", Slot::DynamicShear),
-            "k_z" => ("zona", Slot::DynamicRate),
-            "kappa_z" => ("zona", Slot::Bulk),
-            "g_c" => ("cytoplasm", Slot::DynamicShear),
-            "k_c" => ("cytoplasm", Slot::DynamicRate),
-            other => {
-                return Err(format!(
-                    "unknown parameter `{other}` (known: g_zs, g_zd, k_z, kappa_z, g_c, k_c)"
-                ));
+        let (region, slot) = builtin(name)?;
+        set(&mut s, name, region, slot, 0, value)?;
+    }
+    Ok(s)
+}
+
+/// Writes the parameters of `point` into a copy of `scene`: a parameter of `space` with
+/// scene targets (`sets`, [`surrogate::SceneTarget`]) sets each of them to its value times
+/// the target's factor; one without sets goes by the oocyte's names, as [`apply`].
+///
+/// ```
+/// use calib::dataset::apply_space;
+/// use calib::scene::{GeometrySpec, IndenterSpec, Scene};
+/// use calib::surrogate::{ParameterPoint, ParameterSpace};
+/// use calib::tnt_constitutive::spec::NetworkSpec;
+/// // a two-layer sphere (the oocyte's regions, core radius 0.8 R) with G_outer / G_core = 0.5
+/// let mut scene = Scene::default_oocyte(IndenterSpec::Flat);
+/// scene.geometry = GeometrySpec::Oocyte { radius_um: 75.0, zona_thickness_um: 15.0 };
+/// let space = ParameterSpace::from_toml_str(r#"
+///     [[parameters]]
+///     name = "G1"
+///     low = 0.1
+///     high = 10.0
+///     sets = [{ region = "zona", key = "static.shear_kpa" },
+///             { region = "cytoplasm", key = "dynamic.shear_kpa", factor = 2.0 }]
+///     [[parameters]]
+///     name = "k1"
+///     low = 0.01
+///     high = 10.0
+///     sets = [{ region = "zona", key = "dynamic.rate_per_s" }]
+/// "#)?;
+/// let point = space.point(0, &[1.5, 0.2])?;
+/// let s = apply_space(&scene, &point, &space)?;
+/// let zona = s.materials.iter().find(|m| m.region.as_deref() == Some("zona")).unwrap();
+/// assert!(matches!(zona.networks[0], NetworkSpec::Static { shear_kpa } if shear_kpa == 1.5));
+/// assert!(matches!(zona.networks[1], NetworkSpec::Dynamic { rate_per_s, .. } if rate_per_s == 0.2));
+/// let core = s.materials.iter().find(|m| m.region.as_deref() == Some("cytoplasm")).unwrap();
+/// assert!(matches!(core.networks[0], NetworkSpec::Dynamic { shear_kpa, .. } if shear_kpa == 3.0));
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn apply_space(
+    scene: &Scene,
+    point: &ParameterPoint,
+    space: &surrogate::ParameterSpace,
+) -> std::result::Result<Scene, String> {
+    let mut s = scene.clone();
+    for (name, &value) in &point.values {
+        let targets = space
+            .parameters()
+            .iter()
+            .find(|p| &p.name == name)
+            .map_or(&[][..], |p| p.sets.as_slice());
+        if targets.is_empty() {
+            let (region, slot) = builtin(name)?;
+            set(&mut s, name, region, slot, 0, value)?;
+            continue;
+        }
+        for t in targets {
+            let (slot, index) = parse_key(name, &t.key)?;
+            set(&mut s, name, &t.region, slot, index, value * t.factor)?;
+        }
+    }
+    Ok(s)
+}
+
+/// The oocyte's parameter names.
+fn builtin(name: &str) -> std::result::Result<(&'static str, Slot), String> {
+    Ok(match name {
+        "g_zs" => ("zona", Slot::Static),
+        "g_zd" => ("zona", Slot::DynamicShear),
+        "k_z" => ("zona", Slot::DynamicRate),
+        "kappa_z" => ("zona", Slot::Bulk),
+        "g_c" => ("cytoplasm", Slot::DynamicShear),
+        "k_c" => ("cytoplasm", Slot::DynamicRate),
+        other => {
+            return Err(format!(
+                "unknown parameter `{other}` (known: g_zs, g_zd, k_z, kappa_z, g_c, k_c; give \
+                 another name its scene keys with `sets`)"
+            ));
+        }
+    })
+}
+
+/// `static.shear_kpa`, `dynamic[1].rate_per_s`, `bulk_kpa`, ... (see
+/// [`surrogate::SceneTarget`]): the slot and the index among the networks of its kind.
+fn parse_key(name: &str, key: &str) -> std::result::Result<(Slot, usize), String> {
+    let bad = || {
+        format!(
+            "parameter `{name}`: key \"{key}\" is not one of static.shear_kpa, \
+             dynamic.shear_kpa, dynamic.rate_per_s, dynamic.force_scale, bulk_kpa (a network \
+             index as in dynamic[1].rate_per_s)"
+        )
+    };
+    if key == "bulk_kpa" {
+        return Ok((Slot::Bulk, 0));
+    }
+    let (network, field) = key.split_once('.').ok_or_else(bad)?;
+    let (kind, index) = match network.split_once('[') {
+        Some((kind, rest)) => {
+            let i = rest.strip_suffix(']').ok_or_else(bad)?;
+            (kind, i.parse::<usize>().map_err(|_| bad())?)
+        }
+        None => (network, 0),
+    };
+    let slot = match (kind, field) {
+        ("static", "shear_kpa") => Slot::Static,
+        ("dynamic", "shear_kpa") => Slot::DynamicShear,
+        ("dynamic", "rate_per_s") => Slot::DynamicRate,
+        ("dynamic", "force_scale") => Slot::BellScale,
+        _ => return Err(bad()),
+    };
+    Ok((slot, index))
+}
+
+/// Sets `slot` (the `index`-th network of its kind) of `region`'s material to `value`.
+fn set(
+    s: &mut Scene,
+    name: &str,
+    region: &str,
+    slot: Slot,
+    index: usize,
+    value: f64,
+) -> std::result::Result<(), String> {
+    let m = s
+        .materials
+        .iter_mut()
+        .find(|m| m.region.as_deref() == Some(region))
+        .ok_or_else(|| format!("parameter `{name}`: the template has no region \"{region}\""))?;
+    let done = match slot {
+        Slot::Bulk => match &mut m.volumetric {
+            VolumetricSpec::Compressible { bulk_kpa, .. } => {
+                *bulk_kpa = value;
+                true
             }
-        };
-        let m = s
-            .materials
+            VolumetricSpec::Incompressible => false,
+        },
+        Slot::Static => m
+            .networks
             .iter_mut()
-            .find(|m| m.region.as_deref() == Some(region))
-            .ok_or_else(|| {
-                format!("parameter `{name}`: the template has no region \"{region}\"")
-            })?;
-        let done = match slot {
-            Slot::Bulk => match &mut m.volumetric {
-                VolumetricSpec::Compressible { bulk_kpa, .. } => {
-                    *bulk_kpa = value;
-                    true
-                }
-                VolumetricSpec::Incompressible => false,
-            },
-            _ => m.networks.iter_mut().any(|n| match (slot, n) {
-                (Slot::Static, NetworkSpec::Static { shear_kpa }) => {
-                    *shear_kpa = value;
-                    true
-                }
+            .filter_map(|n| match n {
+                NetworkSpec::Static { shear_kpa } => Some(shear_kpa),
+                NetworkSpec::Dynamic { .. } => None,
+            })
+            .nth(index)
+            .map(|v| *v = value)
+            .is_some(),
+        _ => m
+            .networks
+            .iter_mut()
+            .filter(|n| matches!(n, NetworkSpec::Dynamic { .. }))
+            .nth(index)
+            .is_some_and(|n| match (slot, n) {
                 (Slot::DynamicShear, NetworkSpec::Dynamic { shear_kpa, .. }) => {
                     *shear_kpa = value;
                     true
@@ -102,16 +227,33 @@ pub fn apply(scene: &Scene, point: &ParameterPoint) -> std::result::Result<Scene
                     *rate_per_s = value;
                     true
                 }
+                (
+                    Slot::BellScale,
+                    NetworkSpec::Dynamic {
+                        kinetics: Some(KineticsSpec::Bell { force_scale }),
+                        ..
+                    },
+                ) => {
+                    *force_scale = value;
+                    true
+                }
                 _ => false,
             }),
-        };
-        if !done {
-            return Err(format!(
-                "parameter `{name}`: region \"{region}\" of the template has no matching network or bulk modulus"
-            ));
-        }
+    };
+    if done {
+        Ok(())
+    } else {
+        Err(format!(
+            "parameter `{name}`: region \"{region}\" of the template has no {}",
+            match slot {
+                Slot::Bulk => "bulk modulus (its volumetric law is incompressible)".to_string(),
+                Slot::Static => format!("static network number {}", index + 1),
+                Slot::BellScale =>
+                    format!("dynamic network number {} with Bell kinetics", index + 1),
+                _ => format!("dynamic network number {}", index + 1),
+            }
+        ))
     }
-    Ok(s)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -119,6 +261,7 @@ enum Slot {
     Static,
     DynamicShear,
     DynamicRate,
+    BellScale,
     Bulk,
 }
 
@@ -155,7 +298,8 @@ pub fn check_templates(
         };
         for t in templates {
             let what = || format!("template \"{}\" at the space's {corner} corner", t.name);
-            let mut scene = apply(&t.scene, &point).map_err(|e| invalid("space", what(), e))?;
+            let mut scene =
+                apply_space(&t.scene, &point, space).map_err(|e| invalid("space", what(), e))?;
             scene.output.contours_at_s = outputs.contours_at_s.clone();
             scene
                 .validate()
@@ -166,17 +310,19 @@ pub fn check_templates(
 }
 
 /// The forward model of a dataset: every template simulated at the point's parameters
+/// (applied by [`apply_space`] with the spec's `space`)
 /// (single-threaded: datasets run one simulation per core). Force histories are keyed by
 /// template name; contours `"<template>/<name>@<time>"` are radial profiles (64 rays from the
 /// top pole, um) of the deformed surface around the cell centre.
 pub fn forward(
     templates: &[Template],
     outputs: &OutputRequest,
+    space: &surrogate::ParameterSpace,
     point: &ParameterPoint,
 ) -> std::result::Result<SampleOutputs, String> {
     let mut out = SampleOutputs::default();
     for t in templates {
-        let mut scene = apply(&t.scene, point)?;
+        let mut scene = apply_space(&t.scene, point, space)?;
         scene.output.contours_at_s = outputs.contours_at_s.clone();
         let result = simulate(&scene, &SimulationOptions::default()).map_err(|e| e.to_string())?;
         if outputs.force {

@@ -481,7 +481,7 @@ fn dataset(
         calib::surrogate::run_dataset(
             &parsed,
             &out,
-            |p| calib::dataset::forward(&templates, &outputs, p),
+            |p| calib::dataset::forward(&templates, &outputs, &parsed.space, p),
             &options,
         )
     })?

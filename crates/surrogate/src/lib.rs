@@ -29,4 +29,4 @@ pub use model::{
 pub use posterior::Posterior;
 pub use report::{write_plots, write_report};
 pub use sampling::Sampler;
-pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale};
+pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale, SceneTarget};

@@ -33,6 +33,40 @@ pub struct Parameter {
     /// Unit, for reports only ("kPa", "1/s").
     #[serde(default)]
     pub unit: String,
+    /// The scene keys the parameter sets (empty: the finite element side knows the name,
+    /// e.g. the oocyte's six). This crate only carries and checks them; `calib::dataset`
+    /// applies them.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub sets: Vec<SceneTarget>,
+}
+
+/// One scene key a parameter sets: the material of `region`, the `key` in it, and the factor
+/// the parameter's value is multiplied by (ties: a factor 2 on a second target makes that
+/// modulus twice the first). TOML: `sets = [{ region = "zona", key = "static.shear_kpa" },
+/// { region = "cytoplasm", key = "static.shear_kpa", factor = 2.0 }]`.
+///
+/// Keys (read by `calib::dataset::apply_space`): `static.shear_kpa`, `dynamic.shear_kpa`,
+/// `dynamic.rate_per_s`, `dynamic.force_scale` (Bell kinetics), and `bulk_kpa`; a network
+/// index picks among several of a kind, `dynamic[1].rate_per_s` the second dynamic network
+/// (default 0).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneTarget {
+    /// Region of the scene's materials (`zona`, `cytoplasm`, `body`, a mesh file's group).
+    pub region: String,
+    /// The key in that material (see the type's docs).
+    pub key: String,
+    /// The parameter's value is multiplied by it (finite, > 0; default 1).
+    #[serde(default = "unit_factor", skip_serializing_if = "is_unit_factor")]
+    pub factor: f64,
+}
+
+fn unit_factor() -> f64 {
+    1.0
+}
+
+fn is_unit_factor(f: &f64) -> bool {
+    *f == 1.0
 }
 
 impl Parameter {
@@ -44,6 +78,7 @@ impl Parameter {
             high,
             scale,
             unit: unit.to_string(),
+            sets: Vec::new(),
         };
         p.validate()?;
         Ok(p)
@@ -62,6 +97,18 @@ impl Parameter {
                     ""
                 },
             });
+        }
+        for t in &self.sets {
+            if t.region.is_empty() || t.key.is_empty() || !(t.factor.is_finite() && t.factor > 0.0)
+            {
+                return Err(Error::InvalidConfig {
+                    what: "parameter space",
+                    message: format!(
+                        "parameter `{}`: sets {{ region = {:?}, key = {:?}, factor = {} }} needs a region, a key and a finite factor > 0",
+                        self.name, t.region, t.key, t.factor
+                    ),
+                });
+            }
         }
         Ok(())
     }
@@ -159,6 +206,7 @@ impl ParameterSpace {
             high,
             scale: Scale::Log,
             unit: unit.to_string(),
+            sets: Vec::new(),
         };
         ParameterSpace {
             parameters: vec![
