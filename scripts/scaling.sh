@@ -5,9 +5,9 @@
 # Usage: scripts/scaling.sh [WORKDIR]
 # Environment:
 #   FACTORS  element-size factors applied to the balanced preset's pole and far sizes
-#            (1.0 / 12 um), coarse to fine                  (default "1.4 1 0.7 0.5 0.35 0.3")
+#            (1.0 / 12 um), coarse to fine                  (default "1.4 1 0.7 0.5 0.35 0.25 0.2")
 #   DEPTHS   indentation depths (um) of the depth series, on the balanced mesh
-#                                                           (default "5 10 20 30")
+#                                                           (default "5 10 20 30 40")
 #   RUNS     timed runs of each scene, the median is printed (default 3)
 #
 # The scene is examples/scenes/oocyte_flat.toml (10 um at 1 um/s, 50 s hold, samples every
@@ -19,8 +19,8 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=${1:-$(mktemp -d)}
 mkdir -p "$work"
-factors=${FACTORS:-"1.4 1 0.7 0.5 0.35 0.3"}
-depths=${DEPTHS:-"5 10 20 30"}
+factors=${FACTORS:-"1.4 1 0.7 0.5 0.35 0.25 0.2"}
+depths=${DEPTHS:-"5 10 20 30 40"}
 runs=${RUNS:-3}
 
 cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin oocyte
