@@ -31,7 +31,7 @@ pub const MAX_SIMULATIONS_ONE_CURVE: usize = 60;
 /// cost about five times as much as a flat curve's).
 pub const MAX_SIMULATIONS_PAIR: usize = 36;
 
-/// Options of [`calibrate`].
+/// Options of [`calibrate`](fn@super::calibrate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationOptions {
     /// Mesh preset of the finite element model of flat curves: `"fast"` (default),

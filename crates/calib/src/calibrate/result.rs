@@ -102,14 +102,14 @@ pub struct Diagnostics {
     /// See `starts`.
     #[serde(default)]
     pub chosen_start: usize,
-    /// Local optima found (see [`CalibrationOptions::optima`]).
+    /// Local optima found (see [`CalibrationOptions::optima`](super::CalibrationOptions::optima)).
     #[serde(default)]
     pub optima: usize,
     /// Why the refinement stopped.
     pub stop_reason: String,
 }
 
-/// The result of [`calibrate`].
+/// The result of [`calibrate`](fn@super::calibrate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Calibration {
     /// The experiment's name.
