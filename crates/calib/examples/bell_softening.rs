@@ -25,6 +25,8 @@ use calib::scene::{IndenterSpec, SHARP_TIP_RADIUS_UM, Scene};
 use calib::simulate::{SimulationOptions, simulate};
 use calib::surrogate::report::{font_available, render_png};
 use calib::tnt_constitutive::spec::{KineticsSpec, NetworkSpec};
+mod common;
+use common::Args;
 use plotters::prelude::*;
 
 /// One simulated curve: the force scale (None: constant kinetics) and the force history.
@@ -63,13 +65,8 @@ fn peak(f: &[f64]) -> f64 {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let flag = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let args = Args::from_env();
+    let flag = |name: &str| args.value(name);
     let out = PathBuf::from(flag("--out").unwrap_or_else(|| "out/studies".into()));
     let scales: Vec<f64> = flag("--scales")
         .unwrap_or_else(|| "1,0.3,0.1,0.05,0.03".into())
@@ -136,7 +133,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mut b = ChartBuilder::on(&panel);
             b.margin(12).x_label_area_size(35).y_label_area_size(50);
             if labels {
-                b.caption(format!("{name}: Bell kinetics in the zona"), ("sans-serif", 18));
+                b.caption(
+                    format!("{name}: Bell kinetics in the zona"),
+                    ("sans-serif", 18),
+                );
             }
             let mut chart = b
                 .build_cartesian_2d(0.0..60.0, 0.0..top)

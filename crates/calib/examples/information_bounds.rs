@@ -50,6 +50,8 @@ use calib::surrogate::rng::Rng;
 use calib::surrogate::{Dataset, MeasurementModel};
 use calib::synthetic::DEMO_OOCYTES;
 use calib::{Experiment, Result};
+mod common;
+use common::Args;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -295,22 +297,16 @@ fn median(mut v: Vec<f64>) -> f64 {
 }
 
 fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let args = Args::from_env();
     let usage =
         "usage: information_bounds HOLDOUT_DIR MODEL_DIR [--n N] [--noise F] [--hold S] [--step H]";
-    let (Some(holdout), Some(model_dir)) = (args.first(), args.get(1)) else {
+    let (Some(holdout), Some(model_dir)) = (args.get(0), args.get(1)) else {
         return Err(usage.into());
     };
-    let flag = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
-    let n: usize = flag("--n").map_or(Ok(12), |v| v.parse())?;
-    let noise: f64 = flag("--noise").map_or(Ok(0.01), |v| v.parse())?;
-    let hold: f64 = flag("--hold").map_or(Ok(50.0), |v| v.parse())?;
-    let h_u: f64 = flag("--step").map_or(Ok(0.01), |v| v.parse())?;
+    let n: usize = args.parse_or("--n", 12)?;
+    let noise: f64 = args.parse_or("--noise", 0.01)?;
+    let hold: f64 = args.parse_or("--hold", 50.0)?;
+    let h_u: f64 = args.parse_or("--step", 0.01)?;
     if !(noise > 0.0 && hold > 0.0 && n > 0 && h_u > 0.0 && h_u < 0.1) {
         return Err(format!("--n, --noise, --hold positive, --step in (0, 0.1); {usage}").into());
     }

@@ -40,8 +40,10 @@ use calib::experiment::{Geometry, Indenter, Metadata};
 use calib::measurement::write_experiment;
 use calib::scene::ProtocolSpec;
 use calib::surrogate::report::render_png;
+mod common;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::{Dataset, ForceHistory, MeasurementModel};
+use common::Args;
 use plotters::prelude::*;
 use serde::Serialize;
 
@@ -88,20 +90,17 @@ struct Report {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let args = Args::from_env();
     let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--out DIR] [--seed S] [--mesh PRESET]";
-    let (Some(holdout), Some(model_dir)) = (args.first(), args.get(1)) else {
+    let (Some(holdout), Some(model_dir)) = (args.get(0), args.get(1)) else {
         return Err(usage.into());
     };
-    let flag = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
-    let n_fe: usize = flag("--fe").map_or(Ok(0), |v| v.parse())?;
-    let seed: u64 = flag("--seed").map_or(Ok(1), |v| v.parse())?;
-    let out = PathBuf::from(flag("--out").unwrap_or_else(|| "out/validation".into()));
+    let n_fe: usize = args.parse_or("--fe", 0)?;
+    let seed: u64 = args.parse_or("--seed", 1)?;
+    let out = PathBuf::from(
+        args.value("--out")
+            .unwrap_or_else(|| "out/validation".into()),
+    );
     std::fs::create_dir_all(&out)?;
     let data = Dataset::load(holdout.as_ref())?;
     let model = load_model(model_dir.as_ref())?;
@@ -225,7 +224,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 
     // 2. full calibrations
     let mut options = CalibrationOptions::default();
-    if let Some(m) = flag("--mesh") {
+    if let Some(m) = args.value("--mesh") {
         options.mesh_preset = m;
         options.check()?;
     }
@@ -324,8 +323,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         );
     }
     let report = Report {
-        holdout: holdout.clone(),
-        model: model_dir.clone(),
+        holdout: holdout.to_string(),
+        model: model_dir.to_string(),
         curves: wanted.iter().map(|i| i.name().to_string()).collect(),
         n_experiments: n,
         measurement: mm,

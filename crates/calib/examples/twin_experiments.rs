@@ -52,6 +52,9 @@ use calib::synthetic::{DEMO_OOCYTES, PARAMETER_NAMES};
 
 use serde::Serialize;
 
+mod common;
+use common::Args;
+
 #[derive(Serialize)]
 struct Twin {
     noise: f64,
@@ -65,20 +68,15 @@ struct Twin {
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let args = Args::from_env();
     let usage = "usage: twin_experiments MODEL_DIR [--oocyte NAME] [--n N] [--noise X] [--data-mesh fit|fast|balanced|reference] [--max-simulations M] [--fit-mesh PRESET] [--out DIR]";
-    let Some(model_dir) = args.first() else {
+    let Some(model_dir) = args.get(0) else {
         return Err(usage.into());
     };
-    let flag = |name: &str| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .cloned()
-    };
+    let flag = |name: &str| args.value(name);
     let name = flag("--oocyte").unwrap_or_else(|| "oocyte4".into());
-    let n: u64 = flag("--n").map_or(Ok(6), |v| v.parse())?;
-    let noise: f64 = flag("--noise").map_or(Ok(0.01), |v| v.parse())?;
+    let n: u64 = args.parse_or("--n", 6)?;
+    let noise: f64 = args.parse_or("--noise", 0.01)?;
     let data_mesh = flag("--data-mesh").unwrap_or_else(|| "fit".into());
     if !["fit", "fast", "balanced", "reference"].contains(&data_mesh.as_str()) {
         return Err(format!("--data-mesh {data_mesh}: {usage}").into());
@@ -102,7 +100,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         options.check()?;
     }
     if let Some(m) = flag("--max-simulations") {
-        options.max_simulations = Some(m.parse()?);
+        options.max_simulations = Some(m.parse().map_err(|_| format!("--max-simulations {m}"))?);
     }
     let truth = oocyte.parameters();
     let point = ParameterPoint {

@@ -1,0 +1,39 @@
+//! What the examples share: their command line (positional arguments, then `--name value`
+//! flags).
+
+// Each example compiles its own copy and uses part of it.
+#![allow(dead_code)]
+
+use std::str::FromStr;
+
+/// The example's arguments after the program name.
+pub struct Args(Vec<String>);
+
+impl Args {
+    /// The process's arguments.
+    pub fn from_env() -> Self {
+        Args(std::env::args().skip(1).collect())
+    }
+
+    /// The `i`-th argument.
+    pub fn get(&self, i: usize) -> Option<&str> {
+        self.0.get(i).map(String::as_str)
+    }
+
+    /// The value after `--name`, if given.
+    pub fn value(&self, name: &str) -> Option<String> {
+        let i = self.0.iter().position(|a| a == name)?;
+        self.0.get(i + 1).cloned()
+    }
+
+    /// The value after `--name` parsed, or `default` without the flag; an error names the
+    /// flag and the value.
+    pub fn parse_or<T: FromStr>(&self, name: &str, default: T) -> Result<T, String> {
+        match self.value(name) {
+            None => Ok(default),
+            Some(v) => v
+                .parse()
+                .map_err(|_| format!("{name} {v}: not a valid value")),
+        }
+    }
+}
