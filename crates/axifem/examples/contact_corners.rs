@@ -21,20 +21,19 @@
 //! the softest cytoplasm: Uzawa), gaps and penetrations 0, smallest multiplier 3.9e-6 nN,
 //! equilibrium <= 5.4e-11, F at the ramp end 25.9-2267.7 nN, 1.3-11.1 s each, 191 s in all.
 //!
-//! Sample run (`fast sharp 10`, loaded machine, with the frames of the sphere contact
-//! following the nodes inside Newton): 62 of 64 converge, 43 steps each, 0-1 active-set
-//! passes per corner (was up to 1283), gaps <= 2e-12 um, no penetration, multipliers > 0,
-//! equilibrium <= 2.6e-11; 530 s in all. Corner 16 (formerly failing) converges. Corners 24
-//! and 28 (soft zona 0.2 + 0.05 kPa with kappa_z 200 kPa on a stiff slow cytoplasm 1 kPa at
-//! 0.01 1/s) fail. A failed attempt no longer leaks its contact active set into the cut-backs
-//! (corner 24 then failed at 8.5 um with a 385 nN residual); they now fail at 8.65 um (k_z =
-//! 0.02) and 8.88 um (k_z = 2) with residuals of ~2e-7 nN: the surface elements under the
-//! 5 um tip are inverted between their Gauss points (the first surface edge wraps from the
-//! apex to the sphere's equator), the tangent has a negative eigenvalue (-4.6 nN/um) living
-//! on them, and Newton on the shifted tangent stalls. The onset moves with the mesh (corner
-//! 24: 8.65, 8.68, 9.76 um on Fast, Balanced, Reference): a discretisation artefact, not a
-//! round-off floor; see `tests/contact/hard.rs`,
-//! `sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored), for the numbers.
+//! Sample run (`fast sharp 10`, loaded machine, with the frames of the sphere contact following
+//! the nodes inside Newton): 62 of 64 converge, 43 steps each, 0-1 active-set passes per
+//! corner, gaps <= 2e-12 um, no penetration, multipliers > 0, equilibrium <= 2.6e-11; 530 s in
+//! all. A failed attempt's contact active set is not carried into its cut-backs: each starts
+//! from the last accepted state. Corners 24 and 28 (soft zona 0.2 + 0.05 kPa with kappa_z 200
+//! kPa on a stiff slow cytoplasm 1 kPa at 0.01 1/s) fail, at 8.65 um (k_z = 0.02) and 8.88 um
+//! (k_z = 2) with residuals of ~2e-7 nN: the surface elements under the 5 um tip are inverted
+//! between their Gauss points (the first surface edge wraps from the apex to the sphere's
+//! equator), the tangent has a negative eigenvalue (-4.6 nN/um) living on them, and Newton on
+//! the shifted tangent stalls. The onset moves with the mesh (corner 24: 8.65, 8.68, 9.76 um on
+//! Fast, Balanced, Reference): a discretisation artefact, not a round-off floor; see
+//! `tests/contact/hard.rs`, `sharp_soft_incompressible_zona_stiff_cytoplasm` (ignored), for the
+//! numbers.
 
 use std::sync::Arc;
 use std::time::Instant;

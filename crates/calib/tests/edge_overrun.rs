@@ -2,7 +2,8 @@
 //! of returning its forces (`calib::Error::EdgeOverrun`). Sample 331 of the stored sharp
 //! training set (fast mesh, soft zona 0.29 + 0.064 kPa over a 0.66 kPa cytoplasm): its
 //! force fell by 60 % between 9.5 and 10 um (a branch on which the 5 um tip has passed
-//! 2.86 um into the surface between nodes), and it was stored as a good sample. Sample 750
+//! 2.86 um into the surface between nodes); without the check it would be returned as a
+//! good sample. Sample 750
 //! (a soft zona too, over a soft fluid cytoplasm) stays at 0.22 um and converges.
 
 use std::path::Path;

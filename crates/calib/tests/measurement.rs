@@ -110,8 +110,8 @@ fn white_noise_comes_back_with_its_standard_deviation() {
     assert!(mean.abs() < 4.0 * sigma / n.sqrt(), "mean {mean}");
 }
 
-/// Least-squares slope and its standard error (the old rule subtracted the slope whatever
-/// its error).
+/// Least-squares slope and its standard error (to compare with subtracting the fitted drift
+/// whatever its standard error).
 fn slope(t: &[f64], y: &[f64]) -> (f64, f64) {
     let n = t.len() as f64;
     let tb = t.iter().sum::<f64>() / n;
@@ -181,11 +181,11 @@ fn an_insignificant_drift_on_a_short_approach_is_not_removed() {
         .collect();
     let err = hold.iter().sum::<f64>() / hold.len() as f64;
     eprintln!(
-        "hold error {err:.3} nN (noise {sigma:.3} nN); the old rule: {:.3} nN",
+        "hold error {err:.3} nN (noise {sigma:.3} nN); subtracting the fitted drift whatever its standard error: {:.3} nN",
         err - b * 50.0
     );
     assert!(err.abs() < 3.0 * sigma, "{err} vs {sigma}");
-    // the old rule (drift b subtracted) would have been off by |b| x ~55 s
+    // subtracting the fitted drift b whatever its standard error is off by |b| x ~55 s
     assert!((b * 55.0).abs() > 3.0 * sigma);
 }
 

@@ -1,11 +1,11 @@
 //! Newton's absolute residual floor scales with the forces the scene can make. A one-body
 //! incompressible SLS sphere (R = 75 um, instantaneous G = 2 kPa, relaxing to 1 kPa at
 //! 1 1/s) on a symmetry plane, indented 1 um by a 5 um sphere at 0.1 um/s, balanced mesh:
-//! with the floor in units of G_max L^2 (1e-13 x 2 kPa x (75 um)^2 = 1.1e-9 nN) the run
-//! stopped at first contact (t = 0.165 s) with "Newton did not converge ... residual
-//! 3.6e-9 nN", the round-off of the penalty pressure (1e3 G) on the largest ring elements.
-//! The floor is now 1e-14 x the largest element modulus x ring area (6.0e6 nN here:
-//! 6e-8 nN), and the run converges.
+//! the floor is 1e-14 x the largest element modulus x ring area (6.0e6 nN here: 6e-8 nN),
+//! and the run converges. A floor in units of G_max L^2 (1e-13 x 2 kPa x (75 um)^2 =
+//! 1.1e-9 nN) would stop it at first contact (t = 0.165 s) with "Newton did not converge ...
+//! residual 3.6e-9 nN", the round-off of the penalty pressure (1e3 G) on the largest ring
+//! elements.
 
 use std::path::Path;
 

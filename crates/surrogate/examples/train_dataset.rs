@@ -5,7 +5,8 @@
 //! Loads `DATASET/samples.jsonl` (e.g. a set written by `oocyte dataset`), starts from the
 //! default preset (or `preset=paper`) and applies the overrides, trains, and prints the
 //! configuration and the R^2 / RMSE / coverage table with the training time. Keys:
-//! `preset` (default|paper), `seed`, `members`, `hidden` (e.g. `128x128`), `epochs`,
+//! `preset` (default|paper), `seed`, `members`, `components` (mixture components; 1 = one
+//! Gaussian head), `hidden` (e.g. `128x128`), `epochs`,
 //! `batch`, `lr`, `beta` (beta-NLL), `wd` (weight decay), `diff` (0|1), `pca` (0 = off),
 //! `test`, `cal` (fractions), `histories` (comma-separated names), `points`.
 //! Nothing is written.
@@ -34,6 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "preset" => {}
             "seed" => cfg.seed = v.parse()?,
             "members" => cfg.members = v.parse()?,
+            "components" => cfg.components = v.parse()?,
             "hidden" => {
                 cfg.hidden = v.split('x').map(str::parse).collect::<Result<_, _>>()?;
             }

@@ -1,6 +1,6 @@
 //! A closed-form forward model for development and tests: **not the oocyte simulator**.
 //!
-//! It stands in for the finite element model until that exists, with the same interface
+//! It stands in for the finite element model in development and tests, with the same interface
 //! (`Fn(&ParameterPoint) -> Result<SampleOutputs, String>`). What it is, exactly:
 //!
 //! * Protocol: ramp `d(t) = v t` to depth `D` (time `T = D / v`), then hold for `t_hold`,
