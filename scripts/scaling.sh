@@ -26,6 +26,7 @@ runs=${RUNS:-3}
 cargo build --release --quiet --manifest-path "$root/Cargo.toml" --bin oocyte
 bin=${CARGO_TARGET_DIR:-$root/target}/release/oocyte
 base=$root/examples/scenes/oocyte_flat.toml
+load_before=$(cut -d' ' -f1-3 /proc/loadavg)
 
 # field NAME of a summary.json (numbers only)
 field() { grep -o "\"$1\": *[0-9.e+-]*" "$2" | head -1 | sed 's/.*: *//'; }
@@ -72,3 +73,5 @@ for d in $depths; do
     read -r dofs wall peak steps newton < <(measure "$scene")
     row "$d" "$dofs" "$wall" "$peak" "$steps" "$newton"
 done
+echo
+echo "Load average before: $load_before, after: $(cut -d' ' -f1-3 /proc/loadavg)."

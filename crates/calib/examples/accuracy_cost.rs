@@ -5,21 +5,28 @@
 //! cargo run --release -p calib --example accuracy_cost [-- flat|sharp] [--quick]
 //! ```
 //!
-//! Knobs: the mesh (the three presets and a sweep of the element size at the pole, the far
-//! size and grading following it; for the sharp tip also the `fast` preset refined under
-//! the tip, `[mesh] tip_size_fraction`), the element order (each preset read as Q9 or as four
-//! bilinear sub-elements per Q9, `[mesh] order`), the time step (the sample interval, which bounds the
-//! step), the contact method (exact Lagrange, augmented Lagrangian, penalty with growing
-//! factors) and Newton's relative tolerance (`solver.newton_tolerance`). Each row prints the
-//! force error against the finest run of its knob (fractions, not percent), as the largest
-//! relative error over the samples carrying more than 1% of the peak force and as the
-//! largest absolute error over the peak, the wall time (one thread) and the work done.
-//! `--quick` skips the reference-size runs (then the finest run of the mesh sweep is
-//! `balanced`).
+//! Knobs:
+//! - the mesh: the three presets and a sweep of the element size at the pole (the far size
+//!   and the grading following it); for the sharp tip also the `fast` preset refined under
+//!   the tip (`[mesh] tip_size_fraction`);
+//! - the element order: each preset read as Q9 or as four bilinear sub-elements per Q9
+//!   (`[mesh] order`);
+//! - the time step: the sample interval, which bounds the ramp's step;
+//! - the sampling: every sample stepped onto, or the hold's steps chosen by the error
+//!   estimate (`[solver] sampling`, `step_tolerance`);
+//! - the contact method: exact Lagrange, augmented Lagrangian, penalty;
+//! - Newton's relative tolerance (`solver.newton_tolerance`).
+//!
+//! It prints one markdown table: per run the knob and variant, dofs, steps, Newton
+//! iterations, peak force, the force error against the finest run of its knob (in percent:
+//! the largest relative error over the samples carrying more than 1 % of the peak force,
+//! and the largest absolute error over the peak), the largest contact penetration and the
+//! wall time (one thread). `--quick` skips the reference-size runs (then the finest run of
+//! the mesh sweep is `balanced`).
 
 use std::time::Instant;
 
-use calib::scene::{ContactMethod, IndenterSpec, Scene};
+use calib::scene::{ContactMethod, IndenterSpec, Scene, SolverSpec, StepSampling};
 use calib::simulate::{ForceSample, SimulationOptions, SimulationResult, simulate};
 
 struct Row {
@@ -71,6 +78,15 @@ fn errors(coarse: &[ForceSample], fine: &[ForceSample]) -> (f64, f64) {
     (rel, abs)
 }
 
+/// A fraction as a percentage with two decimals; "-" for NaN (no reference).
+fn percent(x: f64) -> String {
+    if x.is_nan() {
+        "-".into()
+    } else {
+        format!("{:.2} %", 100.0 * x)
+    }
+}
+
 fn print_group(rows: &[Row], finest: usize) {
     print_against(rows, &rows[finest], Some(finest));
 }
@@ -90,21 +106,30 @@ fn print_against(rows: &[Row], reference: &Row, finest: Option<usize>) {
                     (None, false) => (f64::NAN, f64::NAN),
                 };
                 println!(
-                    "{:<9} {:<28} {:>6} {:>5} {:>6} {:>10.4} {:>10.2e} {:>10.2e} {:>9.2e} {:>8.2}{}",
+                    "| {} | {}{} | {} | {} | {} | {:.2} | {} | {} | {} | {:.2} |",
                     row.knob,
                     row.variant,
+                    if i == finest { " (finest)" } else { "" },
                     s.dofs,
                     s.steps,
                     s.newton_iterations,
                     peak,
-                    rel,
-                    abs,
-                    s.max_penetration_um,
+                    percent(rel),
+                    percent(abs),
+                    if s.max_penetration_um == 0.0 {
+                        "0".to_string()
+                    } else {
+                        format!("{:.1e}", s.max_penetration_um)
+                    },
                     row.wall,
-                    if i == finest { "  <- finest" } else { "" }
                 );
             }
-            Err(e) => println!("{:<9} {:<28} failed: {e}", row.knob, row.variant),
+            Err(e) => println!(
+                "| {} | {} | failed: {} | | | | | | | | |",
+                row.knob,
+                row.variant,
+                e.replace('|', "/").replace('\n', " ")
+            ),
         }
     }
 }
@@ -120,22 +145,16 @@ fn main() {
     };
     let base = Scene::default_oocyte(indenter);
     println!(
-        "default oocyte, {} indenter, 10 um at 1 um/s, 50 s hold; 1 thread",
+        "Default oocyte, {} indenter, 10 um at 1 um/s, 50 s hold, one thread. Errors against \
+         the finest run of each knob: the largest relative error over the samples above 1 % \
+         of the peak (max rel) and the largest absolute error over the peak (max / peak).",
         if sharp { "sharp (5 um sphere)" } else { "flat" }
     );
+    println!();
     println!(
-        "{:<9} {:<28} {:>6} {:>5} {:>6} {:>10} {:>10} {:>10} {:>9} {:>8}",
-        "knob",
-        "variant",
-        "dofs",
-        "steps",
-        "newton",
-        "peak nN",
-        "max rel",
-        "max/peak",
-        "pen. um",
-        "wall s"
+        "| knob | variant | dofs | steps | Newton its | peak nN | max rel | max / peak | penetration um | wall s |"
     );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
 
     // Mesh: presets and the pole element size (far size 8x, growth and layers of balanced).
     let mut mesh_rows = Vec::new();
@@ -197,6 +216,33 @@ fn main() {
         dt_rows.push(run("time", format!("sample dt {dt} s"), &s));
     }
     print_group(&dt_rows, dt_rows.len() - 1);
+
+    // Sampling: every sample stepped onto, or the hold's steps chosen by the error estimate
+    // (`[solver] sampling`, `step_tolerance`), against the scene stepped every 0.1 s.
+    let mut sampling_rows = Vec::new();
+    let mut s = base.clone();
+    s.solver.sampling = Some(StepSampling::Stepped);
+    sampling_rows.push(run("sampling", "stepped".into(), &s));
+    for tol in [2e-3, 5e-3, 1e-2] {
+        let mut s = base.clone();
+        s.solver.sampling = Some(StepSampling::Interpolated);
+        s.solver.step_tolerance = Some(tol);
+        let default = if tol == SolverSpec::DEFAULT_STEP_TOLERANCE {
+            " (default)"
+        } else {
+            ""
+        };
+        sampling_rows.push(run(
+            "sampling",
+            format!("interpolated, step tolerance {tol:e}{default}"),
+            &s,
+        ));
+    }
+    let mut s = base.clone();
+    s.solver.sampling = Some(StepSampling::Stepped);
+    s.protocol.sample_dt_s = 0.1;
+    sampling_rows.push(run("sampling", "stepped, samples every 0.1 s".into(), &s));
+    print_group(&sampling_rows, sampling_rows.len() - 1);
 
     // Contact method (balanced mesh), against the exact method.
     let mut contact_rows = Vec::new();

@@ -1,64 +1,38 @@
 //! Cost and accuracy of the default indentation scenes.
 //!
-//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET[:ORDER] ...] [--save DIR]`
-//! (presets `fast`, `balanced`, `reference`; default `balanced reference`; `:1` reads the
-//! preset's mesh with linear elements, `[mesh] order = 1`, e.g. `balanced:1`; the reference
-//! is `reference` with order 2; `--save DIR` writes each run's force history to
-//! `DIR/<scene>-<preset>[-o1].csv`, `time_s,depth_um,force_nN`, for comparisons against other
-//! runs).
+//! Run: `cargo run --release -p calib --example scene_timing -- [PRESET[:ORDER] ...]
+//! [--runs N] [--sampling stepped,interpolated] [--threads 1,2] [--save DIR]`
+//!
+//! - `PRESET`: `fast`, `balanced` or `reference` (default `balanced reference`); `:1` reads the
+//!   preset's mesh with linear elements (`[mesh] order = 1`, e.g. `balanced:1`).
+//! - `--runs N`: timed runs of each variant (default 1); the variants alternate within each
+//!   round, so a machine's drift reaches them alike, and the medians are printed.
+//! - `--sampling`: `[solver] sampling` values to compare (default the scene's, interpolated).
+//! - `--threads`: element-loop threads to compare (default 1).
+//! - `--save DIR`: writes each variant's force history (last run) to
+//!   `DIR/<scene>-<preset>[-o1][-stepped][-tN].csv`, `time_s,depth_um,force_nN`.
 //!
 //! 1. Loads `examples/scenes/oocyte_flat.toml` and `oocyte_sharp.toml` (the paper's flat and
 //!    5 um sphere indentation of the default oocyte: 10 um at 1 um/s, 50 s hold, a sample
 //!    every 0.5 s) and sets the mesh preset (the sharp scene's `balanced` and `reference`
 //!    get calib's contact-zone refinement, `Scene::mesh_options`).
-//! 2. Simulates each scene on one thread, one run after the other.
-//! 3. Prints one row per run: dofs, steps, Newton iterations, multiplier (Uzawa) updates,
-//!    global assemblies and factorizations, wall and CPU seconds (user + system of this
-//!    process, from `/proc/self/stat`; "-" elsewhere), the share of the wall time in assembly
-//!    (material updates included), in the material updates alone and in numeric
-//!    factorization, and,
-//!    when `reference` is among the presets, the largest relative force error against the
-//!    reference run of the same scene over the samples whose reference force exceeds 1 % of
-//!    its peak.
-//!
-//! Expected on this machine (2 cores, unloaded, one thread): flat balanced 3738 dofs, sharp
-//! balanced 5906 dofs, 123 steps; balanced within 1 % of reference on both scenes.
-//!
-//! The solver speed work, measured on the meshes before the mesh-preset change (2 cores
-//! shared with other jobs, load average 4-6, one thread;
-//! `cargo run --release -p calib --example scene_timing -- fast balanced`, the second of two
-//! interleaved rounds of the solver before and after the solver speed work; CPU s is
-//! the whole `simulate` call, mesh generation included; the shares are of the wall time):
-//!
-//! | scene | preset | dofs | Newton its | Uzawa | assemblies | factorizations | wall s | CPU s | assembly | material | factorization |
-//! |---|---|---|---|---|---|---|---|---|---|---|---|
-//! | flat, before | fast | 2198 | 559 | 204 | 707 | 40 | 1.37 | 1.25 | 81 % | 54 % | 8 % |
-//! | flat, after | fast | 2198 | 559 | 204 | 707 | 40 | 0.93 | 0.91 | 62 % | 31 % | 9 % |
-//! | flat, before | balanced | 5658 | 518 | 201 | 671 | 49 | 3.33 | 3.27 | 78 % | 53 % | 10 % |
-//! | flat, after | balanced | 5658 | 517 | 201 | 670 | 49 | 2.14 | 2.10 | 58 % | 30 % | 12 % |
-//! | sharp, before | fast | 2198 | 376 | 172 | 749 | 373 | 2.26 | 2.23 | 70 % | 40 % | 27 % |
-//! | sharp, after | fast | 2198 | 548 | 172 | 706 | 62 | 1.28 | 0.88 | 59 % | 30 % | 15 % |
-//! | sharp, before | balanced | 5658 | 366 | 170 | 732 | 366 | 6.80 | 6.52 | 65 % | 37 % | 31 % |
-//! | sharp, after | balanced | 5658 | 520 | 175 | 682 | 65 | 3.66 | 2.52 | 58 % | 28 % | 15 % |
-//!
-//! 123 steps everywhere. The balanced forces after the change (`oocyte simulate`'s
-//! force.csv) agree with those before to 1e-9 relative at every sample. On a quieter
-//! moment of the same session flat balanced took 2.47 s CPU before and 1.93 s after, sharp
-//! balanced 6.12 s and 1.92 s. After the merge with the new presets (same session, load
-//! average 3-4):
-//!
-//! | scene | preset | dofs | Newton its | Uzawa | assemblies | factorizations | wall s | CPU s | assembly | material | factorization |
-//! |---|---|---|---|---|---|---|---|---|---|---|---|
-//! | flat | fast | 2198 | 559 | 204 | 707 | 40 | 0.93 | 0.86 | 62 % | 31 % | 9 % |
-//! | flat | balanced | 3738 | 613 | 216 | 762 | 44 | 1.99 | 1.87 | 61 % | 30 % | 10 % |
-//! | sharp | fast | 2198 | 548 | 172 | 706 | 62 | 1.15 | 1.05 | 60 % | 29 % | 14 % |
-//! | sharp | balanced | 5906 | 540 | 178 | 718 | 82 | 2.98 | 2.86 | 56 % | 27 % | 17 % |
-//!
-//! Wall times depend on the machine's load (the shares much less).
+//! 2. Simulates each variant, one after the other in this process.
+//! 3. Prints a markdown table, one row per variant: dofs, steps, Newton iterations,
+//!    multiplier (Uzawa) updates, global assemblies and factorizations, median wall and CPU
+//!    seconds of the simulation (CPU: user + system of this process, from `/proc/self/stat`;
+//!    "-" elsewhere), the share of the wall time in assembly (material updates included), in
+//!    the material updates alone and in numeric factorization, and, when `reference` is among
+//!    the presets, the largest relative force error against the `reference` run (order 2, the
+//!    first sampling and thread count) of the same scene over the samples whose reference
+//!    force exceeds 1 % of its peak. The last line gives the load average before and after.
 
 use std::path::Path;
 
+use calib::axifem::Parallelism;
+use calib::scene::StepSampling;
 use calib::{Scene, SimulationOptions, SimulationResult, simulate};
+
+mod common;
 
 /// Largest |f - f_ref| / |f_ref| over samples with |f_ref| > 1 % of the reference peak.
 fn max_force_error(run: &SimulationResult, reference: &SimulationResult) -> f64 {
@@ -85,91 +59,211 @@ fn cpu_seconds() -> Option<f64> {
     Some((ticks(11)? + ticks(12)?) / 100.0)
 }
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let save = match args.iter().position(|a| a == "--save") {
-        Some(i) if i + 1 < args.len() => {
-            let dir = std::path::PathBuf::from(args.remove(i + 1));
-            args.remove(i);
-            std::fs::create_dir_all(&dir)?;
-            Some(dir)
-        }
-        Some(_) => return Err("--save needs a directory".into()),
-        None => None,
-    };
-    if args.is_empty() {
-        args = vec!["balanced".into(), "reference".into()];
+/// The 1, 5 and 15 minute load averages, or "-".
+fn load_average() -> String {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()
+        .map(|s| s.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
+        .unwrap_or_else(|| "-".into())
+}
+
+fn median(mut x: Vec<f64>) -> f64 {
+    x.sort_by(f64::total_cmp);
+    match x.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => x[n / 2],
+        n => 0.5 * (x[n / 2 - 1] + x[n / 2]),
     }
-    // (label, preset, order)
-    let mut presets: Vec<(String, String, u8)> = Vec::new();
-    for a in &args {
+}
+
+/// One compared set-up of a scene.
+struct Variant {
+    preset: String,
+    order: u8,
+    sampling: StepSampling,
+    threads: usize,
+}
+
+impl Variant {
+    fn is_reference(&self, first: &Variant) -> bool {
+        self.preset == "reference"
+            && self.order == 2
+            && self.sampling == first.sampling
+            && self.threads == first.threads
+    }
+}
+
+/// A comma-separated list of `parse`d values.
+fn list<T>(text: &str, flag: &str, parse: impl Fn(&str) -> Option<T>) -> Result<Vec<T>, String> {
+    text.split(',')
+        .map(|v| parse(v.trim()).ok_or_else(|| format!("{flag} {text}: `{v}` is not valid")))
+        .collect()
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = common::Args::from_env();
+    let runs: usize = args.parse_or("--runs", 1)?;
+    if runs == 0 {
+        return Err("--runs must be at least 1".into());
+    }
+    let samplings = match args.value("--sampling") {
+        None => vec![StepSampling::default()],
+        Some(v) => list(&v, "--sampling", |s| match s {
+            "stepped" => Some(StepSampling::Stepped),
+            "interpolated" => Some(StepSampling::Interpolated),
+            _ => None,
+        })?,
+    };
+    let threads = match args.value("--threads") {
+        None => vec![1],
+        Some(v) => list(&v, "--threads", |s| {
+            s.parse::<usize>().ok().filter(|&t| t > 0)
+        })?,
+    };
+    let save = args.value("--save").map(std::path::PathBuf::from);
+    if let Some(dir) = &save {
+        std::fs::create_dir_all(dir)?;
+    }
+    let mut presets: Vec<&str> = args.positional();
+    if presets.is_empty() {
+        presets = vec!["balanced", "reference"];
+    }
+    let mut variants: Vec<Variant> = Vec::new();
+    for a in &presets {
         let (p, order) = match a.split_once(':') {
             Some((p, "1")) => (p, 1),
             Some((p, "2")) => (p, 2),
-            None => (a.as_str(), 2),
+            None => (*a, 2),
             Some(_) => return Err(format!("{a}: the order after ':' is 1 or 2").into()),
         };
         oocyte_geom::MeshPreset::from_name(p)?;
-        let label = if order == 1 {
-            format!("{p}, order 1")
-        } else {
-            p.to_string()
-        };
-        presets.push((label, p.to_string(), order));
+        for &sampling in &samplings {
+            for &t in &threads {
+                variants.push(Variant {
+                    preset: p.to_string(),
+                    order,
+                    sampling,
+                    threads: t,
+                });
+            }
+        }
     }
+    let show_sampling = samplings.len() > 1;
+    let show_threads = threads.len() > 1;
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/scenes");
-    println!(
-        "| scene | preset | dofs | steps | Newton its | Uzawa updates | assemblies | factorizations | wall s | CPU s | assembly | material | factorization | max force error vs reference |"
+    let load_before = load_average();
+    let mut header = String::from("| scene | preset |");
+    if show_sampling {
+        header.push_str(" sampling |");
+    }
+    if show_threads {
+        header.push_str(" threads |");
+    }
+    header.push_str(
+        " dofs | steps | Newton its | Uzawa updates | assemblies | factorizations | wall s | CPU s | assembly | material | factorization | max force error vs reference |",
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    println!("{header}");
+    println!("{}", "|---".repeat(header.matches('|').count() - 1) + "|");
     for name in ["flat", "sharp"] {
         let base = Scene::from_file(&dir.join(format!("oocyte_{name}.toml")))?;
-        let mut runs: Vec<(String, SimulationResult, Option<f64>)> = Vec::new();
-        for (label, p, order) in &presets {
-            let mut scene = base.clone();
-            scene.mesh.preset = Some(p.clone());
-            scene.mesh.order = Some(*order);
-            let cpu0 = cpu_seconds();
-            let run = simulate(&scene, &SimulationOptions::default())?;
-            let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
-            if let Some(dir) = &save {
+        // per variant: the last run, and the wall and CPU seconds of every run
+        let mut results: Vec<Option<SimulationResult>> = variants.iter().map(|_| None).collect();
+        let mut walls: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
+        let mut cpus: Vec<Vec<f64>> = vec![Vec::new(); variants.len()];
+        for _ in 0..runs {
+            for (i, v) in variants.iter().enumerate() {
+                let mut scene = base.clone();
+                scene.mesh.preset = Some(v.preset.clone());
+                scene.mesh.order = Some(v.order);
+                scene.solver.sampling = Some(v.sampling);
+                let options = SimulationOptions {
+                    parallelism: if v.threads == 1 {
+                        Parallelism::Serial
+                    } else {
+                        Parallelism::Rayon { threads: v.threads }
+                    },
+                };
+                let cpu0 = cpu_seconds();
+                let run = simulate(&scene, &options)?;
+                if let Some(c) = cpu_seconds().zip(cpu0).map(|(b, a)| b - a) {
+                    cpus[i].push(c);
+                }
+                walls[i].push(run.summary.wall_seconds);
+                results[i] = Some(run);
+            }
+        }
+        if let Some(dir) = &save {
+            for (v, r) in variants.iter().zip(&results) {
+                let Some(r) = r else { continue };
                 let mut csv = String::from("time_s,depth_um,force_nN\n");
-                for f in &run.force {
+                for f in &r.force {
                     csv.push_str(&format!("{},{},{}\n", f.time_s, f.depth_um, f.force_nn));
                 }
-                let suffix = if *order == 1 { "-o1" } else { "" };
-                std::fs::write(dir.join(format!("{name}-{p}{suffix}.csv")), csv)?;
+                let mut file = format!("{name}-{}", v.preset);
+                if v.order == 1 {
+                    file.push_str("-o1");
+                }
+                if v.sampling == StepSampling::Stepped {
+                    file.push_str("-stepped");
+                }
+                if v.threads > 1 {
+                    file.push_str(&format!("-t{}", v.threads));
+                }
+                std::fs::write(dir.join(file + ".csv"), csv)?;
             }
-            runs.push((label.clone(), run, cpu));
         }
-        let reference = runs
+        let reference = variants
             .iter()
-            .find(|(p, _, _)| p == "reference")
-            .map(|(_, r, _)| r);
-        for (p, r, cpu) in &runs {
+            .position(|v| v.is_reference(&variants[0]))
+            .and_then(|i| results[i].as_ref());
+        for (i, v) in variants.iter().enumerate() {
+            let Some(r) = &results[i] else { continue };
             let s = &r.summary;
             let share = |x: f64| format!("{:.0} %", 100.0 * x / s.wall_seconds);
             let error = match reference {
-                Some(reference) if p != "reference" => {
+                Some(reference) if !v.is_reference(&variants[0]) => {
                     format!("{:.2} %", 100.0 * max_force_error(r, reference))
                 }
                 _ => "-".into(),
             };
-            let cpu = cpu.map_or("-".into(), |c| format!("{c:.2}"));
+            let cpu = if cpus[i].is_empty() {
+                "-".into()
+            } else {
+                format!("{:.2}", median(cpus[i].clone()))
+            };
+            let mut row = format!(
+                "| {name} | {}{} |",
+                v.preset,
+                if v.order == 1 { ", order 1" } else { "" }
+            );
+            if show_sampling {
+                row.push_str(match v.sampling {
+                    StepSampling::Stepped => " stepped |",
+                    StepSampling::Interpolated => " interpolated |",
+                });
+            }
+            if show_threads {
+                row.push_str(&format!(" {} |", v.threads));
+            }
             println!(
-                "| {name} | {p} | {} | {} | {} | {} | {} | {} | {:.2} | {cpu} | {} | {} | {} | {error} |",
+                "{row} {} | {} | {} | {} | {} | {} | {:.2} | {cpu} | {} | {} | {} | {error} |",
                 s.dofs,
                 s.steps,
                 s.newton_iterations,
                 s.uzawa_updates,
                 s.assemblies,
                 s.factorizations,
-                s.wall_seconds,
+                median(walls[i].clone()),
                 share(s.assembly_seconds),
                 share(s.material_seconds),
                 share(s.factorization_seconds),
             );
         }
     }
+    println!();
+    println!(
+        "{runs} run(s) of each variant, alternating; medians. Load average before: {load_before}; after: {}.",
+        load_average()
+    );
     Ok(())
 }

@@ -20,6 +20,22 @@ impl Args {
         self.0.get(i).map(String::as_str)
     }
 
+    /// The arguments that are neither a `--name` flag nor the value after one (every flag
+    /// takes a value here).
+    pub fn positional(&self) -> Vec<&str> {
+        let mut out = Vec::new();
+        let mut i = 0;
+        while i < self.0.len() {
+            if self.0[i].starts_with("--") {
+                i += 2;
+            } else {
+                out.push(self.0[i].as_str());
+                i += 1;
+            }
+        }
+        out
+    }
+
     /// The value after `--name`, if given.
     pub fn value(&self, name: &str) -> Option<String> {
         let i = self.0.iter().position(|a| a == name)?;
