@@ -38,6 +38,17 @@ fn check(section: Section, shape: RigidShape) {
         last.records[0].active,
         out.summary()
     );
+    let support = match section {
+        Section::Half => "pipette (half section)",
+        _ => "symmetry plane (quarter section)",
+    };
+    let indenter = match shape {
+        RigidShape::Sphere { radius_um } => format!("{radius_um} um sphere"),
+        _ => "flat".to_string(),
+    };
+    println!(
+        "| contact exactness, default oocyte (fast), {indenter} on the {support}, 3 um | gap {gap:.0e} um at active nodes, penetration {pen:.0e} um, multipliers >= 0, force = support reaction to {eq:.0e} |"
+    );
     assert!(out.rows.iter().all(|r| r.records[0].active > 0));
     assert!(gap < 1e-10, "gap at an active node {gap:e}");
     assert!(pen < 1e-10, "penetration at an inactive node {pen:e}");

@@ -82,13 +82,15 @@ fn e_star() -> f64 {
     e / (1.0 - nu * nu)
 }
 
-fn check(run: &Run, r_eff: f64, tol: f64) {
+fn check(label: &str, run: &Run, r_eff: f64, tol: f64) {
+    let mut worst: f64 = 0.0;
     for ((&d, &f), &support) in run.travel.iter().zip(&run.force).zip(&run.support) {
         let hertz = 4.0 / 3.0 * e_star() * r_eff.sqrt() * d.powf(1.5);
         println!(
             "d = {d:.4} um: F = {f:.6} nN, Hertz {hertz:.6} nN, ratio {:.4}",
             f / hertz
         );
+        worst = worst.max((f / hertz - 1.0).abs());
         assert!(
             (f / hertz - 1.0).abs() < tol,
             "d = {d}: {f} vs Hertz {hertz}"
@@ -111,12 +113,18 @@ fn check(run: &Run, r_eff: f64, tol: f64) {
         "negative multiplier {:e}",
         run.min_multiplier
     );
+    println!(
+        "| Hertz, {label}, d/R <= 2e-3 | within {:.1} % of Hertz; gap {:.0e} um at active nodes, penetration {:.0e} um, multipliers >= 0 |",
+        100.0 * worst,
+        run.worst_gap,
+        run.worst_penetration
+    );
 }
 
 #[test]
 fn hertz_flat_on_sphere_between_plates() {
     let run = indent(RigidShape::Flat, 0.15, 0.05, ElementOrder::Quadratic);
-    check(&run, R, 0.02);
+    check("rigid flat on a sphere, Q9", &run, R, 0.02);
 }
 
 #[test]
@@ -128,7 +136,12 @@ fn hertz_rigid_sphere_on_sphere() {
         0.1,
         ElementOrder::Quadratic,
     );
-    check(&run, 1.0 / (1.0 / ri + 1.0 / R), 0.02);
+    check(
+        "rigid 10 um sphere on a sphere, Q9",
+        &run,
+        1.0 / (1.0 / ri + 1.0 / R),
+        0.02,
+    );
 }
 
 /// Both Hertz cases with linear elements (four bilinear sub-elements on each Q9's nodes):
@@ -136,8 +149,18 @@ fn hertz_rigid_sphere_on_sphere() {
 #[test]
 fn hertz_with_linear_elements() {
     let lin = ElementOrder::Linear;
-    check(&indent(RigidShape::Flat, 0.15, 0.05, lin), R, 0.02);
+    check(
+        "rigid flat on a sphere, linear",
+        &indent(RigidShape::Flat, 0.15, 0.05, lin),
+        R,
+        0.02,
+    );
     let ri = 10.0;
     let run = indent(RigidShape::Sphere { radius_um: ri }, 0.1, 0.1, lin);
-    check(&run, 1.0 / (1.0 / ri + 1.0 / R), 0.02);
+    check(
+        "rigid 10 um sphere on a sphere, linear",
+        &run,
+        1.0 / (1.0 / ri + 1.0 / R),
+        0.02,
+    );
 }

@@ -129,6 +129,13 @@ fn active_set_hook_supports_exact_frictionless_contact() {
         (force - hertz).abs() / hertz,
         sim.stats().active_set_passes
     );
+    println!(
+        "| active-set hook (test-local rigid flat on a quarter sphere, R = 10 um, d = 0.2 um) | gap {worst_gap:.0e} um at {} active nodes, multipliers >= {min_multiplier:.1e} nN, multipliers = equator reaction to {:.0e}; {:+.1} % from Hertz (finite-size effect, a/R = {:.2}) |",
+        punch.active.len(),
+        (force - equator).abs() / force,
+        100.0 * (force - hertz) / hertz,
+        (radius * 0.2f64).sqrt() / radius
+    );
     assert!(punch.active.len() >= 3);
     assert!(worst_gap < 1e-12);
     assert!(min_multiplier >= 0.0);

@@ -197,11 +197,20 @@ fn element_tangent_matches_finite_differences() {
         ),
     ];
     for order in [ElementOrder::Quadratic, ElementOrder::Linear] {
+        let (mut low, mut high) = (f64::INFINITY, 0.0f64);
         for (name, m, v, dt) in cases {
             let err = check(m, v, dt, order);
             println!("{name}, {order:?}: max |K - FD| / max |K| = {err:.2e}");
+            (low, high) = (low.min(err), high.max(err));
             assert!(err < 1e-7, "{name}, {order:?}: {err}");
         }
+        let element = match order {
+            ElementOrder::Quadratic => "Q9",
+            ElementOrder::Linear => "linear",
+        };
+        println!(
+            "| element tangent vs central differences, {element} (six laws: displacement, mixed, augmented; TNT with dt > 0) | max relative error {low:.0e} to {high:.0e} |"
+        );
     }
 }
 

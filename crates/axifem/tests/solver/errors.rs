@@ -97,4 +97,7 @@ fn error_messages() {
         })
         .unwrap_err();
     assert_eq!(e.to_string(), "unknown node set `tip`");
+    println!(
+        "| error messages | every user-visible message of `try_new` / `run` checked verbatim |"
+    );
 }

@@ -47,23 +47,36 @@ fn assert_quadratic(name: &str, tr: &[f64]) {
         e.iter().map(|x| format!("{x:.3e}")).collect::<Vec<_>>()
     );
     let mut checked = 0;
+    let mut ratios = Vec::new();
     for k in 1..e.len() - 1 {
         let ratio = e[k + 1] / (e[k] * e[k]);
         println!("  k = {k}: e_k+1 / e_k^2 = {ratio:.3e}");
         // asymptotic range: the step is small, the next one above round-off
         if e[k] < 1e-2 && e[k + 1] > 1e-12 {
+            ratios.push(format!("{ratio:.2}"));
             assert!(ratio < 50.0, "{name}: not quadratic at k = {k}: {ratio}");
             checked += 1;
         }
     }
     assert!(checked >= 1, "{name}: no iteration in the asymptotic range");
+    println!(
+        "| Newton, thick sphere inflated in one step, {name} | relative residuals {}; e_k+1 / e_k^2 = {} |",
+        e.iter()
+            .map(|x| format!("{x:.1e}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        ratios.join(", ")
+    );
     assert!(*e.last().unwrap() < 1e-10);
 }
 
 #[test]
 fn newton_converges_quadratically_at_finite_strain() {
     let tr = trace(Material::neo_hookean(1.0, 5.0).unwrap(), 0.45);
-    assert_quadratic("compressible neo-Hookean, K/G = 5 (mixed u-p)", &tr);
+    assert_quadratic(
+        "p = 0.45 G, compressible neo-Hookean, K/G = 5 (mixed u-p)",
+        &tr,
+    );
     let inc = Material::try_new(
         Volumetric::Incompressible,
         vec![Network::Static { shear_modulus: 1.0 }],
@@ -71,7 +84,7 @@ fn newton_converges_quadratically_at_finite_strain() {
     .unwrap();
     let tr = trace(inc, 0.05);
     assert_quadratic(
-        "incompressible (augmented Lagrangian, first Uzawa pass)",
+        "p = 0.05 G, incompressible (augmented Lagrangian, first Uzawa pass)",
         &tr,
     );
 }

@@ -63,6 +63,10 @@ fn normal_constraint_along_z_equals_prescribed_uz() {
     println!(
         "rotated (0,1) vs prescribed u_z: max |du| = {diff:.2e}, force {fa:.12} vs multipliers {fb:.12}"
     );
+    println!(
+        "| rotated nodal constraint along z vs a prescribed u_z | displacements equal to {diff:.0e} um; reaction = multipliers to {:.0e} relative |",
+        (fa - fb).abs() / fa.abs()
+    );
     assert!(diff < 1e-12);
     assert!((fa - fb).abs() < 1e-10 * fa.abs());
 }
@@ -109,6 +113,9 @@ fn inclined_constraint_is_exact() {
     });
     println!(
         "inclined n = {n:?}: max |u.n - g| = {worst:.2e} um, max tangential reaction {tang:.2e} nN"
+    );
+    println!(
+        "| inclined nodal constraint, normal at 0.3 rad | max abs(u.n - g) {worst:.0e} um; tangential reaction {tang:.0e} nN |"
     );
     assert!(worst < 1e-13);
     assert!(tang < 1e-9);

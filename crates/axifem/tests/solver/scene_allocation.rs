@@ -41,6 +41,12 @@ fn elastic_scene_allocates_nothing() {
             st.internal_variables,
             st.pressure_unknowns
         );
+        println!(
+            "| elastic scene allocation, K/G = {k} ({}) | {} internal variables, {} pressure unknowns |",
+            format!("{:?}", sim.region_formulations()[0]).to_lowercase(),
+            st.internal_variables,
+            st.pressure_unknowns
+        );
         assert_eq!(st.internal_variables, 0);
         assert_eq!(st.pressure_unknowns, 0);
         assert!(sim.internal_state().is_empty());
@@ -92,6 +98,11 @@ fn inert_dynamic_network_changes_nothing() {
     println!(
         "inert network: max |du| / max |u| = {:.2e}, reaction {ra:.12} vs {rb:.12}",
         diff / umax
+    );
+    println!(
+        "| inert dynamic network (rate 0) | max displacement change {:.0e} relative, reaction to {:.0e} |",
+        diff / umax,
+        (ra - rb).abs() / ra.abs()
     );
     assert!(diff / umax < 1e-10);
     assert!((ra - rb).abs() / ra.abs() < 1e-10);

@@ -60,6 +60,11 @@ fn failed_steps_are_cut_back_and_samples_are_exact() {
     let f = out.samples[2].reactions[0][1];
     let expected = 0.45 * std::f64::consts::PI * a * a;
     println!("equator reaction {f:.9} nN, p pi a^2 = {expected:.9} nN");
+    println!(
+        "| adaptive stepping (dt = 1 s too large for the incompressible sphere in 6 Newton iterations; a non-positive pivot is shifted, not cut back) | {} cut-back(s), samples exactly at 0.3, 0.7, 1.0, 1.5 s; equator reaction = p pi a^2 to {:.0e} |",
+        st.cutbacks,
+        (f.abs() - expected).abs() / expected
+    );
     assert!((f.abs() - expected).abs() < 1e-8 * expected);
 }
 

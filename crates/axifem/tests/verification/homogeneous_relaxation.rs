@@ -103,5 +103,8 @@ fn homogeneous_relaxation_matches_the_material_point_driver() {
         );
     }
     println!("max |sigma_FE - sigma_driver| = {worst:.2e} kPa (peak {peak:.3} kPa)");
+    println!(
+        "| homogeneous relaxation vs tnt driver (zona TNT, 5 s) | max stress difference {worst:.1e} kPa (peak {peak:.2} kPa) |"
+    );
     assert!(worst < 1e-4 * peak, "{worst}");
 }

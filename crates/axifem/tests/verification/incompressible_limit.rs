@@ -63,15 +63,20 @@ fn force_order(bulk: Option<f64>, choice: ElementChoice, order: ElementOrder) ->
 #[test]
 fn displacement_elements_are_accurate_below_the_mixed_threshold() {
     let threshold = axifem::FormulationOptions::default().mixed_threshold;
+    let mut worst: f64 = 0.0;
     for ratio in [0.5, 1.0, 2.0, 3.0, 5.0, 10.0] {
         let fm = force(Some(ratio), ElementChoice::Mixed);
         let fd = force(Some(ratio), ElementChoice::Displacement);
         let d = (fd - fm) / fm;
         println!("K/G = {ratio}: displacement-only vs mixed: {d:+.3e}");
         if ratio < threshold {
+            worst = worst.max(d.abs());
             assert!(d.abs() < 5e-3, "K/G = {ratio}: {d}");
         }
     }
+    println!(
+        "| bonded disc below the mixed threshold (K/G < {threshold}), displacement vs mixed Q9 | largest difference {worst:.1e} |"
+    );
 }
 
 #[test]
@@ -79,6 +84,7 @@ fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock(
     let exact = force(None, ElementChoice::Auto);
     println!("exact incompressible (augmented Lagrangian): F = {exact:.8} nN");
     let mut prev = f64::INFINITY;
+    let (mut mixed, mut locked) = (Vec::new(), Vec::new());
     for e in 1..=6 {
         let k = 10f64.powi(e);
         let f = force(Some(k), ElementChoice::Mixed);
@@ -88,6 +94,8 @@ fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock(
         println!(
             "K/G = 1e{e}: mixed F = {f:.8} (rel. diff {d:.2e}), displacement-only F = {fd:.8} (rel. diff {dd:+.2e})"
         );
+        mixed.push(format!("{d:.1e}"));
+        locked.push(format!("{:+.0} %", 100.0 * dd));
         assert!(d < prev, "mixed difference must decrease with K/G");
         prev = d;
         if e >= 3 {
@@ -104,6 +112,11 @@ fn mixed_elements_reach_the_incompressible_limit_and_displacement_elements_lock(
             );
         }
     }
+    println!(
+        "| incompressible limit, bonded disc, Q9, K/G = 1e1..1e6 | mixed vs exact: {}; displacement-only: {} |",
+        mixed.join(", "),
+        locked.join(", ")
+    );
 }
 
 /// [`ElementOrder::Linear`] (8 x 8 bilinear sub-elements on the same nodes, the P1 pressure
@@ -126,6 +139,13 @@ fn linear_order_mixed_elements_do_not_lock() {
         rel(mixed, exact),
         rel(disp, exact),
         rel(disp_q9, exact_q9)
+    );
+    println!(
+        "| incompressible limit, bonded disc, linear, K/G = 1e4 | exact force {:+.1e} from Q9's; mixed {:.1e} from exact; displacement-only {:.1} x the exact force (Q9 {:.2} x) |",
+        rel(exact, exact_q9),
+        rel(mixed, exact).abs(),
+        disp / exact,
+        disp_q9 / exact_q9
     );
     assert!(rel(exact, exact_q9).abs() < 0.05);
     assert!(rel(mixed, exact).abs() < 5e-3);

@@ -32,6 +32,10 @@ fn lame_small_load_compressible_and_nearly_incompressible() {
             "K/G = {k}: formulation {:?}, u(A) = {ui:.6e} (Lame {ei:.6e}, rel {ri:.2e}), u(B) = {uo:.6e} (Lame {eo:.6e}, rel {ro:.2e})",
             sim.region_formulations()[0]
         );
+        println!(
+            "| Lame thick sphere, p = 1e-5 G, 4 x 8 Q9, K/G = {k} ({}) | u(A) within {ri:.1e}, u(B) within {ro:.1e} relative |",
+            format!("{:?}", sim.region_formulations()[0]).to_lowercase()
+        );
         assert!(ri < 1e-3 && ro < 1e-3);
     }
 }

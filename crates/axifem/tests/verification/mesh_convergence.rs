@@ -68,6 +68,10 @@ fn reaction_force_converges_with_the_expected_order() {
     let q1 = ((f[0] - f[1]).abs() / (f[1] - f[2]).abs()).log2();
     let q2 = ((f[1] - f[2]).abs() / (f[2] - f[3]).abs()).log2();
     println!("observed orders: {q1:.2}, {q2:.2}");
+    println!(
+        "| mesh convergence, plate reaction of a pressurised tube, Q9, 1-8 elements through the wall | observed orders {q1:.1}, {q2:.1}; finest within {:.1e} of Lame (finite-strain effect) |",
+        (f[3].abs() - exact).abs() / exact
+    );
     assert!(q1 >= 3.0 && q2 >= 3.5, "{q1} {q2}");
     assert!((f[3].abs() - exact).abs() / exact < 2e-3);
 }
@@ -98,6 +102,15 @@ fn linear_order_converges_at_order_two() {
         .collect();
     println!(
         "linear observed orders: {q:.2?}; quadratic, 4 elements: rel {:.2e}",
+        err(quad)
+    );
+    println!(
+        "| mesh convergence, the same tube, linear, 1-16 patches through the wall | observed orders {}; at 4: {:.1e} from Q9 x 8 (Q9 x 4: {:.1e}) |",
+        q.iter()
+            .map(|o| format!("{o:.2}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        err(lin[2]),
         err(quad)
     );
     assert!(q.iter().all(|&o| o > 1.6 && o < 2.4), "{q:?}");

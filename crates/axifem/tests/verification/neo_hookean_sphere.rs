@@ -38,6 +38,10 @@ fn incompressible_inflation_matches_closed_form() {
         .iter()
         .flatten()
         .fold(0.0f64, |m, x| m.max(x.abs()));
+    println!(
+        "| incompressible neo-Hookean sphere, p = 0.6 G | l_a = {la:.2}; closed-form p(l_a) within {:.1e}; max projected abs(J - 1) = {viol:.0e} (tolerance 1e-10) |",
+        (pc - p).abs() / p
+    );
     assert!(viol < 1e-10, "constraint {viol}");
 }
 
@@ -63,5 +67,9 @@ fn nearly_incompressible_mixed_inflation_close_to_incompressible() {
         SolverOptions::default(),
     );
     println!("u(A): incompressible {ui:.6}, K/G = 1e4 mixed {uk:.6}");
+    println!(
+        "| neo-Hookean sphere, p = 0.6 G, mixed K/G = 1e4 vs incompressible | u(A) within {:.1e} |",
+        (ui - uk).abs() / ui
+    );
     assert!((ui - uk).abs() / ui < 1e-3);
 }

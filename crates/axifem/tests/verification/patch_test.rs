@@ -86,6 +86,14 @@ fn patch(formulation: axifem::ElementChoice, order: axifem::ElementOrder) {
     println!(
         "patch {formulation:?} {order:?}: max displacement error {err:e} um, max stress error {serr:e} kPa"
     );
+    let element = match order {
+        axifem::ElementOrder::Quadratic => "Q9",
+        axifem::ElementOrder::Linear => "linear (2 x 2 Q4 on the Q9 nodes)",
+    };
+    println!(
+        "| patch test, distorted {element} patch, {}, finite homogeneous stretch | displacement error {err:.0e} um, stress error {serr:.0e} kPa |",
+        format!("{formulation:?}").to_lowercase()
+    );
     assert!(err < 1e-12, "displacement error {err}");
     assert!(serr < 1e-10, "stress error {serr}");
 }

@@ -67,5 +67,8 @@ fn sls_sphere_ramp_hold_matches_correspondence_solution() {
         "steps {}, Newton {}, Uzawa {}, cut-backs {}",
         st.steps, st.newton_iterations, st.uzawa_updates, st.cutbacks
     );
+    println!(
+        "| SLS sphere, ramp-hold pressure vs correspondence principle, 6 s | u(A) within {worst:.1e} relative |"
+    );
     assert!(worst < 3e-3, "{worst}");
 }

@@ -1,0 +1,121 @@
+//! The ramp's time step against a fast dynamic network: the step cap `[solver]
+//! ramp_rate_step` (the ramp's step is at most `ramp_rate_step / k_max`) against a finely
+//! stepped run.
+//!
+//! ```text
+//! cargo run --release -p calib --example fast_kinetics
+//! ```
+//!
+//! Corner `g_zs 0.2, g_zd 0.05 kPa, k_z 2 1/s, kappa_z 200 kPa, g_c 1 kPa, k_c 10 1/s` of
+//! the default space (corner 60): the dataset template `flat:fast` (the default oocyte, flat
+//! punch, fast mesh, 10 um at 1 um/s, a sample every 0.5 s, `calib::dataset::template`) at
+//! that corner, held 1 s, through `calib::simulate`, one run after the other on one thread.
+//! The finely stepped run steps onto a sample every 0.0125 s (`sampling = "stepped"`,
+//! `k_c dt` = 0.125); the others use `ramp_rate_step` 100 (uncapped: the ramp's steps follow
+//! the 0.5 s samples, `k_c dt` = 5), 2, 1, 0.5 (the default) and 0.25.
+//!
+//! Prints one markdown table: the cap, steps, wall seconds, the relative force error at the
+//! end of the ramp (t = 10 s), the largest relative error from t = 1 s on (with its time) and
+//! the error 1 s into the hold, all against the finely stepped run at the same times; then a
+//! line with the finely stepped run's steps and ramp-end force.
+
+use std::path::Path;
+
+use calib::dataset::{apply, template};
+use calib::scene::StepSampling;
+use calib::simulate::{ForceSample, SimulationResult};
+use calib::{Scene, SimulationOptions, simulate};
+use surrogate::space::ParameterSpace;
+
+/// The corner's index in the default space (bit i set: parameter i at its upper bound).
+const CORNER: u64 = 60;
+
+fn corner_scene() -> Result<Scene, Box<dyn std::error::Error>> {
+    let space = ParameterSpace::oocyte_default();
+    let unit: Vec<f64> = (0..space.len())
+        .map(|i| f64::from(u8::from(CORNER >> i & 1 == 1)))
+        .collect();
+    let values = space.denormalise(&unit)?;
+    let base = template("flat:fast", Path::new("."))?;
+    let mut scene = apply(&base.scene, &space.point(CORNER, &values)?)?;
+    scene.protocol.hold_s = 1.0;
+    scene.protocol.sample_dt_s = 0.5;
+    Ok(scene)
+}
+
+fn run(label: &str, scene: &Scene) -> Result<SimulationResult, String> {
+    scene.validate().map_err(|e| format!("{label}: {e}"))?;
+    eprintln!("fast_kinetics: {label}");
+    simulate(scene, &SimulationOptions::default()).map_err(|e| format!("{label}: {e}"))
+}
+
+/// The force of `fine` at time `t` (s): the sample at that time.
+fn at(fine: &[ForceSample], t: f64) -> Result<f64, String> {
+    fine.iter()
+        .find(|s| (s.time_s - t).abs() < 1e-9)
+        .map(|s| s.force_nn)
+        .ok_or_else(|| format!("the finely stepped run has no sample at t = {t} s"))
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    if let Some(a) = std::env::args().nth(1) {
+        return Err(format!("{a}: fast_kinetics takes no arguments").into());
+    }
+    let base = corner_scene()?;
+    let mut fine_scene = base.clone();
+    fine_scene.protocol.sample_dt_s = 0.0125;
+    fine_scene.solver.sampling = Some(StepSampling::Stepped);
+    let fine = run("stepped every 0.0125 s", &fine_scene)?;
+    let ramp_end = at(&fine.force, 10.0)?;
+    println!(
+        "| `ramp_rate_step` | steps | wall s | F(ramp end) error | largest error, t >= 1 s | 1 s into the hold |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let caps: [(&str, f64); 5] = [
+        ("uncapped (100: `k_c dt` = 5)", 100.0),
+        ("2", 2.0),
+        ("1", 1.0),
+        ("**0.5 (default)**", 0.5),
+        ("0.25", 0.25),
+    ];
+    for (label, cap) in caps {
+        let mut scene = base.clone();
+        scene.solver.ramp_rate_step = Some(cap);
+        let r = run(label, &scene)?;
+        let rel = |s: &ForceSample| -> Result<f64, String> {
+            let f = at(&fine.force, s.time_s)?;
+            Ok((s.force_nn - f) / f)
+        };
+        let (mut worst, mut worst_t) = (0.0f64, 0.0);
+        let (mut end, mut hold) = (f64::NAN, f64::NAN);
+        for s in &r.force {
+            if s.time_s < 1.0 - 1e-9 {
+                continue;
+            }
+            let e = rel(s)?;
+            if e.abs() > worst.abs() {
+                (worst, worst_t) = (e, s.time_s);
+            }
+            if (s.time_s - 10.0).abs() < 1e-9 {
+                end = e;
+            }
+            if (s.time_s - 11.0).abs() < 1e-9 {
+                hold = e;
+            }
+        }
+        println!(
+            "| {label} | {} | {:.2} | {:+.2} % | {:+.2} % (t = {worst_t} s) | {:+.2} % |",
+            r.summary.steps,
+            r.summary.wall_seconds,
+            100.0 * end,
+            100.0 * worst,
+            100.0 * hold
+        );
+    }
+    println!();
+    println!(
+        "Finely stepped run: {} steps, {ramp_end:.3} nN at the end of the ramp.",
+        fine.summary.steps
+    );
+    Ok(())
+}
