@@ -74,7 +74,7 @@ for file in "${files[@]}"; do
         status=1
         continue
     fi
-    out=$(mktemp "${file}.XXXXXX")
+    out=$(mktemp)
     inside=0 line_no=0 opened=0 blocks=0
     keep=()
     while IFS= read -r line || [[ -n $line ]]; do
@@ -138,10 +138,8 @@ for file in "${files[@]}"; do
         ((blocks > 0)) || { echo "$file: no generated block" >&2; status=1; }
         echo "$file: $blocks generated blocks"
     fi
-    if [[ $mode == run ]]; then
-        mv "$out" "$file"
-    else
-        rm -f "$out"
-    fi
+    # in place, keeping the file's mode
+    [[ $mode == run ]] && cat "$out" >"$file"
+    rm -f "$out"
 done
 exit $status

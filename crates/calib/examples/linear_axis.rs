@@ -25,18 +25,10 @@ use calib::dataset::{apply, template};
 use calib::{Error, Scene, SimulationOptions, simulate};
 use surrogate::space::ParameterSpace;
 
+mod common;
+
 /// Corner 24's index in the default space (bit i set: parameter i at its upper bound).
 const CORNER: u64 = 24;
-
-/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (Linux,
-/// USER_HZ = 100); `None` where that file is unavailable.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
-    Some((ticks(11)? + ticks(12)?) / 100.0)
-}
 
 fn corner_scene(preset: &str) -> Result<Scene, Box<dyn std::error::Error>> {
     let space = ParameterSpace::oocyte_default();
@@ -75,9 +67,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         scene.mesh.linear_axis_radius_um = radius;
         scene.validate().map_err(|e| format!("{label}: {e}"))?;
         eprintln!("linear_axis: {label}");
-        let cpu0 = cpu_seconds();
+        let cpu0 = common::cpu_seconds();
         let result = simulate(&scene, &SimulationOptions::default());
-        let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+        let cpu = common::cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
         let outcome = match result {
             Ok(r) => Ok((
                 r.summary.dofs,

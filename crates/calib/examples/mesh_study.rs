@@ -161,16 +161,6 @@ fn errors(run: &[ForceSample], reference: &[ForceSample]) -> Result<(f64, f64, f
     Ok((worst, at, hold))
 }
 
-/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (Linux,
-/// USER_HZ = 100); `None` where that file is unavailable.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    let rest = stat.rsplit_once(')')?.1;
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
-    Some((ticks(11)? + ticks(12)?) / 100.0)
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = common::Args::from_env();
     let check = match args.get(0) {
@@ -193,10 +183,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .validate()
                 .map_err(|e| format!("{name}, {}: {e}", v.label))?;
             eprintln!("mesh_study: {name}, {}", v.label);
-            let cpu0 = cpu_seconds();
+            let cpu0 = common::cpu_seconds();
             let run = simulate(&scene, &SimulationOptions::default())
                 .map_err(|e| format!("{name}, {}: {e}", v.label))?;
-            let cpu = cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+            let cpu = common::cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
             runs.push((v.label, run, cpu));
         }
         let Some((_, finest, _)) = runs.last() else {

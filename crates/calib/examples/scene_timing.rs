@@ -48,17 +48,6 @@ fn max_force_error(run: &SimulationResult, reference: &SimulationResult) -> f64 
         .fold(0.0, f64::max)
 }
 
-/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (Linux; the
-/// clock ticks are USER_HZ = 100 there); `None` where that file is unavailable.
-fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // the fields after the parenthesised command name; utime and stime are fields 14 and 15
-    let rest = stat.rsplit_once(')')?.1;
-    let fields: Vec<&str> = rest.split_whitespace().collect();
-    let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
-    Some((ticks(11)? + ticks(12)?) / 100.0)
-}
-
 /// The 1, 5 and 15 minute load averages, or "-".
 fn load_average() -> String {
     std::fs::read_to_string("/proc/loadavg")
@@ -183,9 +172,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                         Parallelism::Rayon { threads: v.threads }
                     },
                 };
-                let cpu0 = cpu_seconds();
+                let cpu0 = common::cpu_seconds();
                 let run = simulate(&scene, &options)?;
-                if let Some(c) = cpu_seconds().zip(cpu0).map(|(b, a)| b - a) {
+                if let Some(c) = common::cpu_seconds().zip(cpu0).map(|(b, a)| b - a) {
                     cpus[i].push(c);
                 }
                 walls[i].push(run.summary.wall_seconds);

@@ -53,3 +53,14 @@ impl Args {
         }
     }
 }
+
+/// CPU seconds (user + system) of this process so far, from `/proc/self/stat` (Linux; the
+/// clock ticks are USER_HZ = 100 there); `None` where that file is unavailable.
+pub fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the fields after the parenthesised command name; utime and stime are fields 14 and 15
+    let rest = stat.rsplit_once(')')?.1;
+    let fields: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| fields.get(i)?.parse::<f64>().ok();
+    Some((ticks(11)? + ticks(12)?) / 100.0)
+}
