@@ -35,10 +35,10 @@ build() {
     crates=$(grep -c '^ *Compiling ' "$work/log.txt" || true)
     read -r wall user sys <"$work/time.txt"
     t=$(awk -v w="$wall" -v u="$user" -v s="$sys" 'BEGIN { printf "%.0f | %.0f", w, u + s }')
-    rows+=("| \`$label\` | $crates | $t |")
+    rows+=("| $label | $crates | $t |")
 }
-build "cargo build --release (cold)" cargo build --release
-build "then cargo build --release -p calib --example accuracy_cost" \
+build "\`cargo build --release\` (cold)" cargo build --release
+build "then \`cargo build --release -p calib --example accuracy_cost\`" \
     cargo build --release -p calib --example accuracy_cost
 
 echo "| command | crates compiled | wall s | CPU s |"
