@@ -65,12 +65,7 @@ pub fn template(name: &str, base: &Path) -> Result<Template> {
 /// Writes the parameters of `point` into a copy of `scene`, by the oocyte's names
 /// (module docs); [`apply_space`] also reads a space's own scene keys.
 pub fn apply(scene: &Scene, point: &ParameterPoint) -> std::result::Result<Scene, String> {
-    let mut s = scene.clone();
-    for (name, &value) in &point.values {
-        let (region, slot) = builtin(name)?;
-        set(&mut s, name, region, slot, 0, value)?;
-    }
-    Ok(s)
+    apply_with(scene, point, |_| &[])
 }
 
 /// Writes the parameters of `point` into a copy of `scene`: a parameter of `space` with
@@ -112,17 +107,28 @@ pub fn apply_space(
     point: &ParameterPoint,
     space: &surrogate::ParameterSpace,
 ) -> std::result::Result<Scene, String> {
-    let mut s = scene.clone();
-    for (name, &value) in &point.values {
-        let targets = space
+    apply_with(scene, point, |name| {
+        space
             .parameters()
             .iter()
-            .find(|p| &p.name == name)
-            .map_or(&[][..], |p| p.sets.as_slice());
+            .find(|p| p.name == name)
+            .map_or(&[][..], |p| p.sets.as_slice())
+    })
+}
+
+/// [`apply_space`] with the scene targets of each parameter name given by `targets` (empty:
+/// the oocyte's names).
+fn apply_with<'a>(
+    scene: &Scene,
+    point: &ParameterPoint,
+    targets: impl Fn(&str) -> &'a [surrogate::SceneTarget],
+) -> std::result::Result<Scene, String> {
+    let mut s = scene.clone();
+    for (name, &value) in &point.values {
+        let targets = targets(name);
         if targets.is_empty() {
             let (region, slot) = builtin(name)?;
             set(&mut s, name, region, slot, 0, value)?;
-            continue;
         }
         for t in targets {
             let (slot, index) = parse_key(name, &t.key)?;
