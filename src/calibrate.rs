@@ -7,10 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
-use calib::surrogate::TrainedModel;
 use oocyte::calib::batch::{Outcome, calibrate_all, experiments_in};
 use oocyte::calib::calibrate::{
-    CalibrationOptions, calibrate, load_model, parse_assignments, parse_names,
+    CalibrationOptions, Model, calibrate, load_model, parse_assignments, parse_names,
 };
 use oocyte::calib::experiment::{Experiment, Indenter, Metadata};
 use oocyte::calib::files::check_writable;
@@ -97,8 +96,8 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
 /// Calibrates a batch into `out` with a progress bar (see [`calib::batch::calibrate_all`]).
 pub fn run_batch(
     files: &[PathBuf],
-    model: &TrainedModel,
-    sharp_model: Option<&TrainedModel>,
+    model: &Model,
+    sharp_model: Option<&Model>,
     out: &Path,
     over: &Metadata,
     opts: &CalibrationOptions,

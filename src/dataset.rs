@@ -1,9 +1,11 @@
-//! `oocyte dataset SPEC --out DIR [--samples N] [--shard i/n] [--resume] [--threads N]`.
+//! `oocyte dataset SPEC --out DIR [--samples N] [--shard i/n] [--resume] [--threads N]`:
+//! `DIR/samples.jsonl`, `DIR/spec.toml` and the scene of each template,
+//! `DIR/scene_<template>.toml`.
 
 use std::path::Path;
 
 use calib::surrogate::{DatasetSpec, RunOptions, Shard, run_dataset};
-use oocyte::calib::dataset::{forward, spec_templates};
+use oocyte::calib::dataset::{check_recorded_templates, forward, record_templates, spec_templates};
 
 use crate::CliError;
 
@@ -29,6 +31,13 @@ pub fn run(
         Some(s) => Some(s.parse::<Shard>().map_err(sur)?),
         None => None,
     };
+    // the set records its templates' scenes (scene_<template>.toml, for `oocyte train`)
+    // when a run ends; a resumed run whose templates changed is refused first
+    let scene_err = |source| CliError::Scene {
+        file: out.to_path_buf(),
+        source,
+    };
+    check_recorded_templates(out, &templates).map_err(scene_err)?;
     let options = RunOptions {
         shard,
         resume,
@@ -44,6 +53,7 @@ pub fn run(
         &options,
     )
     .map_err(sur)?;
+    record_templates(out, &templates).map_err(scene_err)?;
     println!(
         "{}: {} of {} samples in this shard: {} ran ({} ok, {} failed), {} skipped, {:.1} s, {:.1} simulations/min -> {}",
         spec_file.display(),

@@ -79,7 +79,7 @@ pub const DEMO_REFINE: &str = "all";
 /// What the demo takes as known by default: nothing.
 pub const DEMO_FIX: &str = "";
 
-fn load(dir: &Path) -> Result<calib::surrogate::TrainedModel, CliError> {
+fn load(dir: &Path) -> Result<oocyte::calib::calibrate::Model, CliError> {
     load_model(dir).map_err(|source| CliError::Scene {
         file: dir.to_path_buf(),
         source,

@@ -54,7 +54,8 @@ enum Command {
         threads: usize,
     },
     /// Generate a training set: sample the spec's parameter space, simulate each point on
-    /// each scene template, append one JSON line per sample to DIR/samples.jsonl.
+    /// each scene template, append one JSON line per sample to DIR/samples.jsonl (with
+    /// DIR/spec.toml and each template's scene, DIR/scene_<template>.toml).
     Dataset {
         /// Dataset spec (TOML).
         spec: std::path::PathBuf,
@@ -75,7 +76,8 @@ enum Command {
         threads: Option<usize>,
     },
     /// Train the inverse network on a dataset: MODEL_DIR/model.safetensors, model.json,
-    /// report.json and predicted-vs-true plots.
+    /// report.json, predicted-vs-true plots, and the scene template of each history the
+    /// network reads (scene_<template>.toml, which calibration models the curves on).
     Train {
         /// Dataset directory (with samples.jsonl).
         dataset: std::path::PathBuf,
@@ -226,7 +228,8 @@ enum CliError {
 
 /// `oocyte train DIR --out MODEL_DIR [--preset default|paper] [--seed S]
 /// [--measurement default|none] [--mesh-pairs FINE_DIR] [--histories a,b]`: trains through
-/// `calib::training::train_model`, saves the model, writes report.json and the plots, prints
+/// `calib::training::train_model`, saves the model, writes report.json, the plots and the
+/// scene file of each history the network reads (`calib::training::model_scenes`), prints
 /// the report table.
 fn train(
     dataset_dir: &std::path::Path,
@@ -272,15 +275,24 @@ fn train(
         }
         config.histories = Some(names);
     }
+    let train_err = |e| CliError::Train(Box::new(e));
+    // the templates before the training, so that a set without them fails at once
+    let templates = calib::training::dataset_templates(dataset_dir).map_err(train_err)?;
     let (model, report) =
         calib::training::train_model(dataset_dir, &config, measurement.as_ref(), mesh_pairs)
-            .map_err(|e| CliError::Train(Box::new(e)))?;
+            .map_err(train_err)?;
+    let scenes =
+        calib::training::model_scenes(dataset_dir, &templates, model.card()).map_err(train_err)?;
     let sur = |source| CliError::Surrogate {
         file: out.to_path_buf(),
         source,
     };
     model.save(out).map_err(sur)?;
     write_report(&report, out).map_err(sur)?;
+    scenes.write(out).map_err(|source| CliError::Scene {
+        file: out.to_path_buf(),
+        source,
+    })?;
     print!("{}", report.table());
     println!("-> {}", out.display());
     Ok(())

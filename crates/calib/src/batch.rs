@@ -29,9 +29,8 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use rayon::prelude::*;
-use surrogate::TrainedModel;
 
-use crate::calibrate::{Calibration, CalibrationOptions, calibrate};
+use crate::calibrate::{Calibration, CalibrationModel, CalibrationOptions, calibrate};
 use crate::error::{Error, Result};
 use crate::experiment::{Experiment, Indenter, Metadata};
 use crate::files::{FileError, create_dir, write_atomic};
@@ -73,12 +72,14 @@ pub struct Outcome {
 /// Calibrates every experiment of `files` (in parallel, one per core) into `out/<name>/`
 /// (`calibration.json`, `fit.png`) and writes `out/summary.csv`, one row per experiment,
 /// failures included. Experiments with a sharp curve use `sharp_model` when it is given.
+/// The models are [`Model`](crate::calibrate::Model)s ([`load_model`](crate::calibrate::load_model):
+/// each curve modelled on its history's scene file) or bare networks (the default oocyte).
 /// `on_done` is called as each experiment finishes (a progress bar). The outcomes are
 /// sorted by name; a failed experiment does not stop the others.
-pub fn calibrate_all(
+pub fn calibrate_all<M: CalibrationModel + ?Sized>(
     files: &[PathBuf],
-    model: &TrainedModel,
-    sharp_model: Option<&TrainedModel>,
+    model: &M,
+    sharp_model: Option<&M>,
     over: &Metadata,
     options: &CalibrationOptions,
     out: &Path,
@@ -112,7 +113,7 @@ pub fn calibrate_all(
     });
     let mut outcomes = done.into_inner().unwrap_or_default();
     outcomes.sort_by(|a, b| a.name.cmp(&b.name));
-    let names = model.card().space.names();
+    let names = model.network().card().space.names();
     write_atomic(
         &out.join("summary.csv"),
         summary_csv(&outcomes, &names).as_bytes(),

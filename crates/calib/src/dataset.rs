@@ -12,6 +12,11 @@
 //! Without `sets` the name must be one of the oocyte's (docs/architecture.md): `g_zs`,
 //! `g_zd`, `k_z`, `kappa_z` (zona static and dynamic moduli, detachment rate, bulk modulus),
 //! `g_c`, `k_c` (cytoplasm modulus and rate). A key a template lacks is an error.
+//!
+//! Records: a set's directory holds the scene of each of its templates
+//! (`scene_<template>.toml`, [`scene_file_name`], [`record_templates`]), and a trained
+//! model's directory the scene of each history its network reads ([`write_templates`]),
+//! from which a calibration builds its finite element model of each curve.
 
 use std::path::{Path, PathBuf};
 
@@ -60,6 +65,155 @@ pub fn template(name: &str, base: &Path) -> Result<Template> {
         name: name.to_string(),
         scene,
     })
+}
+
+/// The file a template's scene is recorded in ([`write_templates`], [`record_templates`]):
+/// `scene_<name>.toml`,
+/// the name without a trailing `.toml` and with every character other than an ASCII
+/// letter, digit, `-` or `_` written as `_`.
+///
+/// ```
+/// use calib::dataset::scene_file_name;
+/// assert_eq!(scene_file_name("flat:fast"), "scene_flat_fast.toml");
+/// assert_eq!(scene_file_name("scenes/sphere.toml"), "scene_scenes_sphere.toml");
+/// ```
+pub fn scene_file_name(template: &str) -> String {
+    let stem = template.strip_suffix(".toml").unwrap_or(template);
+    let safe: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!("{SCENE_FILE_PREFIX}{safe}.toml")
+}
+
+/// What every recorded scene file's name starts with ([`scene_file_name`]).
+pub const SCENE_FILE_PREFIX: &str = "scene_";
+
+/// Writes each template's scene into `dir` (created if missing) as a scene file that
+/// `oocyte simulate` reads, named by [`scene_file_name`], each written atomically over any
+/// file of that name. A mesh geometry's file is copied beside it (the scene file's name
+/// with `.msh`) and the written scene names that copy, so that the directory holds
+/// everything its scenes read. Two templates whose names give one file name are an error,
+/// and nothing is written. `oocyte train` writes the templates of the histories its
+/// network reads into the model directory this way.
+pub fn write_templates(dir: &Path, templates: &[Template]) -> Result<()> {
+    store_templates(dir, templates, Store::Overwrite)
+}
+
+/// As [`write_templates`], for the directory of a set that may already hold a run: a
+/// template whose file is there already must have been recorded with the same scene (else
+/// the set's samples would come from two scenes), and is left as it is. What `oocyte
+/// dataset` records in the set's directory when a run ends, for `oocyte train`.
+pub fn record_templates(dir: &Path, templates: &[Template]) -> Result<()> {
+    store_templates(dir, templates, Store::Record)
+}
+
+/// The check of [`record_templates`] alone, writing nothing: what `oocyte dataset` runs
+/// before a run (a resumed run whose templates changed is refused).
+pub fn check_recorded_templates(dir: &Path, templates: &[Template]) -> Result<()> {
+    store_templates(dir, templates, Store::Check)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Store {
+    Overwrite,
+    Record,
+    Check,
+}
+
+fn store_templates(dir: &Path, templates: &[Template], how: Store) -> Result<()> {
+    let mut files: Vec<(String, &Template)> = Vec::with_capacity(templates.len());
+    for t in templates {
+        let file = scene_file_name(&t.name);
+        if let Some((_, other)) = files.iter().find(|(f, _)| *f == file) {
+            return Err(invalid(
+                "templates",
+                format!("\"{}\", \"{}\"", other.name, t.name),
+                format!("both would be recorded as {file}: rename one of the templates"),
+            ));
+        }
+        files.push((file, t));
+    }
+    if how != Store::Check {
+        crate::files::create_dir(dir)?;
+    }
+    for (file, t) in files {
+        let mut scene = t.scene.clone();
+        let mut mesh = None;
+        if let crate::scene::GeometrySpec::Mesh { mesh_file, .. } = &mut scene.geometry {
+            let copy = PathBuf::from(format!(
+                "{}.msh",
+                file.strip_suffix(".toml").unwrap_or(&file)
+            ));
+            let target = dir.join(&copy);
+            let same = match (
+                std::fs::canonicalize(&*mesh_file),
+                std::fs::canonicalize(&target),
+            ) {
+                (Ok(a), Ok(b)) => a == b,
+                _ => false,
+            };
+            if !same {
+                let bytes =
+                    std::fs::read(&*mesh_file).map_err(|source| crate::files::FileError::Read {
+                        path: mesh_file.clone(),
+                        source,
+                    })?;
+                mesh = Some((target, bytes));
+            }
+            *mesh_file = copy;
+        }
+        let text = format!(
+            "# The scene template {:?} (before any parameter point is applied).\n{}",
+            t.name,
+            scene.to_toml()?
+        );
+        let path = dir.join(&file);
+        if how != Store::Overwrite && path.exists() {
+            let unchanged = std::fs::read(&path).is_ok_and(|b| b == text.as_bytes())
+                && mesh
+                    .as_ref()
+                    .is_none_or(|(m, bytes)| std::fs::read(m).is_ok_and(|b| b == *bytes));
+            if unchanged {
+                continue;
+            }
+            return Err(invalid(
+                "templates",
+                format!("\"{}\"", t.name),
+                format!(
+                    "{} records another scene for this template: the set's samples would come from two scenes; restore the template, or use a new --out directory",
+                    path.display()
+                ),
+            ));
+        }
+        if how == Store::Check {
+            continue;
+        }
+        if let Some((m, bytes)) = &mesh {
+            crate::files::write_atomic(m, bytes)?;
+        }
+        crate::files::write_atomic(&path, text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// The template `name` as [`write_templates`] recorded it in `dir`, if `dir` holds its
+/// scene file; a recorded file that is not a valid scene is an error that names it.
+pub fn recorded_template(dir: &Path, name: &str) -> Result<Option<Template>> {
+    let file = dir.join(scene_file_name(name));
+    if !file.exists() {
+        return Ok(None);
+    }
+    Ok(Some(Template {
+        name: name.to_string(),
+        scene: Scene::from_file(&file)?,
+    }))
 }
 
 /// Writes the parameters of `point` into a copy of `scene`, by the oocyte's names

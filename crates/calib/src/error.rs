@@ -121,6 +121,18 @@ pub enum Error {
         /// What the surrogate crate reported.
         source: Box<surrogate::Error>,
     },
+    /// A scene file of a trained model directory (`scene_<history>.toml`,
+    /// [`crate::calibrate::ModelScenes`]) cannot be read, is not a valid scene, or does not
+    /// fit the history it belongs to.
+    #[error("{}", model_scene_message(.file, .history, .source))]
+    ModelScene {
+        /// The scene file.
+        file: PathBuf,
+        /// The history (template name) it is the scene of.
+        history: String,
+        /// What is wrong with it.
+        source: Box<Error>,
+    },
     /// The surrogate network failed (a model that does not fit its inputs, a bad dataset).
     #[error(transparent)]
     Surrogate(Box<surrogate::Error>),
@@ -141,6 +153,20 @@ impl From<surrogate::Error> for Error {
     fn from(e: surrogate::Error) -> Self {
         Error::Surrogate(Box::new(e))
     }
+}
+
+/// The one line of [`Error::ModelScene`]: the file first (a read or parse error names it
+/// already), what is wrong, and what to do.
+fn model_scene_message(file: &std::path::Path, history: &str, source: &Error) -> String {
+    let what = match source {
+        Error::File(FileError::Read { .. } | FileError::Toml { .. }) => source.to_string(),
+        _ => format!("{}: {source}", file.display()),
+    };
+    format!(
+        "{what}; it is the scene of the model's history `{history}`, written by `oocyte \
+         train`: fix it so that `oocyte simulate` accepts it (docs/scene.md), or train the \
+         model again"
+    )
 }
 
 /// `Result` with this crate's [`enum@Error`].

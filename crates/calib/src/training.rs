@@ -4,7 +4,9 @@
 //! experiment.
 //!
 //! The scenes of the histories (indenter and protocol) come from the set's `spec.toml`
-//! templates (history names are template names, e.g. `"flat:fast"`). With a fine set of
+//! templates (history names are template names, e.g. `"flat:fast"`), as the set's
+//! directory records them ([`dataset_templates`]); [`model_scenes`] gives the scene of each
+//! history the network reads, which `oocyte train` writes into the model directory. With a fine set of
 //! the same design (same count, seed and space, a finer mesh preset), the pairs of samples
 //! with the same id give the mesh discrepancy the measurement model adds: history
 //! `"flat:fast"` pairs with the fine set's history of the same kind, e.g. `"flat:balanced"`.
@@ -15,12 +17,13 @@ use std::path::{Path, PathBuf};
 use surrogate::dataset::SPEC_FILE;
 use surrogate::rng::Rng;
 use surrogate::{
-    Dataset, DatasetSpec, Measurement, MeasurementModel, MeshDiscrepancy, SampleOutputs,
+    Dataset, DatasetSpec, Measurement, MeasurementModel, MeshDiscrepancy, ModelCard, SampleOutputs,
     TrainConfig, TrainReport, TrainedModel, train_observed,
 };
 use thiserror::Error;
 
-use crate::dataset::template;
+use crate::calibrate::ModelScenes;
+use crate::dataset::{Template, recorded_template, scene_file_name, template};
 use crate::experiment::Indenter;
 use crate::measurement::observe;
 use crate::scene::{IndenterSpec, ProtocolSpec, SHARP_TIP_RADIUS_UM};
@@ -56,20 +59,99 @@ pub enum TrainError {
     },
 }
 
-/// The indenter and protocol of each template of the set in `dir` (names as in its
-/// `spec.toml`).
-pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, TrainError> {
+/// The templates of the set in `dir`, in the order of its `spec.toml`: each name's scene as
+/// `oocyte dataset` recorded it in `dir` ([`crate::dataset::write_templates`]), else
+/// resolved from the name ([`template`]: `flat`, `sharp`, with a mesh suffix). A scene
+/// file that `dir` does not hold is an error that says how to give it.
+pub fn dataset_templates(dir: &Path) -> Result<Vec<Template>, TrainError> {
     let spec_path = dir.join(SPEC_FILE);
     let spec = DatasetSpec::from_toml_file(&spec_path).map_err(|source| TrainError::Surrogate {
         path: dir.to_path_buf(),
         source,
     })?;
-    let mut out = BTreeMap::new();
+    let err = |source| TrainError::Template {
+        path: spec_path.clone(),
+        source,
+    };
+    let mut out = Vec::with_capacity(spec.templates.len());
     for name in &spec.templates {
-        let t = template(name, dir).map_err(|source| TrainError::Template {
-            path: spec_path.clone(),
-            source,
-        })?;
+        if let Some(t) = recorded_template(dir, name).map_err(err)? {
+            out.push(t);
+            continue;
+        }
+        let (kind, _) = name.split_once(':').unwrap_or((name, ""));
+        if !matches!(kind, "flat" | "sharp") {
+            return Err(err(crate::error::invalid(
+                "templates",
+                format!("\"{name}\""),
+                format!(
+                    "a scene file that the set's directory does not hold: copy that scene into it as {} (what `oocyte dataset` records)",
+                    scene_file_name(name)
+                ),
+            )));
+        }
+        out.push(template(name, dir).map_err(err)?);
+    }
+    Ok(out)
+}
+
+/// The scene of every history `card` reads, from `templates` (the set's,
+/// [`dataset_templates`]): what `oocyte train` writes into the model directory
+/// ([`ModelScenes::write`]) so that a calibration models each curve on the scene the
+/// network was trained on. A history without a template is an error.
+pub fn model_scenes(
+    dir: &Path,
+    templates: &[Template],
+    card: &ModelCard,
+) -> Result<ModelScenes, TrainError> {
+    let mut scenes = ModelScenes::new();
+    for h in &card.inputs.histories {
+        let t = templates
+            .iter()
+            .find(|t| t.name == h.name)
+            .ok_or_else(|| TrainError::History {
+                path: dir.to_path_buf(),
+                name: h.name.clone(),
+                message: format!(
+                    "not a template of the set (its templates: {:?}): the model directory needs the scene of each history the network reads",
+                    templates.iter().map(|t| &t.name).collect::<Vec<_>>()
+                ),
+            })?;
+        scenes.insert(&h.name, t.scene.clone());
+    }
+    Ok(scenes)
+}
+
+/// The scene of every history `card` reads, from the templates of the dataset spec files
+/// `specs` (each resolved against its own directory and checked against its space,
+/// [`crate::dataset::spec_templates`]): the scene files of a model trained on sets made
+/// from those specs, for a model directory that lacks them (`cargo run -p calib --example
+/// model_scenes`). A history that no spec has is an error.
+pub fn spec_model_scenes(specs: &[PathBuf], card: &ModelCard) -> Result<ModelScenes, TrainError> {
+    let mut templates = Vec::new();
+    for spec_path in specs {
+        let spec =
+            DatasetSpec::from_toml_file(spec_path).map_err(|source| TrainError::Surrogate {
+                path: spec_path.clone(),
+                source,
+            })?;
+        let base = spec_path.parent().unwrap_or(Path::new("."));
+        templates.extend(
+            crate::dataset::spec_templates(&spec, base).map_err(|source| TrainError::Template {
+                path: spec_path.clone(),
+                source,
+            })?,
+        );
+    }
+    let dir = specs.first().map_or(PathBuf::from("."), PathBuf::clone);
+    model_scenes(&dir, &templates, card)
+}
+
+/// The indenter and protocol of each template of the set in `dir` (names as in its
+/// `spec.toml`, scenes as [`dataset_templates`] resolves them).
+pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, TrainError> {
+    let mut out = BTreeMap::new();
+    for t in dataset_templates(dir)? {
         let indenter = match t.scene.indenter {
             IndenterSpec::Flat => Some(Indenter::Flat),
             IndenterSpec::Sphere { radius_um } if radius_um == SHARP_TIP_RADIUS_UM => {
@@ -78,7 +160,7 @@ pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, 
             _ => None,
         };
         if let Some(i) = indenter {
-            out.insert(name.clone(), (i, t.scene.protocol));
+            out.insert(t.name, (i, t.scene.protocol));
         }
     }
     Ok(out)

@@ -464,6 +464,9 @@ fn dataset(
         Some(s) => Some(s.parse::<Shard>().map_err(sur)?),
         None => None,
     };
+    // the set records its templates' scenes for `train`, as `oocyte dataset` does
+    calib::dataset::check_recorded_templates(&out, &templates)
+        .map_err(|e| calib_err(Some(&out), e))?;
     let options = RunOptions {
         shard,
         resume,
@@ -476,16 +479,22 @@ fn dataset(
     };
     let origin = spec.clone();
     let cancel = options.cancel.clone();
-    let summary = run_detached(py, progress, cancel.as_ref(), move || {
+    let out_dir = out.clone();
+    let (summary, recorded) = run_detached(py, progress, cancel.as_ref(), move || {
         let outputs = parsed.outputs.clone();
-        calib::surrogate::run_dataset(
+        let summary = calib::surrogate::run_dataset(
             &parsed,
             &out,
             |p| calib::dataset::forward(&templates, &outputs, &parsed.space, p),
             &options,
-        )
+        )?;
+        Ok::<_, calib::surrogate::Error>((
+            summary,
+            calib::dataset::record_templates(&out, &templates),
+        ))
     })?
     .map_err(|e| value_err(format!("{}: {e}", origin.display())))?;
+    recorded.map_err(|e| calib_err(Some(&out_dir), e))?;
     serde_json::to_string(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))
 }
 
@@ -512,7 +521,8 @@ fn dataset_size(
 }
 
 /// `train(dataset, out, preset, seed, measurement, mesh_pairs, histories, progress)`:
-/// `oocyte train`; saves the model and its report into `out`, returns (report JSON, table).
+/// `oocyte train`; saves the model, its report and the scene file of each history its
+/// network reads into `out`, returns (report JSON, table).
 #[pyfunction]
 #[pyo3(signature = (dataset, out, preset, seed, measurement, mesh_pairs, histories, progress))]
 #[allow(clippy::too_many_arguments)]
@@ -547,6 +557,9 @@ fn train(
     };
     let mut config = TrainConfig::preset(preset, seed);
     config.histories = histories;
+    // the templates before the training, as `oocyte train` reads them
+    let templates = calib::training::dataset_templates(&dataset)
+        .map_err(|e| value_err(one_line(e.to_string())))?;
     let result = run_detached(py, progress, None, move || {
         let (model, report) = calib::training::train_model(
             &dataset,
@@ -555,9 +568,14 @@ fn train(
             mesh_pairs.as_deref(),
         )
         .map_err(|e| e.to_string())?;
+        let scenes = calib::training::model_scenes(&dataset, &templates, model.card())
+            .map_err(|e| e.to_string())?;
         let sur = |e: calib::surrogate::Error| format!("{}: {e}", out.display());
         model.save(&out).map_err(sur)?;
         calib::surrogate::write_report(&report, &out).map_err(sur)?;
+        scenes
+            .write(&out)
+            .map_err(|e| format!("{}: {e}", out.display()))?;
         let json = serde_json::to_string(&report).map_err(|e| e.to_string())?;
         Ok::<_, String>((json, report.table()))
     })?;

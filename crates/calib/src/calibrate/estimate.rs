@@ -7,16 +7,23 @@ use nalgebra::{DMatrix, DVector};
 use surrogate::rng::Rng;
 use surrogate::{ParameterSpace, Posterior, SampleOutputs, TrainedModel};
 
+use super::model::{CalibrationModel, history_indenter};
 use super::{CalibrationOptions, ParameterPosterior};
 use crate::error::{Result, invalid};
-use crate::experiment::{Experiment, Indenter, history_from_curve, median};
+use crate::experiment::{Experiment, history_from_curve, median};
+use crate::scene::{GeometrySpec, IndenterSpec, Scene};
 
 /// The surrogate's inputs from the experiment: every history the model reads, the curve of
-/// its indenter with the contact point (0, 0) prepended.
-pub fn surrogate_inputs(model: &TrainedModel, experiment: &Experiment) -> Result<SampleOutputs> {
+/// its indenter with the contact point (0, 0) prepended. A history is read from the curve
+/// its name says (`flat...`, `sharp...`), else from the curve of its scene's indenter kind
+/// (a [`Model`](super::Model) with the history's scene file).
+pub fn surrogate_inputs<M: CalibrationModel + ?Sized>(
+    model: &M,
+    experiment: &Experiment,
+) -> Result<SampleOutputs> {
     let mut out = SampleOutputs::default();
-    for h in &model.card().inputs.histories {
-        let ind = history_indenter(&h.name)?;
+    for h in &model.network().card().inputs.histories {
+        let ind = history_indenter(model, &h.name)?;
         let c = experiment.curve(ind).ok_or_else(|| {
             invalid(
                 "experiment",
@@ -32,18 +39,6 @@ pub fn surrogate_inputs(model: &TrainedModel, experiment: &Experiment) -> Result
             .insert(h.name.clone(), history_from_curve(c, Some(h.t_end_s)));
     }
     Ok(out)
-}
-
-pub(super) fn history_indenter(name: &str) -> Result<Indenter> {
-    match name.split(':').next() {
-        Some("flat") => Ok(Indenter::Flat),
-        Some("sharp") => Ok(Indenter::Sharp),
-        _ => Err(invalid(
-            "model.inputs",
-            name,
-            "the model reads a history that is neither flat nor sharp: use a model trained on the flat/sharp templates",
-        )),
-    }
 }
 
 /// The surrogate's posterior for `experiment`, conditioned on the fixed parameters.
@@ -117,13 +112,14 @@ pub(super) fn check_force_scale(
     Ok(())
 }
 
-pub(super) fn estimate(
-    model: &TrainedModel,
+pub(super) fn estimate<M: CalibrationModel + ?Sized>(
+    model: &M,
     experiment: &Experiment,
     fixed: &[(usize, f64)],
     notes: &mut Vec<String>,
 ) -> Result<Estimate> {
     let inputs = surrogate_inputs(model, experiment)?;
+    let model = model.network();
     check_force_scale(model, experiment, &inputs, notes)?;
     let posts = model.posteriors(&[&inputs]).map_err(|e| {
         invalid(
@@ -147,31 +143,54 @@ pub(super) fn estimate(
     })
 }
 
-/// Notes on an experiment that lies outside what the model was trained on.
-pub(super) fn training_range_notes(experiment: &Experiment) -> Vec<String> {
+/// Notes on an experiment that lies outside what the model was trained on: the scene of
+/// each curve's history (`templates`, per curve; None: the default oocyte), its oocyte's
+/// radius and zona thickness (none for another geometry) and its protocol.
+pub(super) fn training_range_notes(
+    experiment: &Experiment,
+    templates: &[Option<Scene>],
+) -> Vec<String> {
     let mut notes = Vec::new();
-    let default_geom = crate::experiment::Geometry::default();
-    if (experiment.geometry.radius_um / default_geom.radius_um - 1.0).abs() > 0.02
-        || (experiment.geometry.zona_thickness_um / default_geom.zona_thickness_um - 1.0).abs()
-            > 0.02
+    let default_oocyte = Scene::default_oocyte(IndenterSpec::Flat);
+    let trained = |i: usize| {
+        templates
+            .get(i)
+            .and_then(Option::as_ref)
+            .unwrap_or(&default_oocyte)
+    };
+    let trained_cell =
+        (0..experiment.curves.len().max(1)).find_map(|i| match trained(i).geometry {
+            GeometrySpec::Oocyte {
+                radius_um,
+                zona_thickness_um,
+            } => Some((radius_um, zona_thickness_um)),
+            _ => None,
+        });
+    if let Some((r0, h0)) = trained_cell
+        && ((experiment.geometry.radius_um / r0 - 1.0).abs() > 0.02
+            || (experiment.geometry.zona_thickness_um / h0 - 1.0).abs() > 0.02)
     {
         notes.push(format!(
-            "geometry R = {:.1} um, zona {:.1} um differs from the model's training oocyte (75, 15 um): the surrogate posterior is only a starting point",
+            "geometry R = {:.1} um, zona {:.1} um differs from the model's training oocyte ({r0}, {h0} um): the surrogate posterior is only a starting point",
             experiment.geometry.radius_um, experiment.geometry.zona_thickness_um
         ));
     }
-    for c in &experiment.curves {
+    for (i, c) in experiment.curves.iter().enumerate() {
         let p = c.protocol;
-        if (p.depth_um / 10.0 - 1.0).abs() > 0.03
-            || (p.rate_um_per_s - 1.0).abs() > 0.03
-            || p.hold_s < 49.0
+        let q = trained(i).protocol;
+        if (p.depth_um / q.depth_um - 1.0).abs() > 0.03
+            || (p.rate_um_per_s / q.rate_um_per_s - 1.0).abs() > 0.03
+            || p.hold_s < q.hold_s - 1.0
         {
             notes.push(format!(
-                "{} protocol ({:.2} um at {:.3} um/s, hold {:.1} s) differs from the model's training protocol (10 um at 1 um/s, 50 s hold): the surrogate posterior is only a starting point",
+                "{} protocol ({:.2} um at {:.3} um/s, hold {:.1} s) differs from the model's training protocol ({} um at {} um/s, {} s hold): the surrogate posterior is only a starting point",
                 c.indenter.name(),
                 p.depth_um,
                 p.rate_um_per_s,
-                p.hold_s
+                p.hold_s,
+                q.depth_um,
+                q.rate_um_per_s,
+                q.hold_s
             ));
         }
     }

@@ -44,18 +44,26 @@
 //!    The point estimate (`parameters`) is the best optimum; the 90 % interval the mixture's
 //!    5 % and 95 % quantiles, mapped back to physical units. `contraction = 1 - var_post /
 //!    var_prior` (prior variance 1/12 in `u`) is the per-experiment identifiability verdict.
+//!
+//! The finite element model of each curve ([`model_curve_scene`]) is the scene template of
+//! the history the network reads from that curve, from the model directory's
+//! `scene_<history>.toml` ([`Model`], [`ModelScenes`]; `oocyte train` writes them), with the
+//! experiment's geometry, the options' mesh and the curve's protocol set and the parameters
+//! written by the model's space. Without that file (an older model directory, a bare
+//! [`TrainedModel`](surrogate::TrainedModel), a curve the network does not read) it is the
+//! default oocyte ([`curve_scene`]), and the calibration's notes say so.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
 
-use surrogate::TrainedModel;
-
-use crate::error::{Error, Result, invalid};
+use crate::error::{Result, invalid};
 use crate::experiment::Experiment;
+use crate::scene::Scene;
 
 mod estimate;
 mod fit;
+mod model;
 mod options;
 pub mod plot;
 mod problem;
@@ -65,8 +73,12 @@ mod uncertainty;
 pub use estimate::{FORCE_RATIO_ERROR, FORCE_RATIO_NOTE, surrogate_inputs};
 use estimate::{check_fixed, estimate, training_range_notes};
 use fit::search;
+pub use model::{CalibrationModel, Model, ModelScenes};
 use problem::{Evaluation, Problem, relative_error, total_relative_error};
-pub use problem::{curve_scene, noise_estimate, simulate_curve, simulate_curves};
+pub use problem::{
+    curve_scene, model_curve_scene, noise_estimate, simulate_curve, simulate_curves,
+    template_curve_scene,
+};
 use uncertainty::mixture;
 
 pub use options::{
@@ -76,7 +88,9 @@ pub use options::{
 };
 pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
 
-/// Calibrates `experiment` with `model` (see the module docs).
+/// Calibrates `experiment` with `model` (see the module docs): a [`Model`] loaded from its
+/// directory ([`load_model`]) models each curve on its history's scene file, a bare
+/// [`TrainedModel`](surrogate::TrainedModel) on the default oocyte.
 ///
 /// # Examples
 ///
@@ -87,11 +101,12 @@ pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Unce
 /// ```
 /// use calib::experiment::{Experiment, Metadata};
 /// use calib::protocol::Indenter;
-/// use calib::surrogate::TrainedModel;
+/// use calib::calibrate::load_model;
 /// use calib::{CalibrationOptions, calibrate};
 ///
 /// let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/oocyte-flat");
-/// let model = TrainedModel::load(dir.as_ref())?;
+/// // the network and the scene file of its history (scene_flat_fast.toml)
+/// let model = load_model(dir.as_ref())?;
 /// let csv = include_str!(concat!(
 ///     env!("CARGO_MANIFEST_DIR"),
 ///     "/../../examples/experiments/oocyte1.csv"
@@ -119,14 +134,17 @@ pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Unce
 /// }
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn calibrate(
+pub fn calibrate<M: CalibrationModel + ?Sized>(
     experiment: &Experiment,
-    model: &TrainedModel,
+    model: &M,
     options: &CalibrationOptions,
 ) -> Result<Calibration> {
     options.check()?;
-    let mut notes = training_range_notes(experiment);
-    let card = model.card();
+    let mut scene_notes = Vec::new();
+    let templates = curve_templates(model, experiment, &mut scene_notes)?;
+    let mut notes = training_range_notes(experiment, &templates);
+    notes.extend(scene_notes);
+    let card = model.network().card();
     let space = &card.space;
     let names = space.names();
     // 1. estimate
@@ -185,6 +203,7 @@ pub fn calibrate(
         experiment,
         options,
         space,
+        templates,
         base,
         free.clone(),
         &est.posterior,
@@ -380,10 +399,40 @@ pub fn calibrate(
     })
 }
 
-/// Loads a model directory (`model.json` + `model.safetensors`).
-pub fn load_model(dir: &Path) -> Result<TrainedModel> {
-    TrainedModel::load(dir).map_err(|source| Error::Model {
-        dir: dir.to_path_buf(),
-        source: Box::new(source),
-    })
+/// Per curve of `experiment`, the scene template of the history `model` reads from it;
+/// None (the default oocyte) with a note when there is none.
+fn curve_templates<M: CalibrationModel + ?Sized>(
+    model: &M,
+    experiment: &Experiment,
+    notes: &mut Vec<String>,
+) -> Result<Vec<Option<Scene>>> {
+    let mut out = Vec::with_capacity(experiment.curves.len());
+    for c in &experiment.curves {
+        let found = model::curve_history(model, c.indenter)?;
+        let scene = found.and_then(|(_, s)| s).cloned();
+        if scene.is_none() {
+            let why = match (found, model.scenes()) {
+                (None, _) => format!("the model reads no {} curve", c.indenter.name()),
+                (Some((h, _)), Some(_)) => format!(
+                    "the model directory has no scene file {} for its history `{h}`",
+                    crate::dataset::scene_file_name(h)
+                ),
+                (Some((h, _)), None) => format!(
+                    "the model's scene of history `{h}` is not known: load the model with calib::calibrate::load_model to use its directory's scene files"
+                ),
+            };
+            notes.push(format!(
+                "{} curve: finite element model from the default oocyte template ({why})",
+                c.indenter.name()
+            ));
+        }
+        out.push(scene);
+    }
+    Ok(out)
+}
+
+/// Loads a model directory: `model.json` + `model.safetensors` and the scene file of each
+/// history the network reads ([`Model::load`]).
+pub fn load_model(dir: &Path) -> Result<Model> {
+    Model::load(dir)
 }

@@ -1,7 +1,9 @@
-//! Stage 2, the problem: the finite element model of each curve ([`curve_scene`]), the
-//! unknowns in normalised coordinates (free parameters, contact shifts), and the negative log
-//! posterior as a sum of squares: data over the noise, the scale and offset nuisances
-//! eliminated in closed form, and the surrogate posterior as a Gaussian prior.
+//! Stage 2, the problem: the finite element model of each curve ([`model_curve_scene`]:
+//! the model's scene of its history, [`template_curve_scene`], else the default oocyte,
+//! [`curve_scene`]), the unknowns in normalised coordinates (free parameters, contact
+//! shifts), and the negative log posterior as a sum of squares: data over the noise, the
+//! scale and offset nuisances eliminated in closed form, and the surrogate posterior as a
+//! Gaussian prior.
 
 use std::collections::BTreeMap;
 
@@ -10,17 +12,22 @@ use rayon::prelude::*;
 use surrogate::{ParameterPoint, ParameterSpace, Posterior};
 
 use super::estimate::prior_over;
+use super::model::{CalibrationModel, curve_history, scene_indenter};
 use super::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, OFFSET_PRIOR_NO_APPROACH,
     mesh_force_error,
 };
-use crate::dataset::apply;
+use crate::dataset::{apply, apply_space};
 use crate::error::{Result, invalid};
 use crate::experiment::{Curve, Experiment, interp, median};
-use crate::scene::{GeometrySpec, ProtocolSpec, Scene};
+use crate::scene::{GeometrySpec, IndenterSpec, OutputSpec, ProtocolSpec, Scene};
 use crate::simulate::{SimulationOptions, simulate};
 
-/// The scene that simulates `curve` of `experiment` at `params`.
+/// The scene that simulates `curve` of `experiment` at `params` on the default oocyte
+/// (`Scene::default_oocyte` with the curve's indenter): the experiment's radius and zona
+/// thickness, the options' mesh preset and tip fraction, the curve's protocol, then the
+/// parameters by the oocyte's names ([`crate::dataset::apply`]). The model of a curve
+/// whose history has no scene file ([`model_curve_scene`]).
 pub fn curve_scene(
     experiment: &Experiment,
     curve: &Curve,
@@ -32,6 +39,89 @@ pub fn curve_scene(
         radius_um: experiment.geometry.radius_um,
         zona_thickness_um: experiment.geometry.zona_thickness_um,
     };
+    set_curve_settings(&mut scene, curve, options);
+    let scene = apply(&scene, &point(params)).map_err(|e| invalid("parameters", "(point)", e))?;
+    scene.validate()?;
+    Ok(scene)
+}
+
+/// The scene that simulates `curve` of `experiment` at `params` from a model's scene
+/// `template` (the scene file of the history read from the curve, [`super::ModelScenes`]):
+/// the template, with what the experiment and the options determine set as
+/// [`curve_scene`] sets it (an `oocyte` geometry's radius and zona thickness from the
+/// experiment, the mesh preset and tip fraction from the options, the protocol from the
+/// curve), no extra outputs (a calibration reads the force), then the parameters written by
+/// `space` ([`crate::dataset::apply_space`]: a parameter's scene keys, or the oocyte's
+/// names). Everything else (support, materials beyond the parameters, indenter size, other
+/// mesh keys, solver) is the template's. The template's indenter must be of the curve's
+/// kind (flat, or a sphere for a sharp curve).
+pub fn template_curve_scene(
+    template: &Scene,
+    space: &ParameterSpace,
+    experiment: &Experiment,
+    curve: &Curve,
+    params: &BTreeMap<String, f64>,
+    options: &CalibrationOptions,
+) -> Result<Scene> {
+    if scene_indenter(template) != curve.indenter {
+        return Err(invalid(
+            "indenter.kind",
+            match template.indenter {
+                IndenterSpec::Flat => "\"flat\"",
+                IndenterSpec::Sphere { .. } => "\"sphere\"",
+            },
+            format!(
+                "the model's scene of the {} curve has another kind of indenter: give the curve its own indenter (sidecar key `indenter`, --indenter) or use a model trained for it",
+                curve.indenter.name()
+            ),
+        ));
+    }
+    let mut scene = template.clone();
+    if let GeometrySpec::Oocyte {
+        radius_um,
+        zona_thickness_um,
+    } = &mut scene.geometry
+    {
+        *radius_um = experiment.geometry.radius_um;
+        *zona_thickness_um = experiment.geometry.zona_thickness_um;
+    }
+    set_curve_settings(&mut scene, curve, options);
+    scene.output = OutputSpec::default();
+    let scene = apply_space(&scene, &point(params), space)
+        .map_err(|e| invalid("parameters", "(point)", e))?;
+    scene.validate()?;
+    Ok(scene)
+}
+
+/// The scene that simulates `curve` of `experiment` at `params` with `model`, as a
+/// calibration builds it: from the scene of the history the model reads from the curve
+/// ([`template_curve_scene`], parameters mapped by the model's space), or, when there is
+/// none (a model directory without scene files, a bare network, a curve the model does
+/// not read), from the default oocyte ([`curve_scene`]).
+pub fn model_curve_scene<M: CalibrationModel + ?Sized>(
+    model: &M,
+    experiment: &Experiment,
+    curve: &Curve,
+    params: &BTreeMap<String, f64>,
+    options: &CalibrationOptions,
+) -> Result<Scene> {
+    match curve_history(model, curve.indenter)?.and_then(|(_, scene)| scene) {
+        Some(template) => template_curve_scene(
+            template,
+            &model.network().card().space,
+            experiment,
+            curve,
+            params,
+            options,
+        ),
+        None => curve_scene(experiment, curve, params, options),
+    }
+}
+
+/// What the options and the curve set in every curve's scene: the mesh preset and tip
+/// fraction of its indenter, and its protocol sampled every `options.sample_dt_s` (rounded
+/// so that the end of the ramp is a sample).
+fn set_curve_settings(scene: &mut Scene, curve: &Curve, options: &CalibrationOptions) {
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
     scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
     let p = curve.protocol;
@@ -45,30 +135,50 @@ pub fn curve_scene(
         hold_s: hold,
         sample_dt_s: dt,
     };
-    let point = ParameterPoint {
-        id: 0,
-        values: params.clone(),
-    };
-    let scene = apply(&scene, &point).map_err(|e| invalid("parameters", "(point)", e))?;
-    scene.validate()?;
-    Ok(scene)
 }
 
-/// Simulated force of one curve at `params`, at its own sample times.
+fn point(params: &BTreeMap<String, f64>) -> ParameterPoint {
+    ParameterPoint {
+        id: 0,
+        values: params.clone(),
+    }
+}
+
+/// The model of one curve: a model's scene template and the space that maps a point onto
+/// it, or None for the default oocyte.
+pub(super) type CurveTemplate<'a> = Option<(&'a Scene, &'a ParameterSpace)>;
+
+/// Simulated force of one curve at `params`, at its own sample times, on the default
+/// oocyte ([`curve_scene`]).
 pub fn simulate_curve(
     experiment: &Experiment,
     curve: &Curve,
     params: &BTreeMap<String, f64>,
     options: &CalibrationOptions,
 ) -> Result<Vec<f64>> {
-    let scene = curve_scene(experiment, curve, params, options)?;
+    simulate_in(None, experiment, curve, params, options)
+}
+
+/// [`simulate_curve`] on `template` ([`template_curve_scene`]) when it is given.
+fn simulate_in(
+    template: CurveTemplate<'_>,
+    experiment: &Experiment,
+    curve: &Curve,
+    params: &BTreeMap<String, f64>,
+    options: &CalibrationOptions,
+) -> Result<Vec<f64>> {
+    let scene = match template {
+        Some((t, space)) => template_curve_scene(t, space, experiment, curve, params, options)?,
+        None => curve_scene(experiment, curve, params, options)?,
+    };
     let r = simulate(&scene, &SimulationOptions::default())?;
     let t: Vec<f64> = r.force.iter().map(|f| f.time_s).collect();
     let f: Vec<f64> = r.force.iter().map(|f| f.force_nn).collect();
     Ok(curve.time_s.iter().map(|&ti| interp(&t, &f, ti)).collect())
 }
 
-/// Simulated forces of every curve at `params`, at the curves' own sample times.
+/// Simulated forces of every curve at `params`, at the curves' own sample times, on the
+/// default oocyte.
 pub fn simulate_curves(
     experiment: &Experiment,
     params: &BTreeMap<String, f64>,
@@ -136,6 +246,9 @@ pub(super) struct Problem<'a> {
     pub(super) experiment: &'a Experiment,
     pub(super) options: &'a CalibrationOptions,
     pub(super) space: &'a ParameterSpace,
+    /// Per curve: the model's scene template it is simulated from (None: the default
+    /// oocyte).
+    pub(super) templates: Vec<Option<Scene>>,
     /// Values of every parameter that is not free (fixed, or the surrogate's median).
     pub(super) base: BTreeMap<String, f64>,
     /// Space indices of the free parameters.
@@ -156,11 +269,13 @@ impl<'a> Problem<'a> {
     /// the scale nuisance's prior (the mesh's force error and the sensor's), the offset's
     /// (the baseline fit's standard error, or a fraction of the peak without an approach),
     /// the contact shifts of curves whose contact came from the force signal, and the
-    /// surrogate `posterior` over the `free` parameters as the prior.
+    /// surrogate `posterior` over the `free` parameters as the prior. `templates`: per
+    /// curve, the model's scene it is simulated from (None: the default oocyte).
     pub(super) fn new(
         experiment: &'a Experiment,
         options: &'a CalibrationOptions,
         space: &'a ParameterSpace,
+        templates: Vec<Option<Scene>>,
         base: BTreeMap<String, f64>,
         free: Vec<usize>,
         posterior: &Posterior,
@@ -175,6 +290,7 @@ impl<'a> Problem<'a> {
             experiment,
             options,
             space,
+            templates,
             base,
             free,
             shifted: if options.fit_contact {
@@ -253,6 +369,14 @@ impl Problem<'_> {
         p
     }
 
+    /// Curve `i`'s model: its template and the space, or None for the default oocyte.
+    fn template(&self, i: usize) -> CurveTemplate<'_> {
+        self.templates
+            .get(i)
+            .and_then(Option::as_ref)
+            .map(|t| (t, self.space))
+    }
+
     pub(super) fn shift(&self, theta: &[f64], curve: usize) -> f64 {
         self.shifted
             .iter()
@@ -283,7 +407,7 @@ impl Problem<'_> {
             let sim = if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
                 at.simulated[i].clone()
             } else if e == 0.0 {
-                simulate_curve(self.experiment, c, &params, self.options)?
+                simulate_in(self.template(i), self.experiment, c, &params, self.options)?
             } else {
                 // contact earlier by e: times from contact + e, depth + rate e
                 let mut shifted = c.clone();
@@ -291,7 +415,13 @@ impl Problem<'_> {
                 for t in &mut shifted.time_s {
                     *t += e;
                 }
-                simulate_curve(self.experiment, &shifted, &params, self.options)?
+                simulate_in(
+                    self.template(i),
+                    self.experiment,
+                    &shifted,
+                    &params,
+                    self.options,
+                )?
             };
             let w = 1.0 / self.noise[i];
             let (a, b) = nuisances(&sim, &c.force_nn, w, self.scale_sd[i], self.offset_sd[i]);

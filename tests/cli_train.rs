@@ -1,0 +1,144 @@
+//! `oocyte dataset` records the scene of each template in the set's directory, `oocyte
+//! train` gives the model the scene of each history its network reads, and `oocyte
+//! calibrate` models the curves on it: a network trained on a scene that is not the oocyte
+//! (a one-body sphere between two plates, a space over its own keys) calibrates on that
+//! scene.
+
+use std::path::Path;
+use std::process::Command;
+
+use oocyte::calib::Scene;
+
+fn oocyte(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_oocyte"))
+        .args(args)
+        .output()
+        .expect("run oocyte")
+}
+
+fn ok(args: &[&str]) {
+    let o = oocyte(args);
+    assert!(
+        o.status.success(),
+        "oocyte {}: {}",
+        args.join(" "),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+/// A sphere of radius 50 um between two plates, pressed 2 um at 0.5 um/s and held 2 s.
+fn sphere(g: f64, kappa: f64) -> String {
+    format!(
+        r#"
+[geometry]
+kind = "sphere"
+radius_um = 50.0
+[mesh]
+preset = "fast"
+[[material]]
+region = "body"
+volumetric = {{ kind = "compressible", bulk_kpa = {kappa:?} }}
+networks = [ {{ kind = "static", shear_kpa = {g:?} }} ]
+[indenter]
+kind = "flat"
+[support]
+kind = "symmetry"
+[protocol]
+depth_um = 2.0
+rate_um_per_s = 0.5
+hold_s = 2.0
+sample_dt_s = 0.5
+"#
+    )
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn a_model_trained_on_a_sphere_calibrates_on_the_sphere() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("sphere.toml"), sphere(1.0, 10.0)).unwrap();
+    std::fs::write(
+        d.join("spec.toml"),
+        r#"
+templates = ["sphere.toml"]
+count = 24
+seed = 3
+[[space.parameters]]
+name = "G"
+low = 0.5
+high = 5.0
+unit = "kPa"
+sets = [{ region = "body", key = "static.shear_kpa" }]
+[[space.parameters]]
+name = "kappa"
+low = 5.0
+high = 50.0
+unit = "kPa"
+sets = [{ region = "body", key = "bulk_kpa" }]
+"#,
+    )
+    .unwrap();
+    let (data, model) = (d.join("data"), d.join("model"));
+    ok(&[
+        "dataset",
+        path(&d.join("spec.toml")),
+        "--out",
+        path(&data),
+        "--threads",
+        "2",
+    ]);
+    let template = Scene::from_file(&d.join("sphere.toml")).unwrap();
+    let recorded = data.join("scene_sphere.toml");
+    assert_eq!(Scene::from_file(&recorded).unwrap(), template);
+    // training reads the recorded scene, not the spec's file
+    std::fs::remove_file(d.join("sphere.toml")).unwrap();
+    ok(&[
+        "train",
+        path(&data),
+        "--out",
+        path(&model),
+        "--measurement",
+        "none",
+    ]);
+    assert_eq!(
+        Scene::from_file(&model.join("scene_sphere.toml")).unwrap(),
+        template
+    );
+    // an experiment of the same sphere at G = 2 kPa, kappa = 20 kPa
+    std::fs::write(d.join("truth.toml"), sphere(2.0, 20.0)).unwrap();
+    ok(&[
+        "simulate",
+        path(&d.join("truth.toml")),
+        "--out",
+        path(&d.join("truth")),
+    ]);
+    let exp = d.join("sphere2.csv");
+    std::fs::copy(d.join("truth/force.csv"), &exp).unwrap();
+    let out = d.join("cal");
+    ok(&[
+        "calibrate",
+        path(&exp),
+        "--model",
+        path(&model),
+        "--out",
+        path(&out),
+    ]);
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
+            .unwrap();
+    let g = cal["parameters"]["G"].as_f64().unwrap();
+    assert!((g / 2.0 - 1.0).abs() < 0.05, "G = {g} kPa (truth 2): {cal}");
+    // the model's scene, not the default oocyte, and its protocol is the training one
+    let notes = cal["notes"].as_array().unwrap();
+    assert!(
+        notes.iter().all(|n| {
+            let n = n.as_str().unwrap();
+            !n.contains("default oocyte") && !n.contains("training protocol")
+        }),
+        "{notes:?}"
+    );
+}
