@@ -244,6 +244,41 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     assert!(out.join("fit.png").metadata().unwrap().len() > 1000);
 }
 
+/// A full refinement of a demo experiment under `--max-simulations 30`: every simulation
+/// (the starts, the fit, the Laplace Jacobian) counts against the budget, so
+/// `diagnostics.simulations` stays within it, and the fit still lowers the misfit below the
+/// surrogate estimate's.
+#[test]
+fn the_simulation_budget_counts_every_simulation() {
+    if !model().join("model.json").exists() {
+        eprintln!("skipped: no models/oocyte-flat");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = oocyte(&[
+        "calibrate",
+        demo("oocyte1.csv").to_str().unwrap(),
+        "--model",
+        model().to_str().unwrap(),
+        "--max-simulations",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
+            .unwrap();
+    let d = &v["diagnostics"];
+    let sims = d["simulations"].as_u64().unwrap();
+    let starts = d["starts"].as_u64().unwrap();
+    assert!(sims <= 30 && sims > starts, "{d}");
+    let start_err = d["surrogate_relative_error"].as_f64().unwrap();
+    let end_err = v["relative_error"].as_f64().unwrap();
+    assert!(end_err < start_err, "{end_err} vs {start_err}");
+}
+
 /// Batch mode over a folder with one good and one bad experiment: exit 1, the good one is
 /// calibrated, summary.csv lists both.
 #[test]

@@ -15,7 +15,8 @@
 //!    every parameter, whether its 90 % interval covers the truth, fit RMS over the noise,
 //!    and the time split between surrogate and refinement.
 //!
-//! `--mesh PRESET` sets the flat curves' mesh of the fit (`CalibrationOptions::mesh_preset`).
+//! `--mesh PRESET` sets the flat curves' mesh of the fit (`CalibrationOptions::mesh_preset`),
+//! `--sharp-mesh PRESET` the sharp curves' (`CalibrationOptions::sharp_mesh_preset`).
 //!
 //! Writes `OUT/report.json`, `OUT/coverage.png`, `OUT/rank_histograms.png`, and prints
 //! Markdown tables (the ones in `docs/calibration.md`).
@@ -226,8 +227,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut options = CalibrationOptions::default();
     if let Some(m) = args.value("--mesh") {
         options.mesh_preset = m;
-        options.check()?;
     }
+    if let Some(m) = args.value("--sharp-mesh") {
+        options.sharp_mesh_preset = m;
+    }
+    options.check()?;
     for (id, approach, exp) in experiments.iter().take(n_fe) {
         let t0 = Instant::now();
         let cal = calibrate(exp, &model, &options)?;

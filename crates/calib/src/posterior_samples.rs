@@ -140,11 +140,11 @@ mod tests {
     #[test]
     fn draws_follow_the_reported_marginals() {
         let space = ParameterSpace::oocyte_default();
-        let mixture = Posterior {
-            weights: vec![0.7, 0.3],
-            means: vec![vec![0.95, 0.2], vec![0.3, 0.8]],
-            stds: vec![vec![0.2, 0.05], vec![0.1, 0.05]],
-        };
+        let mixture = Posterior::mixture(
+            vec![0.7, 0.3],
+            vec![vec![0.95, 0.2], vec![0.3, 0.8]],
+            vec![vec![0.2, 0.05], vec![0.1, 0.05]],
+        );
         let post = FinalPosterior::new(&space, &[0, 1], &mixture);
         let draws = post.draws(20000, 3);
         for (q, par) in post.parameters.iter().enumerate() {

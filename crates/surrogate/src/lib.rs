@@ -26,7 +26,7 @@ pub use model::{
     Architecture, Measurement, ModelCard, Observe, ParameterMetrics, Prediction, Preset,
     TrainConfig, TrainReport, TrainedModel, train, train_observed,
 };
-pub use posterior::Posterior;
+pub use posterior::{PitMap, Posterior};
 pub use report::{write_plots, write_report};
 pub use sampling::Sampler;
 pub use space::{Parameter, ParameterPoint, ParameterSpace, Scale, SceneTarget};

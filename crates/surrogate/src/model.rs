@@ -19,7 +19,7 @@ use crate::features::{
     ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening, raw_features,
 };
 use crate::measurement::MeasurementModel;
-use crate::posterior::{PRIOR_VARIANCE, Posterior};
+use crate::posterior::{PRIOR_VARIANCE, PitMap, Posterior};
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
 
@@ -265,6 +265,10 @@ pub struct ParameterMetrics {
     /// Temperature (a factor on every component's standard deviation) fitted on the
     /// calibration split.
     pub inflation: f64,
+    /// Recalibration of the marginal after the temperature, fitted on the calibration
+    /// split ([`PitMap`]; absent: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recalibration: Option<PitMap>,
     /// Summary verdict over the test split: `r2 >= R2_MIN && mean_width90 <= WIDTH_MAX`. A
     /// calibration decides per experiment, from the posterior contraction.
     pub identifiable: bool,
@@ -782,11 +786,7 @@ fn posteriors(head: &Head, homoscedastic: Option<&[f64]>) -> Result<Vec<Posterio
                         .collect()
                 })
                 .collect();
-            Ok(Posterior {
-                weights,
-                means,
-                stds,
-            })
+            Ok(Posterior::mixture(weights, means, stds))
         })
         .collect()
 }
@@ -891,9 +891,22 @@ impl TrainedModel {
         let x = self.features(samples)?;
         let head = self.net.forward(&x)?;
         let t: Vec<f64> = self.card.metrics.iter().map(|m| m.inflation).collect();
+        let maps: Vec<PitMap> = if self.card.metrics.iter().any(|m| m.recalibration.is_some()) {
+            self.card
+                .metrics
+                .iter()
+                .map(|m| {
+                    m.recalibration
+                        .clone()
+                        .unwrap_or_else(|| PitMap::identity(1))
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(posteriors(&head, self.card.homoscedastic_std.as_deref())?
             .into_iter()
-            .map(|p| p.scaled(&t))
+            .map(|p| p.scaled(&t).recalibrated(&maps))
             .collect())
     }
 
@@ -1042,6 +1055,15 @@ fn coverage(pit: &[f64], level: f64) -> f64 {
     pit.iter().filter(|&&u| (u - 0.5).abs() <= h).count() as f64 / pit.len().max(1) as f64
 }
 
+/// Knots of the marginal recalibration maps (levels every 0.025).
+const PIT_KNOTS: usize = 40;
+
+/// Pseudo-observations that shrink a recalibration map towards the identity.
+const PIT_PRIOR_WEIGHT: f64 = 20.0;
+
+/// Observed copies of each calibration sample (each its own measurement draw).
+const CALIBRATION_COPIES: usize = 4;
+
 /// The temperature of parameter `j` that makes the central 90 % intervals of `posts` cover
 /// 90 % of `truth` (bisection in log temperature over [1/4, 20]).
 fn temperature(posts: &[Posterior], truth: &[Vec<f64>], j: usize) -> f64 {
@@ -1088,8 +1110,10 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
 ///
 /// Splits (seeded, by sample): a test set (`test_fraction`, metrics only), a calibration set
 /// (`calibration_fraction` of the rest: fits one temperature per parameter so that 90 % of
-/// its rows fall in the central 90 % interval), and the fit set. With a measurement model,
-/// every fit sample gives `copies` observed rows, every calibration sample 2 and every test
+/// its rows fall in the central 90 % interval, then one [`PitMap`] per parameter that makes
+/// the marginal's probability integral transforms there uniform, so that every level's
+/// interval covers as it says), and the fit set. With a measurement model,
+/// every fit sample gives `copies` observed rows, every calibration sample 4 and every test
 /// sample 1, each with its own draw, so the metrics are those of noisy, cleaned curves.
 pub fn train_observed(
     dataset: &Dataset,
@@ -1172,7 +1196,15 @@ pub fn train_observed(
         Ok(out.into_iter().flatten().unzip())
     };
     let (raw_fit, y_fit_rows) = rows(fit_idx, copies, 11)?;
-    let (raw_cal, y_cal) = rows(cal_idx, if measurement.is_some() { 2 } else { 1 }, 12)?;
+    let (raw_cal, y_cal) = rows(
+        cal_idx,
+        if measurement.is_some() {
+            CALIBRATION_COPIES
+        } else {
+            1
+        },
+        12,
+    )?;
     let (raw_test, y_test) = rows(test_idx, 1, 13)?;
     if raw_fit.len() < 10 || raw_test.is_empty() {
         return Err(Error::NotEnoughSamples {
@@ -1307,9 +1339,24 @@ pub fn train_observed(
             }
         })
         .collect();
+    // then the marginal recalibration, on the same rows
+    let maps: Vec<PitMap> = if cal_post.is_empty() {
+        Vec::new()
+    } else {
+        (0..p)
+            .map(|j| {
+                let pit: Vec<f64> = cal_post
+                    .iter()
+                    .zip(&y_cal)
+                    .map(|(q, y)| q.scaled(&inflation).marginal_cdf(j, y[j]))
+                    .collect();
+                PitMap::fit(&pit, PIT_KNOTS, PIT_PRIOR_WEIGHT)
+            })
+            .collect()
+    };
     let test_post: Vec<Posterior> = predict(&x_test)?
         .into_iter()
-        .map(|q| q.scaled(&inflation))
+        .map(|q| q.scaled(&inflation).recalibrated(&maps))
         .collect();
     let mut held = HeldOut {
         truth: y_test.clone(),
@@ -1353,6 +1400,7 @@ pub fn train_observed(
                 mean_contraction: contraction[j],
                 mean_width90,
                 inflation: inflation[j],
+                recalibration: maps.get(j).cloned(),
                 identifiable: r2 >= R2_MIN && mean_width90 <= WIDTH_MAX,
             }
         })

@@ -242,8 +242,10 @@ pub(super) fn fit(
 }
 
 /// Stage 3: simulates the posterior's median `theta0` and `options.starts` posterior samples
-/// (in parallel), then runs [`fit`] from the best `optima` of them (the simulation budget
-/// shared) and returns the optima, the best first, each with its Laplace covariance.
+/// (in parallel), then runs [`fit`] from the best `optima` of them and returns the optima,
+/// the best first, each with its Laplace covariance. The simulation budget
+/// ([`super::CalibrationOptions::simulation_budget`]) is shared by all of it: the starts,
+/// the fits and their final Jacobians.
 pub(super) fn search(
     problem: &Problem,
     theta0: &[f64],
@@ -286,12 +288,19 @@ pub(super) fn search(
     // the best starts by objective, one local optimum from each
     let mut ranked: Vec<(usize, Evaluation)> = ranked_evals;
     ranked.sort_by(|a, b| a.1.cost().total_cmp(&b.1.cost()));
+    // The budget counts every simulation: the starts above, each local fit, and the
+    // Jacobian its Laplace approximation may need at the end (reserved here). Each optimum
+    // needs at least two Jacobians and one step: a smaller budget searches fewer optima,
+    // and one below a single optimum's minimum is raised to it.
+    let n_theta = k + problem.shifted.len();
+    let max_sims = options.simulation_budget(experiment.curves.len());
+    let left = max_sims.saturating_sub(starts.len());
     let n_opt = options
         .optima
         .unwrap_or(if experiment.curves.len() > 1 { 1 } else { 2 })
+        .min(left / (2 * n_theta + 2))
         .clamp(1, ranked.len());
-    let max_sims = options.simulation_budget(experiment.curves.len());
-    let budget = (max_sims / n_opt).max(2 * (k + problem.shifted.len()) + 4);
+    let budget = (left / n_opt).saturating_sub(n_theta).max(n_theta + 2);
     let mut optima: Vec<Optimum> = Vec::new();
     for (si, e0) in ranked.into_iter().take(n_opt) {
         let mut th = starts[si].clone();

@@ -22,10 +22,11 @@
 //!    * the prior: the surrogate posterior's mean and covariance over the free parameters
 //!      (from joint samples), `L^-1 (u - m)` with `C = L L^T`; a contact shift has a weak
 //!      `N(0, (0.3 s)^2)` prior.
-//! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 with at
-//!    most 36 simulations for a flat + sharp pair) of several
+//! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 for a
+//!    flat + sharp pair) of several
 //!    starting points (the posterior's median and joint samples, simulated in parallel;
-//!    the simulation budget is shared), a box `u in [0, 1]`
+//!    one simulation budget, 60 for one curve and 36 for a pair, counts the starts, the
+//!    fits and their final Jacobians), a box `u in [0, 1]`
 //!    and a trust region of 0.25 in `u` per step. The Jacobian is by forward differences
 //!    (all columns in parallel, one simulation per core), refreshed when Broyden's secant
 //!    update stops predicting the decrease. It stops when chi^2 / n of the data is within

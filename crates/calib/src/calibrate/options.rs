@@ -24,7 +24,7 @@ pub const SHARP_TIP_SIZE_FRACTION: f64 = 0.2;
 /// peak force (the instrument's baseline is unknown there).
 pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
 
-/// Default simulation budget of the refinement of one curve.
+/// Default simulation budget of the refinement of one curve (every simulation counted).
 pub const MAX_SIMULATIONS_ONE_CURVE: usize = 60;
 
 /// Default simulation budget of the refinement of a flat + sharp pair (whose simulations
@@ -57,8 +57,11 @@ pub struct CalibrationOptions {
     pub fixed: BTreeMap<String, f64>,
     /// Stop when an accepted step lowers the objective by less than this fraction.
     pub tolerance: f64,
-    /// Largest number of simulations of the refinement (all curves of one parameter point
-    /// count as one). None: [`MAX_SIMULATIONS_ONE_CURVE`] for one curve,
+    /// Largest number of simulations of the refinement, all of them counted: the starts,
+    /// the local fits and the Jacobians of their Laplace approximations (all curves of one
+    /// parameter point count as one). Each optimum needs two Jacobians and a step: a
+    /// smaller budget searches fewer optima, and one too small for a single optimum after
+    /// the starts is raised to that. None: [`MAX_SIMULATIONS_ONE_CURVE`] for one curve,
     /// [`MAX_SIMULATIONS_PAIR`] for a flat + sharp pair (see
     /// [`CalibrationOptions::simulation_budget`]).
     pub max_simulations: Option<usize>,

@@ -67,10 +67,10 @@ pub(super) fn mixture(
         let mx = logw.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let w: Vec<f64> = logw.iter().map(|l| (l - mx).exp()).collect();
         let total: f64 = w.iter().sum();
-        let mix = Posterior {
-            weights: w.iter().map(|v| v / total).collect(),
-            means: with_cov.iter().map(|o| o.theta[..k].to_vec()).collect(),
-            stds: with_cov
+        let mix = Posterior::mixture(
+            w.iter().map(|v| v / total).collect(),
+            with_cov.iter().map(|o| o.theta[..k].to_vec()).collect(),
+            with_cov
                 .iter()
                 .map(|o| {
                     let c = o
@@ -80,7 +80,7 @@ pub(super) fn mixture(
                     (0..k).map(|i| c[(i, i)].max(1e-18).sqrt()).collect()
                 })
                 .collect(),
-        };
+        );
         if let Some(cov) = &optima[0].cov {
             let sd: Vec<f64> = (0..k).map(|i| cov[(i, i)].max(0.0).sqrt()).collect();
             correlation = (0..k)
