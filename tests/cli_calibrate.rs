@@ -21,6 +21,24 @@ fn demo(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// `oocyte calibrate` of the demo experiment `name` with the shipped flat model and `extra`
+/// flags into `out`; asserts success and returns calibration.json.
+fn calibrate_demo(name: &str, extra: &[&str], out: &Path) -> serde_json::Value {
+    let (exp, model) = (demo(name), model());
+    let mut args = vec![
+        "calibrate",
+        exp.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = oocyte(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap()).unwrap()
+}
+
 /// A good contact-referenced curve with `f(t)` as force.
 fn curve(f: impl Fn(f64) -> f64) -> String {
     let mut s = String::from("time_s,depth_um,force_nN\n");
@@ -188,18 +206,7 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
-    let o = oocyte(&[
-        "calibrate",
-        demo("oocyte2.csv").to_str().unwrap(),
-        "--model",
-        model().to_str().unwrap(),
-        "--surrogate-only",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let text = std::fs::read_to_string(out.join("calibration.json")).unwrap();
-    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let v = calibrate_demo("oocyte2.csv", &["--surrogate-only"], &out);
     for key in [
         "parameters",
         "posterior",
@@ -227,8 +234,10 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     // oocyte2 was recorded with a 6 s approach (12 samples every 0.5 s before contact)
     let tc = v["preprocessing"][0]["contact_time_s"].as_f64().unwrap();
     assert!((tc - 6.0).abs() < 0.3, "contact {tc} s vs 6.0 s");
-    // the posterior: median inside its own 90 % interval, contraction in [0, 1]; the noise
-    // (1 % of the 160-230 nN peak) estimated from the curve
+    // the posterior: median inside its own 90 % interval, contraction in [-2, 1] (a
+    // distribution on the unit box has a variance of at most 1/4, three times the uniform
+    // prior's: below 0 its mass sits towards the edges); the noise (1 % of the 160-230 nN
+    // peak) estimated from the curve
     for (name, p) in v["posterior"].as_object().unwrap() {
         let (m, lo, hi) = (
             p["median"].as_f64().unwrap(),
@@ -237,7 +246,7 @@ fn surrogate_only_writes_calibration_json_and_plot() {
         );
         assert!(lo <= m && m <= hi, "{name}: {p}");
         let c = p["contraction"].as_f64().unwrap();
-        assert!((0.0..=1.0).contains(&c), "{name}: {p}");
+        assert!((-2.0..=1.0).contains(&c), "{name}: {p}");
     }
     let noise = v["noise_nN"].as_f64().unwrap();
     assert!((0.8..4.0).contains(&noise), "noise {noise} nN");
@@ -255,21 +264,11 @@ fn the_simulation_budget_counts_every_simulation() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("out");
-    let o = oocyte(&[
-        "calibrate",
-        demo("oocyte1.csv").to_str().unwrap(),
-        "--model",
-        model().to_str().unwrap(),
-        "--max-simulations",
-        "30",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
-            .unwrap();
+    let v = calibrate_demo(
+        "oocyte1.csv",
+        &["--max-simulations", "30"],
+        &dir.path().join("out"),
+    );
     let d = &v["diagnostics"];
     let sims = d["simulations"].as_u64().unwrap();
     let starts = d["starts"].as_u64().unwrap();

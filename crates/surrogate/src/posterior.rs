@@ -217,7 +217,8 @@ impl Posterior {
     }
 
     /// Posterior contraction of parameter `j`: `1 - var_post / var_prior` (1: pinned, 0: the
-    /// data tell nothing beyond the prior).
+    /// data tell nothing beyond the prior; down to -2, a posterior with its mass at the
+    /// box's edges).
     pub fn contraction(&self, j: usize) -> f64 {
         1.0 - self.marginal_moments(j).1 / PRIOR_VARIANCE
     }

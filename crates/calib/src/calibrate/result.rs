@@ -40,7 +40,9 @@ pub struct ParameterPosterior {
     /// 95 % quantile.
     pub q95: f64,
     /// `1 - var_post / var_prior` in the normalised coordinate (1: pinned by the data, 0:
-    /// nothing learnt beyond the prior; 1 for a fixed parameter).
+    /// nothing learnt beyond the prior; 1 for a fixed parameter). It lies in [-2, 1]: below
+    /// 0 the posterior is wider than the uniform prior, its mass towards the space's edges
+    /// (a recalibrated marginal where the network's raw answer is confidently wrong).
     pub contraction: f64,
 }
 
