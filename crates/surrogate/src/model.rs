@@ -891,19 +891,14 @@ impl TrainedModel {
         let x = self.features(samples)?;
         let head = self.net.forward(&x)?;
         let t: Vec<f64> = self.card.metrics.iter().map(|m| m.inflation).collect();
-        let maps: Vec<PitMap> = if self.card.metrics.iter().any(|m| m.recalibration.is_some()) {
-            self.card
-                .metrics
-                .iter()
-                .map(|m| {
-                    m.recalibration
-                        .clone()
-                        .unwrap_or_else(|| PitMap::identity(1))
-                })
-                .collect()
-        } else {
-            Vec::new()
-        };
+        // every parameter's map, or none (a model trained without them)
+        let maps: Vec<PitMap> = self
+            .card
+            .metrics
+            .iter()
+            .map(|m| m.recalibration.clone())
+            .collect::<Option<_>>()
+            .unwrap_or_default();
         Ok(posteriors(&head, self.card.homoscedastic_std.as_deref())?
             .into_iter()
             .map(|p| p.scaled(&t).recalibrated(&maps))
@@ -1339,16 +1334,17 @@ pub fn train_observed(
             }
         })
         .collect();
-    // then the marginal recalibration, on the same rows
-    let maps: Vec<PitMap> = if cal_post.is_empty() {
+    // then the marginal recalibration, on the same rows at those temperatures
+    let cal_scaled: Vec<Posterior> = cal_post.iter().map(|q| q.scaled(&inflation)).collect();
+    let maps: Vec<PitMap> = if cal_scaled.is_empty() {
         Vec::new()
     } else {
         (0..p)
             .map(|j| {
-                let pit: Vec<f64> = cal_post
+                let pit: Vec<f64> = cal_scaled
                     .iter()
                     .zip(&y_cal)
-                    .map(|(q, y)| q.scaled(&inflation).marginal_cdf(j, y[j]))
+                    .map(|(q, y)| q.marginal_cdf(j, y[j]))
                     .collect();
                 PitMap::fit(&pit, PIT_KNOTS, PIT_PRIOR_WEIGHT)
             })
