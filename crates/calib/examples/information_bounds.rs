@@ -19,8 +19,10 @@
 //! flat + sharp; flat + sharp with a linear
 //! baseline drift as a further nuisance per curve (prior sd 2e-4 x peak per s, the
 //! validation's range); flat + sharp with the cytoplasm (`g_c`, `k_c`) known; with `kappa_z`
-//! known; with both known; with the force scale known exactly; with noise 0.3 % of the peak; and flat + sharp with the model's box as a prior
-//! (each normalised parameter with the sd of a uniform on [0, 1]).
+//! known; with both known; with the force scale known exactly; with noise 0.3 % of the peak;
+//! flat + sharp with the model's box as a prior (each normalised parameter with the sd of a
+//! uniform on [0, 1]); and, last, with the ramp's shape nuisance that the fit carries too
+//! (`calibrate::shape_functions`, prior from `calibrate::mesh_shape_error`).
 //!
 //! `HOLDOUT_DIR` may be `demo` for the demo's five oocytes (`calib::synthetic::DEMO_OOCYTES`).
 //!
@@ -40,7 +42,7 @@ use std::collections::BTreeMap;
 
 use calib::calibrate::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, OFFSET_PRIOR_NO_APPROACH, load_model,
-    mesh_force_error, simulate_curve,
+    mesh_force_error, mesh_shape_error, shape_coefficient_sd, shape_functions, simulate_curve,
 };
 use calib::experiment::{Curve, Geometry, Indenter, Metadata};
 use calib::measurement::write_experiment;
@@ -72,6 +74,8 @@ struct Design {
     box_prior: bool,
     /// Keep the force-scale nuisance (false: the force scale is known exactly).
     scale: bool,
+    /// Add the ramp's shape nuisance of the fit (`calibrate::shape_functions`).
+    shape: bool,
 }
 
 /// The flat + sharp pair with the fit's nuisances and 1 % noise: the base of the designs.
@@ -83,6 +87,7 @@ const PAIR: Design = Design {
     noise_factor: 1.0,
     box_prior: false,
     scale: true,
+    shape: false,
 };
 
 const FLAT: Design = Design {
@@ -91,7 +96,7 @@ const FLAT: Design = Design {
     ..PAIR
 };
 
-const DESIGNS: [Design; 10] = [
+const DESIGNS: [Design; 13] = [
     FLAT,
     Design {
         name: "flat only, box prior",
@@ -134,6 +139,23 @@ const DESIGNS: [Design; 10] = [
         box_prior: true,
         ..PAIR
     },
+    Design {
+        name: "flat only, shape nuisance, box prior",
+        box_prior: true,
+        shape: true,
+        ..FLAT
+    },
+    Design {
+        name: "flat + sharp, shape nuisance",
+        shape: true,
+        ..PAIR
+    },
+    Design {
+        name: "flat + sharp, shape nuisance, box prior",
+        box_prior: true,
+        shape: true,
+        ..PAIR
+    },
 ];
 
 /// Per curve at the truth: the forces and the columns d F / d theta.
@@ -146,6 +168,9 @@ struct CurveColumns {
     shift: Vec<f64>,
     /// The fit's prior sd of the force-scale nuisance.
     scale_sd: f64,
+    /// The ramp's shape functions and their coefficients' prior sd, nN.
+    shape: Vec<Vec<f64>>,
+    shape_sd: f64,
 }
 
 fn shifted(curve: &Curve, e: f64) -> Curve {
@@ -191,9 +216,20 @@ fn columns(
             .map(|(a, b)| (a - b) / (2.0 * h))
             .collect()
     };
+    let force = simulate_curve(exp, curve, truth, options)?;
+    let peak = force.iter().fold(0.0f64, |a, f| a.max(f.abs()));
     Ok(CurveColumns {
         time_s: curve.time_s.clone(),
-        force: simulate_curve(exp, curve, truth, options)?,
+        shape: shape_functions(&curve.time_s, &curve.protocol, 0.0),
+        shape_sd: shape_coefficient_sd(
+            mesh_shape_error(
+                options.preset_for(curve.indenter),
+                curve.indenter,
+                options.tip_fraction_for(curve.indenter),
+            ),
+            peak,
+        ),
+        force,
         params: (0..p).map(|j| diff(j, h_u)).collect(),
         shift: diff(p, H_SHIFT_S),
         scale_sd: mesh_force_error(
@@ -219,13 +255,17 @@ fn bounds(
         .iter()
         .take(if design.sharp { 2 } else { 1 })
         .collect();
-    let per_curve = if design.drift { 4 } else { 3 };
-    let k = free.len() + per_curve * used.len();
+    // per curve: scale, offset, contact time, then the drift and the shape functions
+    let per_curve = |c: &CurveColumns| {
+        3 + usize::from(design.drift) + if design.shape { c.shape.len() } else { 0 }
+    };
+    let k = free.len() + used.iter().map(|c| per_curve(c)).sum::<usize>();
     let mut info = DMatrix::<f64>::zeros(k, k);
-    for (ci, c) in used.iter().enumerate() {
+    let mut base = free.len();
+    for c in &used {
         let peak = c.force.iter().fold(0.0f64, |a, f| a.max(f.abs()));
         let sigma = noise * design.noise_factor * peak;
-        let base = free.len() + per_curve * ci;
+        let shape_base = base + 3 + usize::from(design.drift);
         let n = c.force.len();
         for i in 0..n {
             let mut row = vec![0.0; k];
@@ -237,6 +277,11 @@ fn bounds(
             row[base + 2] = c.shift[i];
             if design.drift {
                 row[base + 3] = c.time_s[i];
+            }
+            if design.shape {
+                for (m, phi) in c.shape.iter().enumerate() {
+                    row[shape_base + m] = phi[i];
+                }
             }
             for a in 0..k {
                 if row[a] == 0.0 {
@@ -255,6 +300,12 @@ fn bounds(
         if design.drift {
             info[(base + 3, base + 3)] += 1.0 / (DRIFT_PRIOR_PER_S * peak).powi(2);
         }
+        if design.shape {
+            for m in 0..c.shape.len() {
+                info[(shape_base + m, shape_base + m)] += 1.0 / c.shape_sd.powi(2);
+            }
+        }
+        base += per_curve(c);
     }
     if design.box_prior {
         for q in 0..free.len() {

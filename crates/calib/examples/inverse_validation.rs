@@ -17,8 +17,13 @@
 //!
 //! `--mesh PRESET` sets the flat curves' mesh of the fit (`CalibrationOptions::mesh_preset`),
 //! `--sharp-mesh PRESET` the sharp curves' (`CalibrationOptions::sharp_mesh_preset`).
+//! `--optima N` and `--max-simulations N` set the fit's local optima and its simulation
+//! budget (`CalibrationOptions::optima`, `max_simulations`).
+//! `--skip N` calibrates the `--fe` experiments after the first N (a second group of the
+//! same set, to judge a change on oocytes it was not tuned on).
 //!
-//! Writes `OUT/report.json`, `OUT/coverage.png`, `OUT/rank_histograms.png`, and prints
+//! Writes `OUT/report.json`, `OUT/coverage.png`, `OUT/rank_histograms.png`, each full
+//! calibration's `calibration.json` as `OUT/calibrations/holdout_<id>.json`, and prints
 //! Markdown tables (the ones in `docs/calibration.md`).
 //!
 //! Run (after `oocyte dataset examples/datasets/oocyte_holdout_balanced.toml --out
@@ -92,7 +97,7 @@ struct Report {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::from_env();
-    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--out DIR] [--seed S] [--mesh PRESET]";
+    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--skip N] [--out DIR] [--seed S] [--mesh PRESET] [--sharp-mesh PRESET] [--optima N] [--max-simulations N]";
     let (Some(holdout), Some(model_dir)) = (args.get(0), args.get(1)) else {
         return Err(usage.into());
     };
@@ -231,10 +236,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if let Some(m) = args.value("--sharp-mesh") {
         options.sharp_mesh_preset = m;
     }
+    if let Some(v) = args.value("--optima") {
+        options.optima = Some(v.parse().map_err(|_| "--optima: a count")?);
+    }
+    if let Some(v) = args.value("--max-simulations") {
+        options.max_simulations = Some(v.parse().map_err(|_| "--max-simulations: a count")?);
+    }
     options.check()?;
-    for (id, approach, exp) in experiments.iter().take(n_fe) {
+    let skip: usize = args.parse_or("--skip", 0)?;
+    let saved = out.join("calibrations");
+    std::fs::create_dir_all(&saved)?;
+    for (id, approach, exp) in experiments.iter().skip(skip).take(n_fe) {
         let t0 = Instant::now();
         let cal = calibrate(exp, &model, &options)?;
+        std::fs::write(saved.join(format!("holdout_{id:03}.json")), cal.to_json()?)?;
         let truth = exp.truth.clone().unwrap_or_default();
         let covered: BTreeMap<String, bool> = cal.covers_truth().into_iter().collect();
         let row = FeRow {

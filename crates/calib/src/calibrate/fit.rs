@@ -317,7 +317,7 @@ pub(super) fn search(
         diagnostics.simulations += d.simulations;
         diagnostics.jacobians += d.jacobians;
         diagnostics.iterations += d.iterations;
-        let cov = laplace(&jac, &at);
+        let cov = laplace(&jac, &at, &problem.prior_whiten);
         optima.push(Optimum {
             start: si,
             theta: th,

@@ -14,11 +14,17 @@
 //!    +-[`MAX_CONTACT_SHIFT_S`]). The negative log posterior is a sum of squares:
 //!    * data: `(F_model - F_measured) / sigma` per sample, `sigma` the curve's noise estimated
 //!      from its own second differences ([`noise_estimate`]);
-//!    * per curve, two nuisances eliminated in closed form at every evaluation (variable
-//!      projection): a force scale `1 + a` with `a ~ N(0, eps^2)` (`eps`, the mesh's force
-//!      error, [`mesh_force_error`], and the sensor's scale error) and a residual baseline
-//!      offset `b ~ N(0, sd_b^2)` (`sd_b` from the baseline fit, or 5 % of the peak without
-//!      an approach);
+//!    * per curve, nuisances eliminated in closed form at every evaluation (variable
+//!      projection, the same as integrating them out of a Gaussian likelihood): a force
+//!      scale `1 + a` with `a ~ N(0, eps^2)` (`eps`, the mesh's force error,
+//!      [`mesh_force_error`], and the sensor's scale error), a residual baseline offset
+//!      `b ~ N(0, sd_b^2)` (`sd_b` from the baseline fit, or 5 % of the peak without an
+//!      approach), and the mesh's discrepancy along the ramp: hats in depth every 1 um,
+//!      zero on the hold, each with a coefficient `~ N(0, (e peak)^2 3 / 2)` so that the
+//!      pointwise size is `e peak`, `e` the mesh's shape error [`mesh_shape_error`] (a
+//!      coarse mesh's force wiggles along the ramp as the contact's edge crosses element
+//!      nodes, by a pattern that moves with the material: read as material, it biases the
+//!      rates and the dynamic moduli and makes the intervals too narrow);
 //!    * the prior: the surrogate posterior's mean and covariance over the free parameters
 //!      (from joint samples), `L^-1 (u - m)` with `C = L L^T`; a contact shift has a weak
 //!      `N(0, (0.3 s)^2)` prior.
@@ -36,8 +42,11 @@
 //!    and the force-scale nuisance trade along one), when a step gains less than
 //!    `tolerance` (relative), or at the simulation budget.
 //! 4. **Uncertainty** (Laplace): at each optimum the covariance of `(u, shifts)` is the
-//!    inverse of `J^T J` (data, nuisances and prior rows; a fresh Jacobian), multiplied by
-//!    `max(1, chi^2 / n)` so that a misfit widens the intervals. The final posterior is the
+//!    inverse of `J^T J` (data and nuisance rows, a fresh Jacobian; the prior's rows are
+//!    the model space's box, a variance of 1/12 per normalised parameter, not the
+//!    surrogate's posterior: that is made from the same curves, and counting it again
+//!    would use the data twice), multiplied by `max(1, chi^2 / n)` so that a misfit
+//!    widens the intervals. The final posterior is the
 //!    mixture of the optima's Gaussians, weighted by their mass `exp(-cost / 2) sqrt(det
 //!    C)` and truncated to the model space (an interval never leaves the prior's range): a
 //!    flat curve leaves ridges along which two optima can sit far apart with the same
@@ -77,15 +86,15 @@ use fit::search;
 pub use model::{CalibrationModel, Model, ModelScenes};
 use problem::{Evaluation, Problem, relative_error, total_relative_error};
 pub use problem::{
-    curve_scene, model_curve_scene, noise_estimate, simulate_curve, simulate_curves,
-    template_curve_scene,
+    SHAPE_KNOT_SPACING_UM, curve_scene, model_curve_scene, noise_estimate, shape_coefficient_sd,
+    shape_functions, simulate_curve, simulate_curves, template_curve_scene,
 };
 use uncertainty::mixture;
 
 pub use options::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE,
     MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION,
-    mesh_force_error, parse_assignments, parse_names,
+    mesh_force_error, mesh_shape_error, parse_assignments, parse_names,
 };
 pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
 

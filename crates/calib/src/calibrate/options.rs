@@ -214,6 +214,24 @@ pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
     }
 }
 
+/// Pointwise size of the finite element model's force discrepancy along the ramp that a
+/// force scale does not remove, on a mesh preset, relative to the peak force: the prior
+/// size of the ramp's shape nuisance (`docs/calibration.md`, "The mesh's discrepancy").
+/// Measured against the reference preset on 12 oocytes from the centre of the default
+/// space (ramp samples every 0.5 s, largest RMS after the best scale): flat on `fast`
+/// 0.33 %, sharp on `fast` refined to 0.2 of the tip 0.16 %. Other meshes in proportion to
+/// their [`mesh_force_error`] (flat 0.29, sharp 0.42 of it); the reference preset none.
+pub fn mesh_shape_error(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
+    if preset == "reference" {
+        return 0.0;
+    }
+    let ratio = match indenter {
+        Indenter::Flat => 0.0033 / 0.0113,
+        Indenter::Sharp => 0.0016 / 0.0038,
+    };
+    ratio * mesh_force_error(preset, indenter, tip_size_fraction)
+}
+
 /// The mesh presets a calibration can simulate on.
 pub const MESH_PRESETS: [&str; 3] = ["fast", "balanced", "reference"];
 

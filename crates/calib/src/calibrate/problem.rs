@@ -15,11 +15,11 @@ use super::estimate::prior_over;
 use super::model::{CalibrationModel, curve_history, scene_indenter};
 use super::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, OFFSET_PRIOR_NO_APPROACH,
-    mesh_force_error,
+    mesh_force_error, mesh_shape_error,
 };
 use crate::dataset::{apply, apply_space};
 use crate::error::{Result, invalid};
-use crate::experiment::{Curve, Experiment, interp, median};
+use crate::experiment::{Curve, Experiment, Indenter, interp, median};
 use crate::scene::{GeometrySpec, IndenterSpec, OutputSpec, ProtocolSpec, Scene};
 use crate::simulate::{SimulationOptions, simulate};
 
@@ -262,6 +262,8 @@ pub(super) struct Problem<'a> {
     pub(super) noise: Vec<f64>,
     pub(super) scale_sd: Vec<f64>,
     pub(super) offset_sd: Vec<f64>,
+    /// Per curve: prior sd of each shape function's coefficient, nN (0: none).
+    pub(super) shape_sd: Vec<f64>,
 }
 
 impl<'a> Problem<'a> {
@@ -286,6 +288,15 @@ impl<'a> Problem<'a> {
             .map(|c| noise_estimate(&c.force_nn))
             .collect();
         let (prior_mean, prior_whiten) = prior_over(posterior, &free, options.seed);
+        // a mesh's error for a curve, by the curve's preset and tip fraction
+        let mesh_error = |c: &Curve, error: fn(&str, Indenter, Option<f64>) -> f64| {
+            error(
+                options.preset_for(c.indenter),
+                c.indenter,
+                options.tip_fraction_for(c.indenter),
+            )
+        };
+        let peak = |c: &Curve| c.force_nn.iter().fold(0.0f64, |a, f| a.max(f.abs()));
         Problem {
             experiment,
             options,
@@ -310,24 +321,24 @@ impl<'a> Problem<'a> {
                 .curves
                 .iter()
                 .map(|c| {
-                    let e = mesh_force_error(
-                        options.preset_for(c.indenter),
-                        c.indenter,
-                        options.tip_fraction_for(c.indenter),
-                    );
+                    let e = mesh_error(c, mesh_force_error);
                     (e * e + options.force_scale_error.powi(2)).sqrt()
                 })
+                .collect(),
+            shape_sd: experiment
+                .curves
+                .iter()
+                .map(|c| shape_coefficient_sd(mesh_error(c, mesh_shape_error), peak(c)))
                 .collect(),
             offset_sd: experiment
                 .curves
                 .iter()
                 .zip(&noise)
                 .map(|(c, &sigma)| {
-                    let peak = c.force_nn.iter().fold(0.0f64, |a, f| a.max(f.abs()));
                     if c.preprocessing.pre_contact_samples >= 3 {
                         (3.0 * c.preprocessing.offset_se_nn).max(0.1 * sigma)
                     } else {
-                        OFFSET_PRIOR_NO_APPROACH * peak
+                        OFFSET_PRIOR_NO_APPROACH * peak(c)
                     }
                 })
                 .collect(),
@@ -424,8 +435,27 @@ impl Problem<'_> {
                 )?
             };
             let w = 1.0 / self.noise[i];
-            let (a, b) = nuisances(&sim, &c.force_nn, w, self.scale_sd[i], self.offset_sd[i]);
-            let f: Vec<f64> = sim.iter().map(|s| s * (1.0 + a) + b).collect();
+            let phi = if self.shape_sd[i] > 0.0 {
+                shape_functions(&c.time_s, &c.protocol, e)
+            } else {
+                Vec::new()
+            };
+            let (a, b, cs) = nuisances(
+                &sim,
+                &c.force_nn,
+                w,
+                self.scale_sd[i],
+                self.offset_sd[i],
+                &phi,
+                self.shape_sd[i],
+            );
+            let f: Vec<f64> = sim
+                .iter()
+                .enumerate()
+                .map(|(q, s)| {
+                    s * (1.0 + a) + b + phi.iter().zip(&cs).map(|(p, c)| p[q] * c).sum::<f64>()
+                })
+                .collect();
             for (fi, mi) in f.iter().zip(&c.force_nn) {
                 let v = (fi - mi) * w;
                 chi2 += v * v;
@@ -442,6 +472,7 @@ impl Problem<'_> {
             } else {
                 0.0
             });
+            r.extend(cs.iter().map(|c| c / self.shape_sd[i]));
             fitted.push(f);
             nuisance.push((a, b));
             simulated.push(sim);
@@ -505,35 +536,110 @@ impl Problem<'_> {
     }
 }
 
-/// The nuisances (scale a, offset b) minimising `sum w^2 (F (1 + a) + b - M)^2 + a^2 / sa^2 +
-/// b^2 / sb^2` (a prior sd of 0 removes that nuisance).
-pub(super) fn nuisances(sim: &[f64], meas: &[f64], w: f64, sa: f64, sb: f64) -> (f64, f64) {
-    let w2 = w * w;
-    let (mut sff, mut sf, mut sfr, mut sr) = (0.0, 0.0, 0.0, 0.0);
-    for (f, m) in sim.iter().zip(meas) {
-        let r = f - m;
-        sff += f * f;
-        sf += f;
-        sfr += f * r;
-        sr += r;
+/// The nuisances (scale a, offset b, shape coefficients c) of a curve: with the model
+/// `G = F (1 + a) + b + sum_m c_m phi_m` (simulated `F`, shape functions `phi`), they
+/// minimise `sum w^2 (G - M)^2 + a^2 / sa^2 + b^2 / sb^2 + sum_m c_m^2 / sc^2` over the
+/// samples (measured `M`); a prior sd of 0 removes that nuisance (its value 0).
+pub(super) fn nuisances(
+    sim: &[f64],
+    meas: &[f64],
+    w: f64,
+    sa: f64,
+    sb: f64,
+    shape: &[Vec<f64>],
+    sc: f64,
+) -> (f64, f64, Vec<f64>) {
+    // columns: the scale (the simulated force), the offset, the shape functions; each with
+    // its Gaussian prior, the ones without one left out
+    let n = sim.len();
+    let ones = vec![1.0; n];
+    let mut cols: Vec<(&[f64], f64, usize)> = Vec::new();
+    if sa > 0.0 {
+        cols.push((sim, sa, 0));
     }
-    let n = sim.len() as f64;
-    match (sa > 0.0, sb > 0.0) {
-        (false, false) => (0.0, 0.0),
-        (true, false) => (-w2 * sfr / (w2 * sff + 1.0 / (sa * sa)), 0.0),
-        (false, true) => (0.0, -w2 * sr / (w2 * n + 1.0 / (sb * sb))),
-        (true, true) => {
-            let a11 = w2 * sff + 1.0 / (sa * sa);
-            let a12 = w2 * sf;
-            let a22 = w2 * n + 1.0 / (sb * sb);
-            let det = a11 * a22 - a12 * a12;
-            if det.abs() < 1e-300 {
-                return (0.0, 0.0);
-            }
-            let (g1, g2) = (-w2 * sfr, -w2 * sr);
-            ((a22 * g1 - a12 * g2) / det, (a11 * g2 - a12 * g1) / det)
+    if sb > 0.0 {
+        cols.push((&ones, sb, 1));
+    }
+    if sc > 0.0 {
+        for (m, phi) in shape.iter().enumerate() {
+            cols.push((phi, sc, 2 + m));
         }
     }
+    let mut out = (0.0, 0.0, vec![0.0; shape.len()]);
+    let q = cols.len();
+    if q == 0 {
+        return out;
+    }
+    let w2 = w * w;
+    let mut a = DMatrix::<f64>::zeros(q, q);
+    let mut g = DVector::<f64>::zeros(q);
+    for (i, (ci, si, _)) in cols.iter().enumerate() {
+        g[i] = -w2
+            * ci.iter()
+                .zip(sim.iter().zip(meas))
+                .map(|(c, (f, m))| c * (f - m))
+                .sum::<f64>();
+        for (j, (cj, _, _)) in cols.iter().enumerate().take(i + 1) {
+            let v = w2 * ci.iter().zip(cj.iter()).map(|(x, y)| x * y).sum::<f64>();
+            a[(i, j)] = v;
+            a[(j, i)] = v;
+        }
+        a[(i, i)] += 1.0 / (si * si);
+    }
+    let Some(x) = a.cholesky().map(|c| c.solve(&g)) else {
+        return out;
+    };
+    for (i, (_, _, slot)) in cols.iter().enumerate() {
+        match slot {
+            0 => out.0 = x[i],
+            1 => out.1 = x[i],
+            m => out.2[m - 2] = x[i],
+        }
+    }
+    out
+}
+
+/// Prior sd of each shape function's coefficient for a pointwise discrepancy of `e` times
+/// `peak`: hats on knots h apart have a mean square of 2/3, so the coefficient's sd is
+/// `e peak / sqrt(2/3)`.
+pub fn shape_coefficient_sd(e: f64, peak: f64) -> f64 {
+    e * peak / (2.0f64 / 3.0).sqrt()
+}
+
+/// Spacing of the ramp's shape functions ([`shape_functions`]), um of depth.
+pub const SHAPE_KNOT_SPACING_UM: f64 = 1.0;
+
+/// The shape functions of the mesh's discrepancy at the sample times `time_s` (from
+/// contact) of a curve indented by `protocol`, contact earlier by `shift` s: hats in depth with knots every [`SHAPE_KNOT_SPACING_UM`] (at least one) up to
+/// the ramp's depth (their count from the curve's own depth, `protocol.depth_um`), zero on
+/// the hold. A coarse mesh's force wiggles along the ramp as the
+/// contact's edge crosses element nodes, by a pattern that moves with the material; the
+/// hats let the fit absorb it, within its measured size ([`super::mesh_shape_error`]),
+/// instead of reading it as material.
+pub fn shape_functions(time_s: &[f64], p: &ProtocolSpec, shift: f64) -> Vec<Vec<f64>> {
+    // the count from the curve's own depth (the residual's length must not change with
+    // the shift); the ramp from the true contact is deeper by rate * shift
+    let m = ((p.depth_um / SHAPE_KNOT_SPACING_UM).round() as usize).max(1);
+    let rate = p.rate_um_per_s.max(1e-12);
+    let depth = (p.depth_um + rate * shift).max(1e-12);
+    let h = depth / m as f64;
+    let t_end = depth / rate;
+    (1..=m)
+        .map(|k| {
+            let knot = k as f64 * h;
+            time_s
+                .iter()
+                .map(|&t| {
+                    let t = t + shift;
+                    if t > t_end + 1e-9 || t < 0.0 {
+                        0.0
+                    } else {
+                        (1.0 - (rate * t - knot).abs() / h).max(0.0)
+                    }
+                })
+                .collect()
+        })
+        .collect()
 }
 
 pub(super) fn total_relative_error(experiment: &Experiment, fitted: &[Vec<f64>]) -> f64 {
@@ -560,14 +666,96 @@ mod tests {
         let sim: Vec<f64> = (0..50).map(|i| f64::from(i) * 2.0).collect();
         let meas: Vec<f64> = sim.iter().map(|f| f * 1.02 + 0.7).collect();
         // weak priors: the exact values
-        let (a, b) = nuisances(&sim, &meas, 1.0, 1e3, 1e3);
+        let (a, b, _) = nuisances(&sim, &meas, 1.0, 1e3, 1e3, &[], 0.0);
         approx::assert_relative_eq!(a, 0.02, epsilon = 1e-6);
         approx::assert_relative_eq!(b, 0.7, epsilon = 1e-4);
         // no nuisances
-        assert_eq!(nuisances(&sim, &meas, 1.0, 0.0, 0.0), (0.0, 0.0));
+        assert_eq!(
+            nuisances(&sim, &meas, 1.0, 0.0, 0.0, &[], 0.0),
+            (0.0, 0.0, vec![])
+        );
         // a tight scale prior shrinks a towards 0
-        let (a, _) = nuisances(&sim, &meas, 1.0, 1e-6, 1e3);
+        let (a, _, _) = nuisances(&sim, &meas, 1.0, 1e-6, 1e3, &[], 0.0);
         assert!(a.abs() < 1e-6);
+    }
+
+    /// A ramp to `depth_um` at `rate` and `n` samples every 0.5 s from contact.
+    fn ramp_and_samples(depth_um: f64, rate: f64, n: u32) -> (ProtocolSpec, Vec<f64>) {
+        let p = ProtocolSpec {
+            depth_um,
+            rate_um_per_s: rate,
+            hold_s: 40.0,
+            sample_dt_s: 0.5,
+        };
+        (p, (1..=n).map(|i| f64::from(i) * 0.5).collect())
+    }
+
+    /// The ramp's hats sum to one from the first knot to the ramp's end (to `d / h` before
+    /// the first knot: no hat at zero depth), vanish on the hold, and move with a contact
+    /// shift.
+    #[test]
+    fn shape_functions_partition_the_ramp() {
+        let (p, t) = ramp_and_samples(9.6, 1.2, 60);
+        let phi = shape_functions(&t, &p, 0.0);
+        assert_eq!(phi.len(), 10); // 9.6 um / 1 um, rounded
+        let h = 0.96;
+        for (q, &tq) in t.iter().enumerate() {
+            let sum: f64 = phi.iter().map(|f| f[q]).sum();
+            let d = 1.2 * tq;
+            let expected = if tq > 8.0 + 1e-9 {
+                0.0
+            } else {
+                (d / h).min(1.0)
+            };
+            assert!(
+                (sum - expected).abs() < 1e-12,
+                "t {tq}: {sum} vs {expected}"
+            );
+        }
+        // the last hat peaks at the end of the ramp (t = 8 s, sample 15)
+        assert!((phi[9][15] - 1.0).abs() < 1e-12);
+        // contact 0.5 s earlier: the ramp 0.6 um deeper from the true contact, its end at
+        // the same sample, the same count of hats
+        let shifted = shape_functions(&t, &p, 0.5);
+        assert_eq!(shifted.len(), 10);
+        assert!((shifted[9][15] - 1.0).abs() < 1e-12);
+        assert_eq!(shifted[9][16], 0.0);
+        // 1.2 um deep at 0.5 s: the first hat (knot 1.02 um) at 1 - 0.18 / 1.02
+        assert!((shifted[0][0] - (1.0 - 0.18 / 1.02)).abs() < 1e-12);
+    }
+
+    /// With weak priors the nuisances recover a scale, an offset and a wiggle on the ramp
+    /// made of the hats exactly; a tight shape prior leaves the wiggle in the residual.
+    #[test]
+    fn nuisances_recover_a_ramp_wiggle() {
+        let (p, t) = ramp_and_samples(10.0, 1.0, 100);
+        let sim: Vec<f64> = t
+            .iter()
+            .map(|&x| {
+                if x < 10.0 {
+                    20.0 * x
+                } else {
+                    150.0 + 50.0 * (-(x - 10.0) / 5.0).exp()
+                }
+            })
+            .collect();
+        let phi = shape_functions(&t, &p, 0.0);
+        let wiggle: Vec<f64> = (0..phi.len())
+            .map(|m| if m % 2 == 0 { 0.8 } else { -0.6 })
+            .collect();
+        let meas: Vec<f64> = (0..t.len())
+            .map(|q| {
+                sim[q] * 0.99 - 1.5 + phi.iter().zip(&wiggle).map(|(f, c)| f[q] * c).sum::<f64>()
+            })
+            .collect();
+        let (a, b, c) = nuisances(&sim, &meas, 1.0, 1e3, 1e3, &phi, 1e3);
+        approx::assert_relative_eq!(a, -0.01, epsilon = 1e-6);
+        approx::assert_relative_eq!(b, -1.5, epsilon = 1e-4);
+        for (got, want) in c.iter().zip(&wiggle) {
+            approx::assert_relative_eq!(got, want, epsilon = 1e-4);
+        }
+        let (_, _, tight) = nuisances(&sim, &meas, 1.0, 1e3, 1e3, &phi, 1e-6);
+        assert!(tight.iter().all(|c| c.abs() < 1e-6), "{tight:?}");
     }
 
     #[test]

@@ -11,8 +11,21 @@ use super::fit::Optimum;
 use super::problem::Evaluation;
 use super::{ParameterPosterior, Uncertainty};
 
-/// `(J^T J)^-1 max(1, chi^2 / n)` from the Jacobian columns at an optimum.
-pub(super) fn laplace(jac: &[Vec<f64>], at: &Evaluation) -> Option<DMatrix<f64>> {
+/// Variance of a uniform prior on [0, 1], the model space's prior of each normalised
+/// parameter.
+const BOX_VARIANCE: f64 = 1.0 / 12.0;
+
+/// The Laplace covariance at an optimum, `(J^T J)^-1 max(1, chi^2 / n)` from the Jacobian
+/// columns `jac`, with the surrogate's prior rows (`prior_whiten` over the first `k` columns)
+/// replaced by the model space's box prior (`1 / BOX_VARIANCE` on each normalised
+/// parameter). The surrogate's posterior is made from the same curves as the fit's data:
+/// as the fit's prior it regularises the point estimate, but counted again in its
+/// uncertainty it would use the data twice and claim a precision they do not have.
+pub(super) fn laplace(
+    jac: &[Vec<f64>],
+    at: &Evaluation,
+    prior_whiten: &DMatrix<f64>,
+) -> Option<DMatrix<f64>> {
     let n = jac.len();
     let mut h = DMatrix::<f64>::zeros(n, n);
     for i in 0..n {
@@ -20,6 +33,16 @@ pub(super) fn laplace(jac: &[Vec<f64>], at: &Evaluation) -> Option<DMatrix<f64>>
             let v: f64 = jac[i].iter().zip(&jac[j]).map(|(a, b)| a * b).sum();
             h[(i, j)] = v;
             h[(j, i)] = v;
+        }
+    }
+    let k = prior_whiten.nrows().min(n);
+    if k > 0 {
+        let wtw = prior_whiten.transpose() * prior_whiten;
+        for i in 0..k {
+            for j in 0..k {
+                h[(i, j)] -= wtw[(i, j)];
+            }
+            h[(i, i)] += 1.0 / BOX_VARIANCE;
         }
     }
     let misfit = (at.chi2 / at.n_data.max(1) as f64).max(1.0);

@@ -1,0 +1,110 @@
+//! The mesh's discrepancy along the ramp, the size behind `calib::calibrate::mesh_shape_error`.
+//!
+//! For each oocyte of a set simulated on a calibration's meshes and on the reference preset
+//! (`examples/datasets/mesh_discrepancy.toml`), and for each indenter: the best force scale
+//! of the fit's mesh onto the reference (least squares over the samples above 5 % of the
+//! peak), then the RMS of what that scale leaves on the ramp (samples after contact up to
+//! the end of the ramp) and on the hold, relative to the peak. The scale is what the
+//! calibration's force-scale nuisance absorbs; the ramp's remainder is the wiggle of the
+//! contact's edge crossing element nodes, which the ramp's shape nuisance absorbs.
+//!
+//! Run:
+//!
+//! ```text
+//! oocyte dataset examples/datasets/mesh_discrepancy.toml --out data/mesh_discrepancy --threads 2
+//! cargo run --release -p calib --example mesh_discrepancy -- data/mesh_discrepancy
+//! ```
+//!
+//! `--pairs fit=reference,...` names the pairs of templates to compare (default
+//! `flat:fast=flat:reference,sharp_fast_tip02.toml=sharp:reference`); `--ramp-s` the ramp's
+//! duration (default 10 s, the default protocol's 10 um at 1 um/s).
+
+mod common;
+
+use calib::surrogate::Dataset;
+use common::Args;
+
+fn rms(v: &[f64]) -> f64 {
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::from_env();
+    let usage = "usage: mesh_discrepancy DATASET_DIR [--pairs fit=reference,...] [--ramp-s S]";
+    let Some(dir) = args.get(0) else {
+        return Err(usage.into());
+    };
+    let pairs = args
+        .value("--pairs")
+        .unwrap_or_else(|| "flat:fast=flat:reference,sharp_fast_tip02.toml=sharp:reference".into());
+    let ramp_s: f64 = args.parse_or("--ramp-s", 10.0)?;
+    let data = Dataset::load(dir.as_ref())?;
+    println!(
+        "| fit's mesh | reference | oocytes | best scale (median) | ramp RMS % of peak (median) | ramp RMS (largest) | hold RMS (median) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for pair in pairs.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (fit, reference) = pair
+            .split_once('=')
+            .ok_or_else(|| format!("--pairs: \"{pair}\" is not fit=reference"))?;
+        let (mut scales, mut ramp, mut hold) = (Vec::new(), Vec::new(), Vec::new());
+        for r in &data.records {
+            let Some(o) = &r.outputs else { continue };
+            let (Some(f), Some(g)) = (o.histories.get(fit), o.histories.get(reference)) else {
+                return Err(
+                    format!("sample {} lacks the history {fit} or {reference}", r.id).into(),
+                );
+            };
+            if f.time_s != g.time_s {
+                return Err(
+                    format!("sample {}: {fit} and {reference} differ in times", r.id).into(),
+                );
+            }
+            let peak = g.force_nn.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let (mut sxy, mut sxx) = (0.0, 0.0);
+            for (x, y) in f.force_nn.iter().zip(&g.force_nn) {
+                if x.abs() > 0.05 * peak {
+                    sxy += x * y;
+                    sxx += x * x;
+                }
+            }
+            let a = sxy / sxx.max(1e-300);
+            let rel: Vec<(f64, f64)> = f
+                .time_s
+                .iter()
+                .zip(f.force_nn.iter().zip(&g.force_nn))
+                .map(|(&t, (x, y))| (t, (y - a * x) / peak.max(1e-300)))
+                .collect();
+            let on_ramp: Vec<f64> = rel
+                .iter()
+                .filter(|(t, _)| *t > 0.0 && *t <= ramp_s + 1e-9)
+                .map(|(_, v)| *v)
+                .collect();
+            let on_hold: Vec<f64> = rel
+                .iter()
+                .filter(|(t, _)| *t > ramp_s + 1e-9)
+                .map(|(_, v)| *v)
+                .collect();
+            scales.push(a);
+            ramp.push(100.0 * rms(&on_ramp));
+            hold.push(100.0 * rms(&on_hold));
+        }
+        if scales.is_empty() {
+            return Err("the set has no successful samples".into());
+        }
+        let n = scales.len();
+        println!(
+            "| {fit} | {reference} | {n} | {:.4} | {:.3} | {:.3} | {:.3} |",
+            percentile(&mut scales, 0.5),
+            percentile(&mut ramp, 0.5),
+            percentile(&mut ramp, 1.0),
+            percentile(&mut hold, 0.5)
+        );
+    }
+    Ok(())
+}
