@@ -5,20 +5,17 @@ use nalgebra::DMatrix;
 
 use std::collections::BTreeMap;
 
+use surrogate::posterior::PRIOR_VARIANCE;
 use surrogate::{ParameterSpace, Posterior};
 
 use super::fit::Optimum;
 use super::problem::Evaluation;
 use super::{ParameterPosterior, Uncertainty};
 
-/// Variance of a uniform prior on [0, 1], the model space's prior of each normalised
-/// parameter.
-const BOX_VARIANCE: f64 = 1.0 / 12.0;
-
 /// The Laplace covariance at an optimum, `(J^T J)^-1 max(1, chi^2 / n)` from the Jacobian
 /// columns `jac`, with the surrogate's prior rows (`prior_whiten` over the first `k` columns)
-/// replaced by the model space's box prior (`1 / BOX_VARIANCE` on each normalised
-/// parameter). The surrogate's posterior is made from the same curves as the fit's data:
+/// replaced by the model space's box prior (`1 / PRIOR_VARIANCE`, the uniform's, on each
+/// normalised parameter). The surrogate's posterior is made from the same curves as the fit's data:
 /// as the fit's prior it regularises the point estimate, but counted again in its
 /// uncertainty it would use the data twice and claim a precision they do not have.
 pub(super) fn laplace(
@@ -42,7 +39,7 @@ pub(super) fn laplace(
             for j in 0..k {
                 h[(i, j)] -= wtw[(i, j)];
             }
-            h[(i, i)] += 1.0 / BOX_VARIANCE;
+            h[(i, i)] += 1.0 / PRIOR_VARIANCE;
         }
     }
     let misfit = (at.chi2 / at.n_data.max(1) as f64).max(1.0);
