@@ -2,8 +2,9 @@
 //! ArviZ, or simulation-based-inference diagnostics.
 //!
 //! After a finite element refinement the posterior of the refined parameters is the
-//! mixture of the optima's Laplace approximations ([`crate::calibrate`](mod@crate::calibrate), stage 4), truncated
-//! to the model's space; otherwise (surrogate only, or a singular Hessian) it is the
+//! mixture of the optima's Laplace approximations and the cells along the zona's stiffness
+//! ridge, drawn in the fit's coordinates (a kernel mixture of the draws,
+//! [`crate::calibrate`](mod@crate::calibrate), stage 4), truncated to the model's space; otherwise (surrogate only, or a singular Hessian) it is the
 //! surrogate network's posterior (conditioned on the fixed parameters). Fixed parameters, and
 //! parameters outside the mixture (held at the surrogate's median), are constant.
 //!

@@ -74,6 +74,17 @@ fn predicted_gain(problem: &Problem, jac: &[Vec<f64>], theta: &[f64], r: &[f64])
     (norm2(r) - model_cost(jac, r, &st)).max(0.0)
 }
 
+/// Where the ridge probes sit along `kappa_z`, in its normalised coordinate.
+pub(super) const RIDGE_PROBES: [f64; 4] = [0.125, 0.375, 0.625, 0.875];
+
+/// A point along the zona's stiffness ridge: the best optimum with `kappa_z` moved, every
+/// other fit coordinate kept (the stiffnesses, so both shear moduli move with it).
+#[derive(Debug, Clone)]
+pub(super) struct RidgePoint {
+    pub(super) theta: Vec<f64>,
+    pub(super) eval: Evaluation,
+}
+
 /// One local optimum of the objective.
 pub(super) struct Optimum {
     pub(super) start: usize,
@@ -83,6 +94,78 @@ pub(super) struct Optimum {
     pub(super) cov: Option<DMatrix<f64>>,
     pub(super) stop: String,
     pub(super) error_history: Vec<f64>,
+    /// Points along the ridge from this optimum ([`ridge_probes`]; the best optimum's only).
+    pub(super) ridge: Vec<RidgePoint>,
+}
+
+/// The ridge probes of the optimum `best` (see [`RIDGE_PROBES`]): `kappa_z` set to each
+/// probe's value farther than `max(2 sd, 0.1)` from the optimum's (`sd` its Laplace
+/// standard deviation; nearer, the optimum's Gaussian stands for that part of the ridge),
+/// the other fit coordinates kept, each point inside the model's space
+/// simulated (in parallel); then one Gauss-Newton step of the other coordinates from each,
+/// with the optimum's Jacobian `jac` (no new one), kept where it lowers the objective. The
+/// forces pin the zona's stiffness and barely its compressibility: a local fit that ends at
+/// one end of that ridge sees the rest of it through these points, at two simulations'
+/// cost each instead of a constrained fit each.
+fn ridge_probes(
+    problem: &Problem,
+    best: &Optimum,
+    jac: &[Vec<f64>],
+    diagnostics: &mut Diagnostics,
+    notes: &mut Vec<String>,
+) -> Vec<RidgePoint> {
+    let Some(q) = problem.coords.kappa() else {
+        return Vec::new();
+    };
+    let sd = best.cov.as_ref().map_or(0.0, |c| c[(q, q)].max(0.0).sqrt());
+    let pts: Vec<Vec<f64>> = RIDGE_PROBES
+        .iter()
+        .filter(|&&v| (v - best.theta[q]).abs() > (2.0 * sd).max(0.1))
+        .map(|&v| {
+            let mut t = best.theta.clone();
+            t[q] = v;
+            t
+        })
+        .filter(|t| problem.coords.inside(t))
+        .collect();
+    let evals = problem.evaluate_many(&pts);
+    diagnostics.simulations += pts.len();
+    let mut probes: Vec<RidgePoint> = Vec::new();
+    for (theta, e) in pts.into_iter().zip(evals) {
+        match e {
+            Ok(eval) => probes.push(RidgePoint { theta, eval }),
+            Err(err) => notes.push(format!("a ridge probe failed to simulate ({err})")),
+        }
+    }
+    // one step of the other coordinates from each probe, kappa_z held
+    let rest: Vec<usize> = (0..jac.len()).filter(|&j| j != q).collect();
+    let jac_rest: Vec<Vec<f64>> = rest.iter().map(|&j| jac[j].clone()).collect();
+    let stepped: Vec<Vec<f64>> = probes
+        .iter()
+        .map(|p| {
+            let mut t = p.theta.clone();
+            if let Some(d) = lm_step(&jac_rest, &p.eval.r, 1e-3) {
+                let m = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let f = if m > 0.25 { 0.25 / m } else { 1.0 };
+                for (&j, dj) in rest.iter().zip(&d) {
+                    t[j] += f * dj;
+                }
+                problem.clamp(&mut t);
+                t[q] = p.theta[q];
+            }
+            t
+        })
+        .collect();
+    let evals = problem.evaluate_many(&stepped);
+    diagnostics.simulations += stepped.len();
+    for ((p, theta), e) in probes.iter_mut().zip(stepped).zip(evals) {
+        if let Ok(eval) = e
+            && eval.cost() < p.eval.cost()
+        {
+            *p = RidgePoint { theta, eval };
+        }
+    }
+    probes
 }
 
 /// Levenberg-Marquardt from `theta` (evaluated as `at`); returns why it stopped, the last
@@ -243,9 +326,10 @@ pub(super) fn fit(
 
 /// Stage 3: simulates the posterior's median `theta0` and `options.starts` posterior samples
 /// (in parallel), then runs [`fit`] from the best `optima` of them and returns the optima,
-/// the best first, each with its Laplace covariance. The simulation budget
+/// the best first, each with its Laplace covariance, the best with its ridge probes
+/// ([`ridge_probes`]). The simulation budget
 /// ([`super::CalibrationOptions::simulation_budget`]) is shared by all of it: the starts,
-/// the fits and their final Jacobians.
+/// the fits, their final Jacobians and the probes.
 pub(super) fn search(
     problem: &Problem,
     theta0: &[f64],
@@ -260,7 +344,7 @@ pub(super) fn search(
     for s in posterior.sample(options.starts, &mut rng) {
         let mut t: Vec<f64> = free.iter().map(|&i| s[i]).collect();
         t.extend(problem.shifted.iter().map(|_| 0.0));
-        starts.push(t);
+        starts.push(problem.to_fit(&t));
     }
     let evals = problem.evaluate_many(&starts);
     diagnostics.simulations += starts.len();
@@ -294,7 +378,12 @@ pub(super) fn search(
     // and one below a single optimum's minimum is raised to it.
     let n_theta = k + problem.shifted.len();
     let max_sims = options.simulation_budget(experiment.curves.len());
-    let left = max_sims.saturating_sub(starts.len());
+    let probes = if problem.coords.kappa().is_some() {
+        2 * RIDGE_PROBES.len()
+    } else {
+        0
+    };
+    let left = max_sims.saturating_sub(starts.len() + probes);
     let n_opt = options
         .optima
         .unwrap_or(if experiment.curves.len() > 1 { 1 } else { 2 })
@@ -302,6 +391,7 @@ pub(super) fn search(
         .clamp(1, ranked.len());
     let budget = (left / n_opt).saturating_sub(n_theta).max(n_theta + 2);
     let mut optima: Vec<Optimum> = Vec::new();
+    let mut jacobians = Vec::new();
     for (si, e0) in ranked.into_iter().take(n_opt) {
         let mut th = starts[si].clone();
         let mut at = e0;
@@ -317,7 +407,8 @@ pub(super) fn search(
         diagnostics.simulations += d.simulations;
         diagnostics.jacobians += d.jacobians;
         diagnostics.iterations += d.iterations;
-        let cov = laplace(&jac, &at, &problem.prior_whiten);
+        let cov = laplace(&jac, &at, problem, &th);
+        jacobians.push(jac);
         optima.push(Optimum {
             start: si,
             theta: th,
@@ -325,13 +416,15 @@ pub(super) fn search(
             cov,
             stop,
             error_history: d.error_history,
+            ridge: Vec::new(),
         });
     }
     diagnostics.optima = optima.len();
     let best_m = (0..optima.len())
         .min_by(|&a, &b| optima[a].eval.cost().total_cmp(&optima[b].eval.cost()))
         .unwrap_or(0);
-    let best = optima.swap_remove(best_m);
+    let mut best = optima.swap_remove(best_m);
+    best.ridge = ridge_probes(problem, &best, &jacobians[best_m], diagnostics, notes);
     optima.insert(0, best);
     diagnostics.chosen_start = optima[0].start;
     diagnostics.stop_reason = optima[0].stop.clone();

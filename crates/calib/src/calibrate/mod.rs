@@ -29,31 +29,36 @@
 //!      (from joint samples), `L^-1 (u - m)` with `C = L L^T`; a contact shift has a weak
 //!      `N(0, (0.3 s)^2)` prior.
 //! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 for a
-//!    flat + sharp pair) of several
-//!    starting points (the posterior's median and joint samples, simulated in parallel;
-//!    one simulation budget, 60 for one curve and 36 for a pair, counts the starts, the
-//!    fits and their final Jacobians), a box `u in [0, 1]`
-//!    and a trust region of 0.25 in `u` per step. The Jacobian is by forward differences
-//!    (all columns in parallel, one simulation per core), refreshed when Broyden's secant
-//!    update stops predicting the decrease. It stops when chi^2 / n of the data is within
-//!    the noise band (`1 + 3 sqrt(2 / n)`), the last step lowered the objective (a chi^2)
-//!    by less than 0.5 and the Gauss-Newton step from there is predicted to lower it by less
-//!    than 0.5 too (a slow step along a ridge is not the optimum: without noise the moduli
-//!    and the force-scale nuisance trade along one), when a step gains less than
-//!    `tolerance` (relative), or at the simulation budget.
-//! 4. **Uncertainty** (Laplace): at each optimum the covariance of `(u, shifts)` is the
-//!    inverse of `J^T J` (data and nuisance rows, a fresh Jacobian; the prior's rows are
-//!    the model space's box, a variance of 1/12 per normalised parameter, not the
-//!    surrogate's posterior: that is made from the same curves, and counting it again
-//!    would use the data twice), multiplied by `max(1, chi^2 / n)` so that a misfit
-//!    widens the intervals. The final posterior is the
-//!    mixture of the optima's Gaussians, weighted by their mass `exp(-cost / 2) sqrt(det
-//!    C)` and truncated to the model space (an interval never leaves the prior's range): a
-//!    flat curve leaves ridges along which two optima can sit far apart with the same
-//!    misfit, and one local curvature would then claim a precision the data do not have.
-//!    The point estimate (`parameters`) is the best optimum; the 90 % interval the mixture's
-//!    5 % and 95 % quantiles, mapped back to physical units. `contraction = 1 - var_post /
-//!    var_prior` (prior variance 1/12 in `u`) is the per-experiment identifiability verdict.
+//!    flat + sharp pair) of several starting points (the posterior's median and joint
+//!    samples, simulated in parallel; one simulation budget, 60 for one curve and 36 for a
+//!    pair, counts the starts, the fits and their final Jacobians), a box `u in [0, 1]` and
+//!    a trust region of 0.25 per step. The fit's coordinates are `u` except for the zona's
+//!    shear moduli, which are replaced by their stiffness at the bulk modulus
+//!    `f(G) = G / (1 + c G / kappa_z)` (of `g_zs`, and of `g_zs + g_zd` less that; `c`,
+//!    [`RIDGE_BULK_WEIGHT`]): the forces pin `f` and leave `kappa_z` nearly free, and in
+//!    `u` that ridge is bent, so that a Gauss-Newton step cannot follow it. The Jacobian is
+//!    by forward differences (all columns in parallel, one simulation per core), refreshed
+//!    when Broyden's secant update stops predicting the decrease. It stops when chi^2 / n
+//!    of the data is within the noise band (`1 + 3 sqrt(2 / n)`), the last step lowered the
+//!    objective (a chi^2) by less than 0.5 and the Gauss-Newton step from there is
+//!    predicted to lower it by less than 0.5 too (a slow step along a ridge is not the
+//!    optimum), when a step gains less than `tolerance` (relative), or at the simulation
+//!    budget.
+//! 4. **Uncertainty** (Laplace): at each optimum the covariance of the fit's coordinates
+//!    and the shifts is the inverse of `J^T J` (data and nuisance rows, a fresh Jacobian;
+//!    the prior's rows are the model space's box, a variance of 1/12 per normalised
+//!    parameter, not the surrogate's posterior: that is made from the same curves, and
+//!    counting it again would use the data twice), multiplied by `max(1, chi^2 / n)` so
+//!    that a misfit widens the intervals. Its Gaussian is drawn in the fit's coordinates
+//!    and mapped to `u`, so that it bends along the ridge; the draws inside the model space
+//!    (an interval never leaves the prior's range) make a kernel mixture. The final
+//!    posterior is the mixture of the optima's, weighted by their mass `exp(-cost / 2)
+//!    sqrt(det C)`: a flat curve leaves ridges along which two optima can sit far apart
+//!    with the same misfit, and one local curvature would then claim a precision the data
+//!    do not have. The point estimate (`parameters`) is the best optimum; the 90 %
+//!    interval the mixture's 5 % and 95 % quantiles, mapped back to physical units.
+//!    `contraction = 1 - var_post / var_prior` (prior variance 1/12 in `u`) is the
+//!    per-experiment identifiability verdict.
 //!
 //! The finite element model of each curve ([`model_curve_scene`]) is the scene template of
 //! the history the network reads from that curve, from the model directory's
@@ -78,6 +83,8 @@ mod options;
 pub mod plot;
 mod problem;
 mod result;
+mod ridge;
+pub use ridge::RIDGE_BULK_WEIGHT;
 mod uncertainty;
 
 pub use estimate::{FORCE_RATIO_ERROR, FORCE_RATIO_NOTE, surrogate_inputs};
@@ -259,11 +266,13 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         &(0..names.len()).collect::<Vec<_>>(),
         &est.posterior,
     );
-    let mut theta: Vec<f64> = free
+    // the posterior's median, in the fit's coordinates
+    let mut median: Vec<f64> = free
         .iter()
         .map(|&i| est.posterior.quantile(i, 0.5))
         .collect();
-    theta.extend(problem.shifted.iter().map(|_| 0.0));
+    median.extend(problem.shifted.iter().map(|_| 0.0));
+    let mut theta = problem.to_fit(&median);
     let mut correlation = Vec::new();
     let mut final_eval: Option<Evaluation> = None;
     if do_fit {
@@ -275,13 +284,26 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
             &mut diagnostics,
             &mut notes,
         )?;
-        theta = optima[0].theta.clone();
-        // 4. uncertainty: the mixture of the optima's Laplace approximations
+        // the point estimate: the best optimum, or a ridge probe of it that the objective
+        // (with the surrogate's prior) prefers
+        let probe = optima[0]
+            .ridge
+            .iter()
+            .filter(|p| p.eval.cost() < optima[0].eval.cost())
+            .min_by(|a, b| a.eval.cost().total_cmp(&b.eval.cost()))
+            .cloned();
+        theta = probe
+            .as_ref()
+            .map_or_else(|| optima[0].theta.clone(), |p| p.theta.clone());
+        let unit = problem.to_unit(&theta);
+        // 4. uncertainty: the mixture of the optima's Laplace approximations and the ridge
         if let Some((mix, corr)) = mixture(
+            &problem,
             &optima,
+            options.seed,
             &free,
             space,
-            &theta,
+            &unit,
             &mut posterior,
             &mut uncertainty,
             &mut notes,
@@ -290,16 +312,16 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
             correlation = corr;
         }
         for (q, &i) in free.iter().enumerate() {
-            if theta[q] <= 1e-9 || theta[q] >= 1.0 - 1e-9 {
+            if unit[q] <= 1e-9 || unit[q] >= 1.0 - 1e-9 {
                 let par = &space.parameters()[i];
                 notes.push(format!(
                     "{} is at the bound of the model's space ({:.4}): the data may want a value outside it",
                     par.name,
-                    par.from_unit(theta[q])
+                    par.from_unit(unit[q])
                 ));
             }
         }
-        let at = optima.swap_remove(0).eval;
+        let at = probe.map_or_else(|| optima.swap_remove(0).eval, |p| p.eval);
         final_eval = Some(at);
     } else if !options.surrogate_only || options.simulate_surrogate_only {
         let e = problem.evaluate(&theta)?;

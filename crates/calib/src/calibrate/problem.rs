@@ -13,6 +13,7 @@ use surrogate::{ParameterPoint, ParameterSpace, Posterior};
 
 use super::estimate::prior_over;
 use super::model::{CalibrationModel, curve_history, scene_indenter};
+use super::ridge::Coordinates;
 use super::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, OFFSET_PRIOR_NO_APPROACH,
     mesh_force_error, mesh_shape_error,
@@ -264,6 +265,8 @@ pub(super) struct Problem<'a> {
     pub(super) offset_sd: Vec<f64>,
     /// Per curve: prior sd of each shape function's coefficient, nN (0: none).
     pub(super) shape_sd: Vec<f64>,
+    /// The fit's coordinates of the free parameters (a point `theta` is in them).
+    pub(super) coords: Coordinates,
 }
 
 impl<'a> Problem<'a> {
@@ -303,6 +306,7 @@ impl<'a> Problem<'a> {
             space,
             templates,
             base,
+            coords: Coordinates::new(space, &free),
             free,
             shifted: if options.fit_contact {
                 experiment
@@ -356,24 +360,57 @@ impl Problem<'_> {
         self.free.len()
     }
 
-    pub(super) fn bounds(&self, j: usize) -> (f64, f64) {
-        if j < self.k() {
-            (0.0, 1.0)
-        } else {
-            (-MAX_CONTACT_SHIFT_S, MAX_CONTACT_SHIFT_S)
-        }
+    /// The rows of the surrogate prior in an evaluation's residual (the `k` before the
+    /// contact shifts' priors, which end it).
+    pub(super) fn prior_rows(&self, e: &Evaluation) -> std::ops::Range<usize> {
+        let end = e.r.len().saturating_sub(self.shifted.len());
+        end.saturating_sub(self.k())..end
     }
 
+    /// The objective without the surrogate prior's rows: minus twice the log likelihood
+    /// (with the nuisances' and the contact shifts' priors) at `e`, up to a constant.
+    pub(super) fn likelihood_cost(&self, e: &Evaluation) -> f64 {
+        let prior = self.prior_rows(e);
+        e.r.iter()
+            .enumerate()
+            .filter(|(q, _)| !prior.contains(q))
+            .map(|(_, v)| v * v)
+            .sum()
+    }
+
+    /// The range of a contact shift, entry `j >= k` of a point.
+    fn shift_bounds(&self) -> (f64, f64) {
+        (-MAX_CONTACT_SHIFT_S, MAX_CONTACT_SHIFT_S)
+    }
+
+    /// Moves `theta` (fit coordinates) into the box: each free parameter's `u` into
+    /// `[0, 1]`, each contact shift into its range.
     pub(super) fn clamp(&self, theta: &mut [f64]) {
-        for (j, t) in theta.iter_mut().enumerate() {
-            let (lo, hi) = self.bounds(j);
+        let k = self.k();
+        let w = self.coords.to_w(&self.coords.to_u(theta));
+        theta[..k].copy_from_slice(&w[..k]);
+        let (lo, hi) = self.shift_bounds();
+        for t in theta.iter_mut().skip(k) {
             *t = t.clamp(lo, hi);
         }
     }
 
+    /// The point `u` (normalised parameters, then the contact shifts) in the fit's
+    /// coordinates.
+    pub(super) fn to_fit(&self, u: &[f64]) -> Vec<f64> {
+        self.coords.to_w(u)
+    }
+
+    /// The normalised parameters (clamped to the box), then the contact shifts, of the
+    /// point `theta` in the fit's coordinates.
+    pub(super) fn to_unit(&self, theta: &[f64]) -> Vec<f64> {
+        self.coords.to_u(theta)
+    }
+
+    /// The parameters (physical units) at `theta` (fit coordinates).
     pub(super) fn params(&self, theta: &[f64]) -> BTreeMap<String, f64> {
         let mut p = self.base.clone();
-        for (&i, &u) in self.free.iter().zip(theta) {
+        for (&i, &u) in self.free.iter().zip(&self.to_unit(theta)) {
             let par = &self.space.parameters()[i];
             p.insert(par.name.clone(), par.from_unit(u.clamp(0.0, 1.0)));
         }
@@ -478,7 +515,7 @@ impl Problem<'_> {
             simulated.push(sim);
         }
         let k = self.k();
-        let u = DVector::from_iterator(k, theta[..k].iter().copied());
+        let u = DVector::from_iterator(k, self.to_unit(theta)[..k].iter().copied());
         let z = &self.prior_whiten * (u - &self.prior_mean);
         r.extend(z.iter());
         for q in 0..self.shifted.len() {
@@ -498,8 +535,8 @@ impl Problem<'_> {
         thetas.par_iter().map(|t| self.evaluate(t)).collect()
     }
 
-    /// Forward-difference Jacobian columns at `theta` (evaluation `at` there), in parallel;
-    /// steps inwards at an upper bound. A contact shift's column simulates only its own
+    /// Forward-difference Jacobian columns at `theta` (fit coordinates; evaluation `at`
+    /// there), in parallel; steps inwards where a step outwards would leave the box. A contact shift's column simulates only its own
     /// curve.
     pub(super) fn jacobian(&self, theta: &[f64], at: &Evaluation) -> Result<Vec<Vec<f64>>> {
         let pts: Vec<Vec<f64>> = (0..theta.len())
@@ -510,8 +547,15 @@ impl Problem<'_> {
                     0.05
                 };
                 let mut t = theta.to_vec();
-                let (_, hi) = self.bounds(j);
-                t[j] += if t[j] + h > hi { -h } else { h };
+                t[j] += h;
+                let out = if j < self.k() {
+                    !self.coords.inside(&t)
+                } else {
+                    t[j] > self.shift_bounds().1
+                };
+                if out {
+                    t[j] = theta[j] - h;
+                }
                 t
             })
             .collect();
