@@ -536,8 +536,8 @@ impl Problem<'_> {
     }
 
     /// Forward-difference Jacobian columns at `theta` (fit coordinates; evaluation `at`
-    /// there), in parallel; steps inwards where a step outwards would leave the box. A contact shift's column simulates only its own
-    /// curve.
+    /// there), in parallel; steps inwards where a step outwards would leave the box. A
+    /// contact shift's column simulates only its own curve.
     pub(super) fn jacobian(&self, theta: &[f64], at: &Evaluation) -> Result<Vec<Vec<f64>>> {
         let pts: Vec<Vec<f64>> = (0..theta.len())
             .map(|j| {
