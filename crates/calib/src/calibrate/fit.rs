@@ -74,11 +74,19 @@ fn predicted_gain(problem: &Problem, jac: &[Vec<f64>], theta: &[f64], r: &[f64])
     (norm2(r) - model_cost(jac, r, &st)).max(0.0)
 }
 
+/// The factor that keeps the step `d` within the trust region: 0.25 per fit coordinate,
+/// 0.25 s per contact shift.
+fn trust_factor(d: &[f64]) -> f64 {
+    let m = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    if m > 0.25 { 0.25 / m } else { 1.0 }
+}
+
 /// Where the ridge probes sit along `kappa_z`, in its normalised coordinate.
 pub(super) const RIDGE_PROBES: [f64; 4] = [0.125, 0.375, 0.625, 0.875];
 
-/// A point along the zona's stiffness ridge: the best optimum with `kappa_z` moved, every
-/// other fit coordinate kept (the stiffnesses, so both shear moduli move with it).
+/// A point along the zona's stiffness ridge: the best optimum with `kappa_z` moved (the
+/// stiffnesses kept, so both shear moduli move with it), then the other coordinates
+/// stepped once ([`ridge_probes`]).
 #[derive(Debug, Clone)]
 pub(super) struct RidgePoint {
     pub(super) theta: Vec<f64>,
@@ -145,8 +153,7 @@ fn ridge_probes(
         .map(|p| {
             let mut t = p.theta.clone();
             if let Some(d) = lm_step(&jac_rest, &p.eval.r, 1e-3) {
-                let m = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                let f = if m > 0.25 { 0.25 / m } else { 1.0 };
+                let f = trust_factor(&d);
                 for (&j, dj) in rest.iter().zip(&d) {
                     t[j] += f * dj;
                 }
@@ -205,9 +212,7 @@ pub(super) fn fit(
         let mut trials = Vec::new();
         for lam in [lambda, lambda * 10.0] {
             if let Some(d) = lm_step(&jac, &at.r, lam) {
-                // trust region: 0.25 in u, 0.25 s in a contact shift
-                let m = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-                let f = if m > 0.25 { 0.25 / m } else { 1.0 };
+                let f = trust_factor(&d);
                 let mut t: Vec<f64> = theta.iter().zip(&d).map(|(a, b)| a + f * b).collect();
                 problem.clamp(&mut t);
                 trials.push((lam, t));

@@ -15,7 +15,8 @@ use super::problem::{Evaluation, Problem};
 use super::ridge::Coordinates;
 use super::{ParameterPosterior, Uncertainty};
 
-/// Draws of each optimum's Laplace Gaussian that the final posterior is made of.
+/// Draws of the final posterior's components in all (shared by their mass), of which its
+/// kernel mixture is made.
 pub(super) const LAPLACE_DRAWS: usize = 1000;
 
 /// The Laplace covariance at an optimum `theta` (fit coordinates `w`, then the contact
@@ -84,8 +85,9 @@ fn draws_inside(
         let w: Vec<f64> = (0..k)
             .map(|i| mean[i] + (0..=i).map(|j| l[(i, j)] * z[j]).sum::<f64>())
             .collect();
-        if coords.inside(&w) {
-            inside.push(coords.to_u(&w));
+        let u = coords.to_u_raw(&w);
+        if u.iter().all(|v| (0.0..=1.0).contains(v)) {
+            inside.push(u);
             if inside.len() == n {
                 break;
             }
@@ -167,6 +169,13 @@ fn components(problem: &Problem, optima: &[Optimum]) -> Vec<Component> {
         // the box and kept out of the optimum's +-2 sd
         let sd = block[(q, q)].max(0.0).sqrt();
         let (lo, hi) = (o.theta[q] - 2.0 * sd, o.theta[q] + 2.0 * sd);
+        // the conditional covariance in the full k x k layout, kappa_z's row and column 0
+        let mut cond_full = DMatrix::<f64>::zeros(k, k);
+        for (a, &i) in rest.iter().enumerate() {
+            for (b, &j) in rest.iter().enumerate() {
+                cond_full[(i, j)] = cond[(a, b)];
+            }
+        }
         let mut at: Vec<f64> = o.ridge.iter().map(|p| p.theta[q]).collect();
         at.sort_by(f64::total_cmp);
         for p in &o.ridge {
@@ -183,12 +192,7 @@ fn components(problem: &Problem, optima: &[Optimum]) -> Vec<Component> {
             if delta <= 1e-9 {
                 continue;
             }
-            let mut cov = DMatrix::<f64>::zeros(k, k);
-            for (a, &i) in rest.iter().enumerate() {
-                for (b, &j) in rest.iter().enumerate() {
-                    cov[(i, j)] = cond[(a, b)];
-                }
-            }
+            let mut cov = cond_full.clone();
             cov[(q, q)] = delta * delta / 12.0;
             let mut mean = p.theta[..k].to_vec();
             mean[q] = 0.5 * (left + right);
