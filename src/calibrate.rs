@@ -35,6 +35,7 @@ pub struct Flags {
     pub fix: Option<String>,
     pub max_simulations: Option<usize>,
     pub fe_dt_s: Option<f64>,
+    pub fe_ramp_rate_step: Option<f64>,
 }
 
 fn calib_err(file: &Path) -> impl Fn(oocyte::calib::Error) -> CliError + '_ {
@@ -87,6 +88,7 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         refine: flags.refine.as_deref().and_then(parse_names),
         max_simulations: flags.max_simulations,
         sample_dt_s: flags.fe_dt_s.unwrap_or(defaults.sample_dt_s),
+        ramp_rate_step: flags.fe_ramp_rate_step.unwrap_or(defaults.ramp_rate_step),
         ..defaults
     };
     opts.check().map_err(CliError::Calib)?;

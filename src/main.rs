@@ -20,6 +20,8 @@ struct Cli {
     command: Command,
 }
 
+// Parsed once per run: the size of the largest variant (the calibration's flags) costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Run one material through a homogeneous deformation path (material-point driver);
@@ -155,7 +157,7 @@ enum Command {
         /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
         #[arg(long)]
         fix: Option<String>,
-        /// Largest number of simulations of the refinement (default 60; 36 for a flat + sharp
+        /// Largest number of simulations of the refinement (default 60; 48 for a flat + sharp
         /// pair).
         #[arg(long)]
         max_simulations: Option<usize>,
@@ -163,6 +165,10 @@ enum Command {
         /// capped against the fastest network's rate).
         #[arg(long, allow_negative_numbers = true)]
         fe_dt_s: Option<f64>,
+        /// Largest k_max dt of the finite element model's ramp steps, k_max the fastest
+        /// network's rate (default 1; smaller is more accurate and slower).
+        #[arg(long, allow_negative_numbers = true)]
+        fe_ramp_rate_step: Option<f64>,
     },
     /// Calibrate the synthetic experiments embedded in the repository (examples/experiments)
     /// with the shipped models, all parameters unknown; prints truth, estimate, 90 %
@@ -354,6 +360,7 @@ fn main() -> ExitCode {
             fix,
             max_simulations,
             fe_dt_s,
+            fe_ramp_rate_step,
         } => calibrate::run(
             &experiment,
             &calibrate::Flags {
@@ -373,6 +380,7 @@ fn main() -> ExitCode {
                 fix,
                 max_simulations,
                 fe_dt_s,
+                fe_ramp_rate_step,
             },
         ),
         Command::Demo {

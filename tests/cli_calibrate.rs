@@ -172,6 +172,11 @@ fn bad_experiments_exit_1_on_one_line_and_write_nothing() {
             "--fe-dt-s 0: use a time step in (0, 10] s",
         ),
         (
+            "--fe-ramp-rate-step",
+            "-1",
+            "--fe-ramp-rate-step -1: use a largest k_max dt in (0, 100]",
+        ),
+        (
             "--max-simulations",
             "0",
             "--max-simulations 0: use at least 1",

@@ -25,7 +25,7 @@
 //! ```
 //!
 //! `--max-simulations M` gives the fit one optimum and M simulations (the default: two
-//! optima and 60 for one curve, one and 36 for a pair), to tell a fit that stopped early
+//! optima and 60 for one curve, one and 48 for a pair), to tell a fit that stopped early
 //! from one that converged.
 //!
 //! `--fit-mesh balanced` fits the flat curves on that preset instead of `fast`.

@@ -115,6 +115,8 @@ fn demo_curve_scenes_are_the_same_with_and_without_the_model_scene_files() {
         sharp_mesh_preset: "reference".into(),
         sharp_tip_size_fraction: 0.3,
         sample_dt_s: 0.5,
+        ramp_rate_step: 0.25,
+        newton_tolerance: 1e-9,
         ..CalibrationOptions::default()
     };
     // the demo experiments, and oocyte1 on another cell (R = 60 um, zona 10 um)
@@ -151,6 +153,8 @@ fn demo_curve_scenes_are_the_same_with_and_without_the_model_scene_files() {
                 for opts in [&CalibrationOptions::default(), &finer] {
                     let from_file = model_curve_scene(&with, &e, c, params, opts).unwrap();
                     let default = curve_scene(&e, c, params, opts).unwrap();
+                    assert_eq!(default.solver.ramp_rate_step, Some(opts.ramp_rate_step));
+                    assert_eq!(default.solver.newton_tolerance, Some(opts.newton_tolerance));
                     assert_eq!(from_file, default, "oocyte{i} {}", c.indenter.name());
                     assert_eq!(from_file.to_toml().unwrap(), default.to_toml().unwrap());
                     let no_files = model_curve_scene(&without, &e, c, params, opts).unwrap();
@@ -331,6 +335,10 @@ sets = [{ region = "body", key = "bulk_kpa" }]
     assert_eq!(s.support, SupportSpec::Symmetry);
     assert_eq!(s.mesh.preset.as_deref(), Some("fast"));
     assert_eq!(s.mesh.size_far_um, Some(8.0));
+    assert_eq!(
+        s.solver.ramp_rate_step,
+        Some(calib::calibrate::FIT_RAMP_RATE_STEP)
+    );
     let oocyte = curve_scene(&e, c, e.truth.as_ref().unwrap(), &opts).unwrap();
     assert_eq!(s.protocol, oocyte.protocol);
     assert!(s.output.contours_at_s.is_empty());

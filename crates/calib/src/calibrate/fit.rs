@@ -81,6 +81,10 @@ fn trust_factor(d: &[f64]) -> f64 {
     if m > 0.25 { 0.25 / m } else { 1.0 }
 }
 
+/// Largest chi^2 / n at which a step's small relative gain ([`super::CalibrationOptions::
+/// tolerance`]) ends a fit by itself; above it the Gauss-Newton model must predict as little.
+pub(super) const TOLERANCE_STOP_CHI2: f64 = 2.0;
+
 /// Where the ridge probes sit along `kappa_z`, in its normalised coordinate.
 pub(super) const RIDGE_PROBES: [f64; 4] = [0.125, 0.375, 0.625, 0.875];
 
@@ -281,7 +285,15 @@ pub(super) fn fit(
                         fresh,
                     ));
                 }
-                if gain_rel < options.tolerance {
+                // A small relative gain ends the fit near the noise floor; far above it
+                // (data without noise, a model that misses) only when the Gauss-Newton
+                // model sees as little left to gain.
+                let far_above = at.chi2 / at.n_data.max(1) as f64 > TOLERANCE_STOP_CHI2;
+                if gain_rel < options.tolerance
+                    && (!far_above
+                        || predicted_gain(problem, &jac, theta, &at.r)
+                            < options.tolerance * at.cost())
+                {
                     return Ok((
                         format!(
                             "objective improved by {gain_rel:.2e} < tolerance {:.1e}",

@@ -30,7 +30,7 @@
 //!      `N(0, (0.3 s)^2)` prior.
 //! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 for a
 //!    flat + sharp pair) of several starting points (the posterior's median and joint
-//!    samples, simulated in parallel; one simulation budget, 60 for one curve and 36 for a
+//!    samples, simulated in parallel; one simulation budget, 60 for one curve and 48 for a
 //!    pair, counts the starts, the fits and their final Jacobians), a box `u in [0, 1]` and
 //!    a trust region of 0.25 per step. The fit's coordinates are `u` except for the zona's
 //!    shear moduli, which are replaced by their stiffness at the bulk modulus
@@ -99,9 +99,10 @@ pub use problem::{
 use uncertainty::mixture;
 
 pub use options::{
-    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE,
-    MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION,
-    mesh_force_error, mesh_shape_error, parse_assignments, parse_names,
+    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP,
+    MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE, MAX_SIMULATIONS_PAIR, MESH_PRESETS,
+    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_force_error, mesh_shape_error,
+    parse_assignments, parse_names,
 };
 pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
 

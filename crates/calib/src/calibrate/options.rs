@@ -28,8 +28,25 @@ pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
 pub const MAX_SIMULATIONS_ONE_CURVE: usize = 60;
 
 /// Default simulation budget of the refinement of a flat + sharp pair (whose simulations
-/// cost about five times as much as a flat curve's).
-pub const MAX_SIMULATIONS_PAIR: usize = 36;
+/// cost about three and a half times as much as a flat curve's on the fits' meshes).
+pub const MAX_SIMULATIONS_PAIR: usize = 48;
+
+/// Default [`CalibrationOptions::ramp_rate_step`]: the fits' ramp steps keep `k_max dt <= 1`
+/// (and at most the 1 s sample interval). The networks' update errs by about `k dt^2` along
+/// the ramp, so the worst case is where the cap meets the samples: on the centre of the
+/// space's stiffest cytoplasm (`g_c` 0.3 kPa) at `k_c` 1 1/s, the default zona, the fits'
+/// meshes, the force moves by at most 0.53 % of the peak flat and 0.37 % sharp (0.16 and
+/// 0.11 % RMS) against a 0.125 cap; at `k_c` 3 1/s by 0.19 and 0.13 %, in two thirds of the
+/// scenes' default cap's (0.5) time. The `fit_ramp_step` example measures it; the noise is
+/// 1 % of the peak, the fast mesh's own error larger ([`mesh_force_error`]).
+pub const FIT_RAMP_RATE_STEP: f64 = 1.0;
+
+/// Default [`CalibrationOptions::newton_tolerance`]: the scenes' own (`axifem::NewtonOptions`).
+/// 1e-6 saves 8-22 % of the Newton iterations in the fits' scenes with forces within 5e-7
+/// of the peak (the `fit_ramp_step` example), but on 12 held-out flat + sharp calibrations
+/// it did not shorten the time per simulation measurably, and a looser Newton can cost steps
+/// in the hold's error-controlled stepping.
+pub const FIT_NEWTON_TOLERANCE: f64 = 1e-8;
 
 /// Options of [`calibrate`](fn@super::calibrate).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -75,11 +92,21 @@ pub struct CalibrationOptions {
     /// mesh) its force differs from a 0.25 s run by 0.1 % RMS (interpolated; max 1.1 nN of
     /// 223 nN), at about half the cost of 0.5 s (0.03 % RMS).
     pub sample_dt_s: f64,
+    /// Largest `k_max dt` of the ramp's steps in the fits' scenes (the scene key `[solver]
+    /// ramp_rate_step`, set in every curve's scene, a model's template's too), in
+    /// (0, 100]; default [`FIT_RAMP_RATE_STEP`].
+    #[serde(default = "default_ramp_rate_step")]
+    pub ramp_rate_step: f64,
+    /// Newton's relative tolerance in the fits' scenes (the scene key `[solver]
+    /// newton_tolerance`, set in every curve's scene), in (0, 1e-3]; default
+    /// [`FIT_NEWTON_TOLERANCE`].
+    #[serde(default = "default_newton_tolerance")]
+    pub newton_tolerance: f64,
     /// Posterior samples the fit may start from, besides the posterior median.
     pub starts: usize,
     /// Local optima searched, each from one of the best starts (the simulation budget is
     /// shared); the final posterior is the mixture of their Laplace approximations. None:
-    /// 2 for one curve, 1 for a flat + sharp pair (whose simulations cost about five times
+    /// 2 for one curve, 1 for a flat + sharp pair (whose simulations cost about 3.5 times
     /// as much).
     pub optima: Option<usize>,
     /// Relative standard deviation of the force sensor's calibration (a force-scale error
@@ -105,11 +132,21 @@ impl Default for CalibrationOptions {
             fit_contact: true,
             fd_step: 0.01,
             sample_dt_s: 1.0,
+            ramp_rate_step: FIT_RAMP_RATE_STEP,
+            newton_tolerance: FIT_NEWTON_TOLERANCE,
             starts: 3,
             force_scale_error: 0.0,
             seed: 0,
         }
     }
+}
+
+fn default_ramp_rate_step() -> f64 {
+    FIT_RAMP_RATE_STEP
+}
+
+fn default_newton_tolerance() -> f64 {
+    FIT_NEWTON_TOLERANCE
 }
 
 impl CalibrationOptions {
@@ -144,6 +181,22 @@ impl CalibrationOptions {
         if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) {
             return Err(option("--fe-dt-s", dt, "use a time step in (0, 10] s"));
         }
+        let r = self.ramp_rate_step;
+        if !(r.is_finite() && r > 0.0 && r <= 100.0) {
+            return Err(option(
+                "--fe-ramp-rate-step",
+                r,
+                "use a largest k_max dt in (0, 100]",
+            ));
+        }
+        let t = self.newton_tolerance;
+        if !(t.is_finite() && t > 0.0 && t <= 1e-3) {
+            return Err(option(
+                "newton_tolerance",
+                t,
+                "use a relative tolerance in (0, 1e-3]",
+            ));
+        }
         for (n, v) in &self.fixed {
             if !v.is_finite() {
                 return Err(option("--fix", format!("{n}={v}"), "use a finite value"));
@@ -158,7 +211,7 @@ impl CalibrationOptions {
     /// ```
     /// use calib::CalibrationOptions;
     /// let mut o = CalibrationOptions::default();
-    /// assert_eq!((o.simulation_budget(1), o.simulation_budget(2)), (60, 36));
+    /// assert_eq!((o.simulation_budget(1), o.simulation_budget(2)), (60, 48));
     /// o.max_simulations = Some(100);
     /// assert_eq!(o.simulation_budget(2), 100);
     /// ```

@@ -50,11 +50,12 @@ pub fn curve_scene(
 /// `template` (the scene file of the history read from the curve, [`super::ModelScenes`]):
 /// the template, with what the experiment and the options determine set as
 /// [`curve_scene`] sets it (an `oocyte` geometry's radius and zona thickness from the
-/// experiment, the mesh preset and tip fraction from the options, the protocol from the
-/// curve), no extra outputs (a calibration reads the force), then the parameters written by
+/// experiment, the mesh preset, tip fraction, ramp step cap and Newton tolerance from the
+/// options, the
+/// protocol from the curve), no extra outputs (a calibration reads the force), then the parameters written by
 /// `space` ([`crate::dataset::apply_space`]: a parameter's scene keys, or the oocyte's
 /// names). Everything else (support, materials beyond the parameters, indenter size, other
-/// mesh keys, solver) is the template's. The template's indenter must be of the curve's
+/// mesh keys, the rest of the solver) is the template's. The template's indenter must be of the curve's
 /// kind (flat, or a sphere for a sharp curve).
 pub fn template_curve_scene(
     template: &Scene,
@@ -120,11 +121,15 @@ pub fn model_curve_scene<M: CalibrationModel + ?Sized>(
 }
 
 /// What the options and the curve set in every curve's scene: the mesh preset and tip
-/// fraction of its indenter, and its protocol sampled every `options.sample_dt_s` (rounded
-/// so that the end of the ramp is a sample).
+/// fraction of its indenter, the ramp's step cap and Newton's tolerance
+/// (`options.ramp_rate_step`, `options.newton_tolerance`), and its
+/// protocol sampled every `options.sample_dt_s` (rounded so that the end of the ramp is a
+/// sample).
 fn set_curve_settings(scene: &mut Scene, curve: &Curve, options: &CalibrationOptions) {
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
     scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
+    scene.solver.ramp_rate_step = Some(options.ramp_rate_step);
+    scene.solver.newton_tolerance = Some(options.newton_tolerance);
     let p = curve.protocol;
     let ramp = p.ramp_s();
     let n_ramp = (ramp / options.sample_dt_s).ceil().max(1.0);
@@ -450,27 +455,39 @@ impl Problem<'_> {
         let mut nuisance = Vec::new();
         let mut simulated = Vec::new();
         let (mut chi2, mut n_data) = (0.0, 0);
-        for (i, c) in self.experiment.curves.iter().enumerate() {
-            let e = self.shift(theta, i);
-            let sim = if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
-                at.simulated[i].clone()
-            } else if e == 0.0 {
-                simulate_in(self.template(i), self.experiment, c, &params, self.options)?
-            } else {
-                // contact earlier by e: times from contact + e, depth + rate e
-                let mut shifted = c.clone();
-                shifted.protocol.depth_um += shifted.protocol.rate_um_per_s * e;
-                for t in &mut shifted.time_s {
-                    *t += e;
+        // the curves' simulations in parallel (a flat + sharp pair's differ in cost, and a
+        // batch of evaluations balances better curve by curve)
+        let sims: Vec<Result<Vec<f64>>> = self
+            .experiment
+            .curves
+            .par_iter()
+            .enumerate()
+            .map(|(i, c)| {
+                let e = self.shift(theta, i);
+                if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
+                    Ok(at.simulated[i].clone())
+                } else if e == 0.0 {
+                    simulate_in(self.template(i), self.experiment, c, &params, self.options)
+                } else {
+                    // contact earlier by e: times from contact + e, depth + rate e
+                    let mut shifted = c.clone();
+                    shifted.protocol.depth_um += shifted.protocol.rate_um_per_s * e;
+                    for t in &mut shifted.time_s {
+                        *t += e;
+                    }
+                    simulate_in(
+                        self.template(i),
+                        self.experiment,
+                        &shifted,
+                        &params,
+                        self.options,
+                    )
                 }
-                simulate_in(
-                    self.template(i),
-                    self.experiment,
-                    &shifted,
-                    &params,
-                    self.options,
-                )?
-            };
+            })
+            .collect();
+        for ((i, c), sim) in self.experiment.curves.iter().enumerate().zip(sims) {
+            let sim = sim?;
+            let e = self.shift(theta, i);
             let w = 1.0 / self.noise[i];
             let phi = if self.shape_sd[i] > 0.0 {
                 shape_functions(&c.time_s, &c.protocol, e)
