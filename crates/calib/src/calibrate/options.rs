@@ -36,8 +36,8 @@ pub const MAX_SIMULATIONS_PAIR: usize = 48;
 /// the ramp, so the worst case is where the cap meets the samples: on the centre of the
 /// space's stiffest cytoplasm (`g_c` 0.3 kPa) at `k_c` 1 1/s, the default zona, the fits'
 /// meshes, the force moves by at most 0.53 % of the peak flat and 0.37 % sharp (0.16 and
-/// 0.11 % RMS) against a 0.125 cap; at `k_c` 3 1/s by 0.19 and 0.13 %, in two thirds of the
-/// scenes' default cap's (0.5) time. The `fit_ramp_step` example measures it; the noise is
+/// 0.11 % RMS) against a 0.125 cap; at `k_c` 3 1/s by 0.19 and 0.13 %, with two thirds of
+/// the steps of the scenes' default cap (0.5). The `fit_ramp_step` example measures it; the noise is
 /// 1 % of the peak, the fast mesh's own error larger ([`mesh_force_error`]).
 pub const FIT_RAMP_RATE_STEP: f64 = 1.0;
 

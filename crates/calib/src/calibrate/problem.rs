@@ -51,12 +51,12 @@ pub fn curve_scene(
 /// the template, with what the experiment and the options determine set as
 /// [`curve_scene`] sets it (an `oocyte` geometry's radius and zona thickness from the
 /// experiment, the mesh preset, tip fraction, ramp step cap and Newton tolerance from the
-/// options, the
-/// protocol from the curve), no extra outputs (a calibration reads the force), then the parameters written by
-/// `space` ([`crate::dataset::apply_space`]: a parameter's scene keys, or the oocyte's
-/// names). Everything else (support, materials beyond the parameters, indenter size, other
-/// mesh keys, the rest of the solver) is the template's. The template's indenter must be of the curve's
-/// kind (flat, or a sphere for a sharp curve).
+/// options, the protocol from the curve), no extra outputs (a calibration reads the force),
+/// then the parameters written by `space` ([`crate::dataset::apply_space`]: a parameter's
+/// scene keys, or the oocyte's names). Everything else (support, materials beyond the
+/// parameters, indenter size, other mesh keys, the rest of the solver) is the template's.
+/// The template's indenter must be of the curve's kind (flat, or a sphere for a sharp
+/// curve).
 pub fn template_curve_scene(
     template: &Scene,
     space: &ParameterSpace,
@@ -122,9 +122,8 @@ pub fn model_curve_scene<M: CalibrationModel + ?Sized>(
 
 /// What the options and the curve set in every curve's scene: the mesh preset and tip
 /// fraction of its indenter, the ramp's step cap and Newton's tolerance
-/// (`options.ramp_rate_step`, `options.newton_tolerance`), and its
-/// protocol sampled every `options.sample_dt_s` (rounded so that the end of the ramp is a
-/// sample).
+/// (`options.ramp_rate_step`, `options.newton_tolerance`), and its protocol sampled every
+/// `options.sample_dt_s` (rounded so that the end of the ramp is a sample).
 fn set_curve_settings(scene: &mut Scene, curve: &Curve, options: &CalibrationOptions) {
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
     scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
