@@ -81,8 +81,8 @@ fn trust_factor(d: &[f64]) -> f64 {
     if m > 0.25 { 0.25 / m } else { 1.0 }
 }
 
-/// Largest chi^2 / n at which a step's small relative gain ([`super::CalibrationOptions::
-/// tolerance`]) ends a fit by itself; above it the Gauss-Newton model must predict as little.
+/// Largest chi^2 / n at which a step's small relative gain (the options' `tolerance`) ends a
+/// fit by itself; above it the Gauss-Newton model must predict as little.
 pub(super) const TOLERANCE_STOP_CHI2: f64 = 2.0;
 
 /// Where the ridge probes sit along `kappa_z`, in its normalised coordinate.
