@@ -83,7 +83,7 @@ fn trust_factor(d: &[f64]) -> f64 {
 
 /// Largest chi^2 / n at which a step's small relative gain (the options' `tolerance`) ends a
 /// fit by itself; above it the Gauss-Newton model must predict as little.
-pub(super) const TOLERANCE_STOP_CHI2: f64 = 2.0;
+const TOLERANCE_STOP_CHI2: f64 = 2.0;
 
 /// Where the ridge probes sit along `kappa_z`, in its normalised coordinate.
 pub(super) const RIDGE_PROBES: [f64; 4] = [0.125, 0.375, 0.625, 0.875];

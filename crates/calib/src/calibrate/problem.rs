@@ -454,6 +454,9 @@ impl Problem<'_> {
         let mut nuisance = Vec::new();
         let mut simulated = Vec::new();
         let (mut chi2, mut n_data) = (0.0, 0);
+        let shifts: Vec<f64> = (0..self.experiment.curves.len())
+            .map(|i| self.shift(theta, i))
+            .collect();
         // the curves' simulations in parallel (a flat + sharp pair's differ in cost, and a
         // batch of evaluations balances better curve by curve)
         let sims: Vec<Result<Vec<f64>>> = self
@@ -462,7 +465,7 @@ impl Problem<'_> {
             .par_iter()
             .enumerate()
             .map(|(i, c)| {
-                let e = self.shift(theta, i);
+                let e = shifts[i];
                 if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
                     Ok(at.simulated[i].clone())
                 } else if e == 0.0 {
@@ -486,7 +489,7 @@ impl Problem<'_> {
             .collect();
         for ((i, c), sim) in self.experiment.curves.iter().enumerate().zip(sims) {
             let sim = sim?;
-            let e = self.shift(theta, i);
+            let e = shifts[i];
             let w = 1.0 / self.noise[i];
             let phi = if self.shape_sd[i] > 0.0 {
                 shape_functions(&c.time_s, &c.protocol, e)
