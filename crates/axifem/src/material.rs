@@ -111,7 +111,9 @@ pub trait Constitutive: Send + Sync + std::fmt::Debug {
     /// The update of [`update`](Self::update) (`networks_only` false) or
     /// [`update_networks`](Self::update_networks) (true), with `cache` from
     /// [`prepare_step`](Self::prepare_step) for the same `f_n`, `dt` and `state_n`: returns the
-    /// Cauchy stress (kPa) and, with `tangent` (zero on entry), writes its tangent there.
+    /// Cauchy stress (kPa) and, with `tangent` (zero on entry), writes its tangent there:
+    /// the element reads only its columns of `F_rr, F_rz, F_zr, F_zz, F_tt` (`3 k + l` = 0,
+    /// 1, 3, 4, 8), and an implementation may leave the others at zero (the TNT law does).
     /// The new state goes to `state_new` if given (`None`: a trial evaluation whose state is
     /// not kept). Default: the plain updates (the cache is not read).
     #[allow(clippy::too_many_arguments)]
@@ -440,7 +442,7 @@ impl Constitutive for tnt_constitutive::Material {
         networks_only: bool,
         tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, MaterialFailure> {
-        tnt_constitutive::Material::update_prepared(
+        tnt_constitutive::Material::update_prepared_axisymmetric(
             self,
             f_new,
             dt,

@@ -3,7 +3,10 @@
 use nalgebra::{Matrix3, SMatrix};
 
 use crate::TntError;
-use crate::network::{Kinetics, Network, accumulate_neo_hookean, relax, relax_factors, relax_with};
+use crate::network::{
+    ALL_COLUMNS, AXISYMMETRIC_COLUMNS, AXISYMMETRIC_ROWS, Kinetics, Network,
+    accumulate_neo_hookean, relax, relax_factors, relax_with,
+};
 use crate::tensor::{from_voigt, write_voigt};
 use crate::volumetric::Volumetric;
 
@@ -113,15 +116,24 @@ fn check(name: String, value: f64, ok: bool, requirement: &'static str) -> Resul
 }
 
 /// Adds the tangent `d(p I)/dF = dp F^{-T}` of a mean stress `p` with `dp = J U''(J)` (kPa).
-fn add_volumetric_tangent(tangent: &mut SMatrix<f64, 6, 9>, dp: f64, f_inv: &Matrix3<f64>) {
-    for k in 0..3 {
-        for l in 0..3 {
-            let v = dp * f_inv[(l, k)];
-            for row in 0..3 {
-                tangent[(row, 3 * k + l)] += v;
-            }
+fn add_volumetric_tangent(
+    tangent: &mut SMatrix<f64, 6, 9>,
+    dp: f64,
+    f_inv: &Matrix3<f64>,
+    columns: &[usize],
+) {
+    for &col in columns {
+        let v = dp * f_inv[(col % 3, col / 3)];
+        for row in 0..3 {
+            tangent[(row, col)] += v;
         }
     }
+}
+
+/// Whether `F` has the axisymmetric block form (axes `(r, z, theta)`): no `r theta` or
+/// `z theta` entries.
+fn is_axisymmetric(f: &Matrix3<f64>) -> bool {
+    f[(0, 2)] == 0.0 && f[(1, 2)] == 0.0 && f[(2, 0)] == 0.0 && f[(2, 1)] == 0.0
 }
 
 fn check_positive(name: String, value: f64, requirement: &'static str) -> Result<(), TntError> {
@@ -274,7 +286,7 @@ impl Material {
             for d in 0..3 {
                 r.stress[(d, d)] += p;
             }
-            add_volumetric_tangent(&mut r.tangent, dp, &fi);
+            add_volumetric_tangent(&mut r.tangent, dp, &fi, &ALL_COLUMNS);
         }
         Ok(r)
     }
@@ -444,9 +456,54 @@ impl Material {
         volumetric: bool,
         tangent: Option<&mut SMatrix<f64, 6, 9>>,
     ) -> Result<Matrix3<f64>, TntError> {
+        self.update_prepared_columns(f_new, dt, cache, state_new, volumetric, tangent, false)
+    }
+
+    /// [`update_prepared`](Self::update_prepared) for an axisymmetric solver (axes
+    /// `(r, z, theta)`): the tangent gets only its [`AXISYMMETRIC_COLUMNS`] (`F_rr, F_rz,
+    /// F_zr, F_zz, F_tt`), exact whatever `F`; the other columns are left as on entry. At an
+    /// axisymmetric state (no `r theta` or `z theta` entries in `F_{n+1}` or the step's
+    /// reference metric) it skips the tangent's last two rows in them too, which are zero
+    /// there. Stress and state are those of `update_prepared`, to the bit.
+    ///
+    /// # Errors
+    /// As [`update_prepared`](Self::update_prepared).
+    ///
+    /// # Panics
+    /// If a slice has the wrong length (a programming error).
+    pub fn update_prepared_axisymmetric(
+        &self,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        cache: &[f64],
+        state_new: Option<&mut [f64]>,
+        volumetric: bool,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    ) -> Result<Matrix3<f64>, TntError> {
+        self.update_prepared_columns(f_new, dt, cache, state_new, volumetric, tangent, true)
+    }
+
+    /// [`update_prepared`](Self::update_prepared), with only the axisymmetric columns of
+    /// the tangent when `axisymmetric`.
+    #[allow(clippy::too_many_arguments)]
+    fn update_prepared_columns(
+        &self,
+        f_new: &Matrix3<f64>,
+        dt: f64,
+        cache: &[f64],
+        state_new: Option<&mut [f64]>,
+        volumetric: bool,
+        tangent: Option<&mut SMatrix<f64, 6, 9>>,
+        axisymmetric: bool,
+    ) -> Result<Matrix3<f64>, TntError> {
         assert_eq!(cache.len(), self.step_cache_len(), "step cache length");
         let mut stress = Matrix3::zeros();
         let mut tangent = tangent;
+        let columns: &[usize] = if axisymmetric {
+            &AXISYMMETRIC_COLUMNS
+        } else {
+            &ALL_COLUMNS
+        };
         let fi = self.networks_prepared(
             f_new,
             dt,
@@ -454,6 +511,7 @@ impl Material {
             state_new,
             &mut stress,
             tangent.as_deref_mut(),
+            columns,
         )?;
         if volumetric && let Volumetric::Compressible { .. } = self.volumetric {
             let j = f_new.determinant();
@@ -462,7 +520,7 @@ impl Material {
                 stress[(d, d)] += p;
             }
             if let Some(t) = tangent {
-                add_volumetric_tangent(t, self.volumetric.dmean_stress_dj(j) * j, &fi);
+                add_volumetric_tangent(t, self.volumetric.dmean_stress_dj(j) * j, &fi, columns);
             }
         }
         Ok(stress)
@@ -500,10 +558,19 @@ impl Material {
             &mut large
         };
         self.prepare_step(f_n, dt, state_n, cache)?;
-        self.networks_prepared(f_new, dt, cache, Some(state_new), stress, tangent)
+        self.networks_prepared(
+            f_new,
+            dt,
+            cache,
+            Some(state_new),
+            stress,
+            tangent,
+            &ALL_COLUMNS,
+        )
     }
 
     /// The network update of a prepared step (see [`networks_into`](Self::networks_into)).
+    #[allow(clippy::too_many_arguments)]
     fn networks_prepared(
         &self,
         f_new: &Matrix3<f64>,
@@ -512,8 +579,11 @@ impl Material {
         mut state_new: Option<&mut [f64]>,
         stress: &mut Matrix3<f64>,
         mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
+        columns: &[usize],
     ) -> Result<Matrix3<f64>, TntError> {
         let with_tangent = tangent.is_some();
+        // only the axisymmetric columns, at an axisymmetric F: the last two rows are zero
+        let block = columns.len() == AXISYMMETRIC_COLUMNS.len() && is_axisymmetric(f_new);
         if let Some(s) = state_new.as_deref() {
             assert_eq!(s.len(), self.state_len(), "state_new length");
         }
@@ -537,6 +607,7 @@ impl Material {
             match *network {
                 Network::Static { shear_modulus } => {
                     let b = f_new * f_new.transpose();
+                    let rows = if block { AXISYMMETRIC_ROWS } else { 6 };
                     accumulate_neo_hookean(
                         shear_modulus,
                         0.0,
@@ -546,6 +617,8 @@ impl Material {
                         &f_inv,
                         stress,
                         tangent.as_deref_mut(),
+                        columns,
+                        rows,
                     );
                 }
                 Network::Dynamic {
@@ -577,6 +650,11 @@ impl Material {
                     } else {
                         (c[7], c[8], 0.0)
                     };
+                    let rows = if block && c[4] == 0.0 && c[5] == 0.0 {
+                        AXISYMMETRIC_ROWS
+                    } else {
+                        6
+                    };
                     accumulate_neo_hookean(
                         g_eff,
                         dg_dtr,
@@ -586,6 +664,8 @@ impl Material {
                         &f_inv,
                         stress,
                         tangent.as_deref_mut(),
+                        columns,
+                        rows,
                     );
                     let Some(state_new) = state_new.as_deref_mut() else {
                         continue;

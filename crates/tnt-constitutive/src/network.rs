@@ -206,6 +206,9 @@ pub(crate) fn relax_with(m: &Matrix3<f64>, factors: [f64; 3]) -> Matrix3<f64> {
 /// `f_inv = F^{-1}`. `dg_dtr` is `d g_eff / d tr(M)` (non-zero only for Bell kinetics).
 /// `scale` is `det(M)^{-5/6}` (the caller has it from `det F` without a root of `det M`).
 /// With `tangent = None` only the stress is accumulated (`w` and `f_inv` are not read).
+/// `columns` are the tangent's columns `3 k + l` to compute and `rows` its first rows (in
+/// Voigt order) to compute in them: all nine and six in general; [`AXISYMMETRIC_COLUMNS`] and
+/// [`AXISYMMETRIC_ROWS`] when `F`, `B` (so `w` and `M`) have the axisymmetric block form.
 #[inline]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn accumulate_neo_hookean(
@@ -217,6 +220,8 @@ pub(crate) fn accumulate_neo_hookean(
     f_inv: &Matrix3<f64>,
     stress: &mut Matrix3<f64>,
     tangent: Option<&mut SMatrix<f64, 6, 9>>,
+    columns: &[usize],
+    rows: usize,
 ) {
     let c = g_eff * scale;
     let dev_m = crate::tensor::dev(m);
@@ -232,27 +237,38 @@ pub(crate) fn accumulate_neo_hookean(
         dev_m[(0, 2)],
         dev_m[(1, 2)],
     ];
-    for k in 0..3 {
-        for l in 0..3 {
-            let col = 3 * k + l;
-            let wl = [w[(0, l)], w[(1, l)], w[(2, l)]];
-            // d tr(M) / dF_kl = 2 w_k ; d ln det M / dF_kl = 2 F^-1_lk
-            let dlog_det = 2.0 * f_inv[(l, k)];
-            let dtr = 2.0 * wl[k];
-            let coef_dev = -(5.0 / 6.0) * dlog_det * c + dg_dtr * dtr * scale;
-            for (row, &(p, q)) in crate::tensor::VOIGT_PAIRS.iter().enumerate() {
-                let mut dm = 0.0;
-                if p == k {
-                    dm += wl[q];
-                }
-                if q == k {
-                    dm += wl[p];
-                }
-                if p == q {
-                    dm -= dtr / 3.0;
-                }
-                tangent[(row, col)] += c * dm + coef_dev * dev_voigt[row];
+    for &col in columns {
+        let (k, l) = (col / 3, col % 3);
+        let wl = [w[(0, l)], w[(1, l)], w[(2, l)]];
+        // d tr(M) / dF_kl = 2 w_k ; d ln det M / dF_kl = 2 F^-1_lk
+        let dlog_det = 2.0 * f_inv[(l, k)];
+        let dtr = 2.0 * wl[k];
+        let coef_dev = -(5.0 / 6.0) * dlog_det * c + dg_dtr * dtr * scale;
+        for (row, &(p, q)) in crate::tensor::VOIGT_PAIRS[..rows].iter().enumerate() {
+            let mut dm = 0.0;
+            if p == k {
+                dm += wl[q];
             }
+            if q == k {
+                dm += wl[p];
+            }
+            if p == q {
+                dm -= dtr / 3.0;
+            }
+            tangent[(row, col)] += c * dm + coef_dev * dev_voigt[row];
         }
     }
 }
+
+/// Every column `3 k + l` of a tangent `d sigma / d F`.
+pub(crate) const ALL_COLUMNS: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
+
+/// The columns of `d sigma / d F` that an axisymmetric solver reads: `F_rr, F_rz, F_zr,
+/// F_zz, F_tt` (axes `(r, z, theta)`), `3 k + l` for `(k, l)` = (0, 0), (0, 1), (1, 0),
+/// (1, 1), (2, 2).
+pub const AXISYMMETRIC_COLUMNS: [usize; 5] = [0, 1, 3, 4, 8];
+
+/// In the [`AXISYMMETRIC_COLUMNS`], a tangent at an axisymmetric state is zero outside its
+/// first four Voigt rows `(rr, zz, tt, rz)`: the `r theta` and `z theta` stresses stay zero
+/// under in-plane and hoop increments.
+pub const AXISYMMETRIC_ROWS: usize = 4;

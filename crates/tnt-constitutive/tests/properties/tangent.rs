@@ -154,3 +154,62 @@ proptest! {
         }
     }
 }
+
+/// `F` with the axisymmetric block form: the `r z` block of `f` and its hoop stretch.
+fn axisymmetric(f: &Matrix3<f64>) -> Matrix3<f64> {
+    let mut a = *f;
+    for (i, j) in [(0, 2), (1, 2), (2, 0), (2, 1)] {
+        a[(i, j)] = 0.0;
+    }
+    a
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(120))]
+
+    /// The axisymmetric update gives the stress and state of the full one to the bit and the
+    /// same tangent in the axisymmetric columns (`F_rr, F_rz, F_zr, F_zz, F_tt`), to the bit,
+    /// leaving the other columns at zero: at a general `F` and at an axisymmetric one (whose
+    /// last two tangent rows it skips in those columns).
+    #[test]
+    fn axisymmetric_update_matches_the_full_one_in_its_columns(
+        material in material(),
+        f_n in deformation_gradient(),
+        inc in increment(),
+        log_dt in -4.0..2.0f64,
+    ) {
+        let dt = 10f64.powf(log_dt);
+        for block in [false, true] {
+            let f_n = if block { axisymmetric(&f_n) } else { f_n };
+            let f = if block { axisymmetric(&(inc * f_n)) } else { inc * f_n };
+            prop_assume!(f.determinant() > 0.3 && f_n.determinant() > 0.3);
+            let state = state_at(&material, &f_n, dt);
+            let mut cache = vec![f64::NAN; material.step_cache_len()];
+            material.prepare_step(&f_n, dt, &state, &mut cache).unwrap();
+            for volumetric in [true, false] {
+                let (mut s_full, mut s_axi) = (state.clone(), state.clone());
+                let (mut t_full, mut t_axi) = (SMatrix::<f64, 6, 9>::zeros(), SMatrix::zeros());
+                let sig_full = material
+                    .update_prepared(&f, dt, &cache, Some(&mut s_full), volumetric, Some(&mut t_full))
+                    .unwrap();
+                let sig_axi = material
+                    .update_prepared_axisymmetric(
+                        &f, dt, &cache, Some(&mut s_axi), volumetric, Some(&mut t_axi),
+                    )
+                    .unwrap();
+                prop_assert_eq!(sig_axi, sig_full);
+                prop_assert_eq!(&s_axi, &s_full);
+                for col in 0..9 {
+                    for row in 0..6 {
+                        let want = if tnt_constitutive::network::AXISYMMETRIC_COLUMNS.contains(&col) {
+                            t_full[(row, col)]
+                        } else {
+                            0.0
+                        };
+                        prop_assert_eq!(t_axi[(row, col)], want, "row {} col {}", row, col);
+                    }
+                }
+            }
+        }
+    }
+}
