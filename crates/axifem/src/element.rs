@@ -228,8 +228,8 @@ pub struct ElementOutput {
     pub dilatation: [f64; 3],
     /// Mixed elements: `G` (3 x 18, um^3 / um = um^2) with the pressure part of `residual`
     /// equal to `G^T p` (p the mean-stress coefficients, kPa; so nN), `G = d/du int psi J dV`.
-    /// Computed for [`Volumetric::Augmented`] elements and for every tangent evaluation;
-    /// zeros otherwise.
+    /// Computed by tangent evaluations; zeros otherwise ([`pressure_coupling`] computes it
+    /// alone).
     pub pressure_coupling: SMatrix<f64, 3, NDOF>,
     /// Seconds spent in material updates (0 unless [`ElementInput::time_material`]).
     pub material_seconds: f64,
@@ -238,11 +238,24 @@ pub struct ElementOutput {
     scratch: Box<TangentScratch>,
 }
 
-/// Per-quadrature-point tangent data of one evaluation (overwritten before use).
+/// Per-quadrature-point data of one evaluation, kept with the output so that no call
+/// clears it (every entry read is written first in the same call).
 #[derive(Debug, Clone)]
 struct TangentScratch {
+    /// Reduced material tangent (tangent evaluations).
     a5: [[[f64; 5]; 5]; MAX_QP],
+    /// d2J/dF2 on the reduced components (mixed tangent evaluations).
     d2j: [[[f64; 5]; 5]; MAX_QP],
+    /// F^-1.
+    finv: [Matrix3<f64>; MAX_QP],
+    /// J.
+    j: [f64; MAX_QP],
+    /// Reduced first Piola-Kirchhoff stress.
+    p5: [[f64; 5]; MAX_QP],
+    /// dJ/dF on the reduced components (mixed).
+    dj: [[f64; 5]; MAX_QP],
+    /// Mean stress (mixed).
+    p: [f64; MAX_QP],
 }
 
 impl Default for ElementOutput {
@@ -258,6 +271,11 @@ impl Default for ElementOutput {
             scratch: Box::new(TangentScratch {
                 a5: [[[0.0; 5]; 5]; MAX_QP],
                 d2j: [[[0.0; 5]; 5]; MAX_QP],
+                finv: [Matrix3::zeros(); MAX_QP],
+                j: [0.0; MAX_QP],
+                p5: [[0.0; 5]; MAX_QP],
+                dj: [[0.0; 5]; MAX_QP],
+                p: [0.0; MAX_QP],
             }),
         }
     }
@@ -342,6 +360,35 @@ pub fn axisymmetric_inverse(f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
     (j, inv)
 }
 
+/// Adds one quadrature point's `psi dJ/du w` to `G` (3 x 18).
+#[inline]
+fn accumulate_coupling(gmat: &mut SMatrix<f64, 3, NDOF>, q: &QuadPoint, dj: &[f64; 5]) {
+    for a in 0..9 {
+        let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n_over_r[a]);
+        let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
+        let vz = q.weight * (dj[2] * dr + dj[3] * dz);
+        for c in 0..3 {
+            gmat[(c, 2 * a)] += q.psi[c] * vr;
+            gmat[(c, 2 * a + 1)] += q.psi[c] * vz;
+        }
+    }
+}
+
+/// `G = d/du int psi J dV` (3 x 18, um^2) of a mixed element at the displacements `u`
+/// (um): [`ElementOutput::pressure_coupling`] of a tangent evaluation at `u`, to the bit,
+/// from the kinematics alone (no material update). The multiplier (Uzawa) updates of
+/// incompressible elements move the residual by `G^T dlambda` with it.
+pub fn pressure_coupling(geometry: &ElementGeometry, u: &[f64; NDOF]) -> SMatrix<f64, 3, NDOF> {
+    let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
+    for q in &geometry.qp {
+        let f = deformation_gradient(q, u);
+        let (j, finv) = axisymmetric_inverse(&f);
+        let (dj, _) = jacobian_derivatives(j, &finv, false);
+        accumulate_coupling(&mut gmat, q, &dj);
+    }
+    gmat
+}
+
 /// Evaluates one element: internal force, tangent and (mixed) element pressure data.
 /// `state_new` receives the updated internal state ((quadrature points) x `state_len`).
 pub fn evaluate(
@@ -369,10 +416,15 @@ pub fn evaluate(
         return Err(ElementFailure::Inverted { jacobian: fold });
     }
     // Pass 1: kinematics and material response at each quadrature point.
-    let mut finv_q = [Matrix3::zeros(); MAX_QP];
-    let mut j_q = [0.0; MAX_QP];
-    let mut p5 = [[0.0; 5]; MAX_QP];
-    let TangentScratch { a5, d2j: d2jq } = &mut *out.scratch;
+    let TangentScratch {
+        a5,
+        d2j: d2jq,
+        finv: finv_q,
+        j: j_q,
+        p5,
+        dj: djq,
+        p: pq,
+    } = &mut *out.scratch;
     let clock = input.time_material.then(std::time::Instant::now);
     for (k, q) in geometry.qp.iter().enumerate() {
         let f = deformation_gradient(q, input.u);
@@ -435,11 +487,9 @@ pub fn evaluate(
     }
     out.material_seconds = clock.map_or(0.0, |c| c.elapsed().as_secs_f64());
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
-    let mut pq = [0.0; MAX_QP];
-    let mut djq = [[0.0; 5]; MAX_QP];
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
-    // G is needed by the tangent, and by the multiplier updates of augmented elements
-    let with_coupling = input.tangent || matches!(input.volumetric, Volumetric::Augmented { .. });
+    // G is needed by the tangent (the multiplier updates compute it alone: pressure_coupling)
+    let with_coupling = input.tangent;
     let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
     if mixed {
         let minv = geometry.mass_inverse;
@@ -453,17 +503,8 @@ pub fn evaluate(
             djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
             g += psi * (j * q.weight);
-            if !with_coupling {
-                continue;
-            }
-            for a in 0..9 {
-                let (dr, dz, nr) = (q.dn[a][0], q.dn[a][1], q.n_over_r[a]);
-                let vr = q.weight * (dj[0] * dr + dj[1] * dz + dj[4] * nr);
-                let vz = q.weight * (dj[2] * dr + dj[3] * dz);
-                for c in 0..3 {
-                    gmat[(c, 2 * a)] += q.psi[c] * vr;
-                    gmat[(c, 2 * a + 1)] += q.psi[c] * vz;
-                }
+            if with_coupling {
+                accumulate_coupling(&mut gmat, q, &dj);
             }
         }
         let theta = minv * g;
@@ -499,6 +540,9 @@ pub fn evaluate(
         }
     }
     // Pass 3: integrate, exploiting the sparsity of B (r-dof: rows 0, 1, 4; z-dof: rows 2, 3).
+    // A law with a symmetric tangent has a symmetric element tangent: one triangle is
+    // integrated and mirrored (equal to the full product to round-off).
+    let symmetric = input.tangent && input.material.has_symmetric_tangent();
     for (k, q) in geometry.qp.iter().enumerate() {
         let mut pk = p5[k];
         let mut ak = a5[k];
@@ -530,11 +574,32 @@ pub fn evaluate(
                     ab[i][2 * b + 1] = w * (ak[i][2] * c[0] + ak[i][3] * c[1]);
                 }
             }
-            for (a, c) in cols.iter().enumerate() {
-                for j in 0..NDOF {
-                    out.matrix[(2 * a, j)] += c[0] * ab[0][j] + c[1] * ab[1][j] + c[2] * ab[4][j];
-                    out.matrix[(2 * a + 1, j)] += c[0] * ab[2][j] + c[1] * ab[3][j];
+            if symmetric {
+                // K_ji = K_ij: the upper triangle, column by column (contiguous in memory)
+                for (a, c) in cols.iter().enumerate() {
+                    let (r0, r1) = (2 * a, 2 * a + 1);
+                    for j in 0..=r0 {
+                        out.matrix[(j, r0)] += c[0] * ab[0][j] + c[1] * ab[1][j] + c[2] * ab[4][j];
+                    }
+                    for j in 0..=r1 {
+                        out.matrix[(j, r1)] += c[0] * ab[2][j] + c[1] * ab[3][j];
+                    }
                 }
+            } else {
+                for (a, c) in cols.iter().enumerate() {
+                    for j in 0..NDOF {
+                        out.matrix[(2 * a, j)] +=
+                            c[0] * ab[0][j] + c[1] * ab[1][j] + c[2] * ab[4][j];
+                        out.matrix[(2 * a + 1, j)] += c[0] * ab[2][j] + c[1] * ab[3][j];
+                    }
+                }
+            }
+        }
+    }
+    if symmetric && input.tangent {
+        for i in 0..NDOF {
+            for j in 0..i {
+                out.matrix[(i, j)] = out.matrix[(j, i)];
             }
         }
     }

@@ -215,9 +215,6 @@ impl Simulation {
         let conn = self.model.mesh.elements[e];
         self.work.element_mean_stress[e] = out.mean_stress;
         self.work.element_dilatation[e] = out.dilatation;
-        if self.model.lambda_index[e] != usize::MAX {
-            self.work.pressure_coupling[self.model.lambda_index[e]] = out.pressure_coupling;
-        }
         let g: [usize; NDOF] = std::array::from_fn(|i| 2 * conn[i / 2] + i % 2);
         for i in 0..NDOF {
             self.work.residual[g[i]] += out.residual[i];

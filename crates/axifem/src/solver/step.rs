@@ -1,5 +1,6 @@
 //! One step: predictor, Newton, Uzawa multiplier updates, active-set passes.
 
+use crate::element::{self, NDOF};
 use crate::error::{Error, Result};
 
 use super::Simulation;
@@ -185,8 +186,10 @@ impl Simulation {
                 let p = self.work.element_mean_stress[e];
                 let l = self.state.lambda[li];
                 let d = nalgebra::Vector3::new(p[0] - l[0], p[1] - l[1], p[2] - l[2]);
-                let dr = self.work.pressure_coupling[li].transpose() * d;
                 let conn = &self.model.mesh.elements[e];
+                let u: [f64; NDOF] = std::array::from_fn(|i| self.state.u[2 * conn[i / 2] + i % 2]);
+                let g = element::pressure_coupling(&self.model.geometry[e], &u);
+                let dr = g.transpose() * d;
                 for (i, x) in dr.iter().enumerate() {
                     self.work.residual[2 * conn[i / 2] + i % 2] += x;
                 }

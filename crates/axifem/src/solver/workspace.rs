@@ -1,7 +1,7 @@
 //! The workspace: every buffer the assembly, the factorization and Newton write, sized
 //! once from the model and reused by every step.
 
-use crate::element::{ElementOutput, NDOF};
+use crate::element::ElementOutput;
 use crate::error::{Error, Result};
 use crate::sparse::Cholesky;
 
@@ -23,8 +23,6 @@ pub(crate) struct Workspace {
     /// The constraint set (fixed dofs, nodal frames) of the factorized tangent.
     pub(crate) factor_fixed: Vec<bool>,
     pub(crate) factor_frame: Vec<Option<[f64; 2]>>,
-    /// Per incompressible element, `G` of [`ElementOutput::pressure_coupling`].
-    pub(crate) pressure_coupling: Vec<nalgebra::SMatrix<f64, 3, NDOF>>,
     /// Internal minus external nodal force at the last assembly, global frame (nN).
     pub(crate) residual: Vec<f64>,
     /// External nodal force at the last assembly (loads and the hook's forces), nN.
@@ -90,7 +88,6 @@ impl Workspace {
             factor_valid: false,
             factor_fixed: Vec::new(),
             factor_frame: Vec::new(),
-            pressure_coupling: vec![nalgebra::SMatrix::zeros(); model.n_lambda],
             residual: vec![0.0; n_dofs],
             external: vec![0.0; n_dofs],
             rhs: vec![0.0; n_dofs],

@@ -100,6 +100,18 @@ fn check_order(
     let mut out = ElementOutput::default();
     eval(&u, &mut st, &mut out, true);
     let k = out.matrix;
+    // a law with a symmetric tangent gives a symmetric element tangent (one triangle
+    // integrated and mirrored, plus the volumetric part G^T V G)
+    if material.has_symmetric_tangent() {
+        assert!((k - k.transpose()).amax() <= 1e-13 * k.amax());
+    }
+    // mixed: G from the kinematics alone is the tangent evaluation's, to the bit
+    if !matches!(volumetric, Volumetric::Displacement) {
+        assert_eq!(
+            axifem::element::pressure_coupling(&g, &u),
+            out.pressure_coupling
+        );
+    }
     // with and without the cache: the same residual, tangent and new state to round-off
     let mut plain = ElementOutput::default();
     let mut st_plain = state_n.clone();
