@@ -304,7 +304,22 @@ fn train(
     Ok(())
 }
 
+/// Sets `RAYON_NUM_THREADS` to the thread count rayon would use anyway when it is unset.
+/// candle's CPU matrix product reads it at every call and, without it, reads the CPU
+/// topology from `/proc` each time: a quarter of the wall time of `oocyte train`, mostly in
+/// the kernel (`docs/performance.md`, "The inverse pipeline"). The thread counts of rayon's
+/// pool stay what they were.
+fn pin_thread_count() {
+    if std::env::var_os("RAYON_NUM_THREADS").is_none() {
+        let n = std::thread::available_parallelism().map_or(1, |n| n.get());
+        // SAFETY: called first in `main`, before any thread exists, so nothing reads the
+        // environment concurrently.
+        unsafe { std::env::set_var("RAYON_NUM_THREADS", n.to_string()) };
+    }
+}
+
 fn main() -> ExitCode {
+    pin_thread_count();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Point { file, out } => point::run(&file, &out),

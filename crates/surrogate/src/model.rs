@@ -1110,10 +1110,35 @@ pub fn train(dataset: &Dataset, config: &TrainConfig) -> Result<(TrainedModel, T
 /// interval covers as it says), and the fit set. With a measurement model,
 /// every fit sample gives `copies` observed rows, every calibration sample 4 and every test
 /// sample 1, each with its own draw, so the metrics are those of noisy, cleaned curves.
+///
+/// The measurement model's draws run on the caller's rayon pool; the network's tensor work
+/// runs on one thread of its own: its batches and layers are small, and candle's CPU kernels
+/// are faster on one thread than split over two (`docs/performance.md`, "The inverse
+/// pipeline"). The result does not depend on the number of threads.
 pub fn train_observed(
     dataset: &Dataset,
     config: &TrainConfig,
     measurement: Option<Measurement<'_>>,
+) -> Result<(TrainedModel, TrainReport)> {
+    let pool = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| Error::InvalidConfig {
+                what: "training",
+                message: format!("cannot start {threads} worker threads: {e}"),
+            })
+    };
+    let draws = pool(rayon::current_num_threads())?;
+    pool(1)?.install(|| train_in(dataset, config, measurement, &draws))
+}
+
+/// [`train_observed`] with the measurement model's draws on `draws`.
+fn train_in(
+    dataset: &Dataset,
+    config: &TrainConfig,
+    measurement: Option<Measurement<'_>>,
+    draws: &rayon::ThreadPool,
 ) -> Result<(TrainedModel, TrainReport)> {
     config.validate()?;
     if let Some(m) = &measurement {
@@ -1155,39 +1180,40 @@ pub fn train_observed(
             .iter()
             .flat_map(|&i| (0..copies).map(move |c| (i, c)))
             .collect();
-        let out: Vec<Option<(Vec<f64>, Vec<f64>)>> = jobs
-            .par_iter()
-            .map(|&(i, c)| -> Result<Option<(Vec<f64>, Vec<f64>)>> {
-                let observed;
-                let o = match &measurement {
-                    Some(m) => {
-                        let mut rng = Rng::with_stream(
-                            config.seed ^ stream.wrapping_mul(0x9E37_79B9),
-                            (dataset.records[i].id << 8) + c as u64,
-                        );
-                        match (m.observe)(clean[i], &mut rng) {
-                            Ok(v) => {
-                                observed = v;
-                                &observed
-                            }
-                            Err(_) => {
-                                failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                                return Ok(None);
+        let out: Vec<Option<(Vec<f64>, Vec<f64>)>> = draws.install(|| {
+            jobs.par_iter()
+                .map(|&(i, c)| -> Result<Option<(Vec<f64>, Vec<f64>)>> {
+                    let observed;
+                    let o = match &measurement {
+                        Some(m) => {
+                            let mut rng = Rng::with_stream(
+                                config.seed ^ stream.wrapping_mul(0x9E37_79B9),
+                                (dataset.records[i].id << 8) + c as u64,
+                            );
+                            match (m.observe)(clean[i], &mut rng) {
+                                Ok(v) => {
+                                    observed = v;
+                                    &observed
+                                }
+                                Err(_) => {
+                                    failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                    return Ok(None);
+                                }
                             }
                         }
+                        None => clean[i],
+                    };
+                    match raw_features(&inputs, o) {
+                        Ok(x) => Ok(Some((x, y[i].clone()))),
+                        Err(e) if measurement.is_none() => Err(e),
+                        Err(_) => {
+                            failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            Ok(None)
+                        }
                     }
-                    None => clean[i],
-                };
-                match raw_features(&inputs, o) {
-                    Ok(x) => Ok(Some((x, y[i].clone()))),
-                    Err(e) if measurement.is_none() => Err(e),
-                    Err(_) => {
-                        failures.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        Ok(None)
-                    }
-                }
-            })
-            .collect::<Result<Vec<_>>>()?;
+                })
+                .collect::<Result<Vec<_>>>()
+        })?;
         Ok(out.into_iter().flatten().unzip())
     };
     let (raw_fit, y_fit_rows) = rows(fit_idx, copies, 11)?;

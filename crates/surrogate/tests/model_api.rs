@@ -133,3 +133,24 @@ fn contour_vectors_are_extra_inputs_for_both_presets() {
         );
     }
 }
+
+/// The trained network does not depend on the caller's thread count: its tensor work runs
+/// on one thread of its own, and the draws of the measurement model are seeded per row.
+#[test]
+fn training_is_the_same_on_one_and_two_threads() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = small_dataset(&tmp.path().join("d"));
+    let mut cfg = TrainConfig::preset(Preset::Default, 5);
+    cfg.epochs = 3;
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| train(&ds, &cfg).unwrap())
+    };
+    let ((one, r1), (two, r2)) = (on(1), on(2));
+    assert_eq!(r1.held_out, r2.held_out);
+    let s = ds.records[0].outputs.as_ref().unwrap();
+    assert_eq!(one.predict(s).unwrap(), two.predict(s).unwrap());
+}
