@@ -22,7 +22,14 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-from . import _oocyte
+# candle (the networks' tensors) reads RAYON_NUM_THREADS at every matrix product and, when it
+# is unset, the CPU topology from /proc each time: about a quarter of a training's wall time.
+# Set it, before the native module starts a thread, to what rayon would use anyway.
+if "RAYON_NUM_THREADS" not in os.environ:
+    _cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    os.environ["RAYON_NUM_THREADS"] = str(_cores or 1)
+
+from . import _oocyte  # noqa: E402
 
 __all__ = ["simulate", "calibrate", "measure", "dataset", "train", "__version__"]
 __version__: str = _oocyte.__version__
