@@ -8,7 +8,9 @@
 //!
 //! A sample id is kept only if it succeeded in every set; ids whose parameters differ
 //! between sets (a different design) are an error. The joined set is written as `spec.toml`
-//! (the templates of all sets in order) and `samples.jsonl`, sorted by id.
+//! (the templates of all sets in order) and `samples.jsonl`, sorted by id, with every set's
+//! template scene files (`scene_<kind>_<preset>.toml`, which `oocyte train` copies into the
+//! model); two sets with the same scene file name and other contents are an error.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -72,6 +74,7 @@ fn join(out: &Path, sets: &[PathBuf]) -> Result<String, String> {
     spec.validate().map_err(|e| e.to_string())?;
     let n_sets = sets.len();
     joined.retain(|id, _| present.get(id) == Some(&n_sets));
+    let scenes = scene_files(sets)?;
     std::fs::create_dir_all(out).map_err(|e| format!("create {}: {e}", out.display()))?;
     let mut text = String::new();
     for r in joined.values() {
@@ -80,6 +83,9 @@ fn join(out: &Path, sets: &[PathBuf]) -> Result<String, String> {
     }
     std::fs::write(out.join("spec.toml"), spec.to_toml_string())
         .map_err(|e| format!("write spec.toml: {e}"))?;
+    for (name, text) in &scenes {
+        std::fs::write(out.join(name), text).map_err(|e| format!("write {name}: {e}"))?;
+    }
     std::fs::write(out.join("samples.jsonl"), text)
         .map_err(|e| format!("write samples.jsonl: {e}"))?;
     Ok(format!(
@@ -88,6 +94,41 @@ fn join(out: &Path, sets: &[PathBuf]) -> Result<String, String> {
         spec.templates,
         out.display()
     ))
+}
+
+/// The template scene files (`scene_*.toml`) of all `sets`, by file name; the same name
+/// with other contents in two sets is an error.
+fn scene_files(sets: &[PathBuf]) -> Result<BTreeMap<String, String>, String> {
+    let mut scenes: BTreeMap<String, String> = BTreeMap::new();
+    for dir in sets {
+        let entries = std::fs::read_dir(dir).map_err(|e| format!("read {}: {e}", dir.display()))?;
+        for entry in entries {
+            let path = entry
+                .map_err(|e| format!("read {}: {e}", dir.display()))?
+                .path();
+            let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+                continue;
+            };
+            if !(name.starts_with("scene_") && name.ends_with(".toml")) {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("read {}: {e}", path.display()))?;
+            match scenes.get(name) {
+                Some(other) if *other != text => {
+                    return Err(format!(
+                        "{} differs from the {name} of an earlier set: the sets' templates disagree",
+                        path.display()
+                    ));
+                }
+                Some(_) => {}
+                None => {
+                    scenes.insert(name.to_string(), text);
+                }
+            }
+        }
+    }
+    Ok(scenes)
 }
 
 fn main() {
