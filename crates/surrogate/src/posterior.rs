@@ -154,17 +154,31 @@ impl Posterior {
 
     /// Marginal CDF of parameter `j` at `u`, truncated to [0, 1] and recalibrated.
     pub fn marginal_cdf(&self, j: usize, u: f64) -> f64 {
-        let c = self.truncated_cdf(j, u);
+        self.marginal_cdf_in(j, u, self.edges(j))
+    }
+
+    /// [`Self::marginal_cdf`] with the untruncated CDF at the box's edges given
+    /// ([`Self::edges`]: computed once for many evaluations).
+    fn marginal_cdf_in(&self, j: usize, u: f64, edges: (f64, f64)) -> f64 {
+        let c = self.truncated_cdf_in(j, u, edges);
         match self.recalibration.get(j) {
             Some(map) => map.apply(c),
             None => c,
         }
     }
 
+    /// The untruncated marginal CDF of parameter `j` at the box's edges, `(F(0), F(1))`.
+    fn edges(&self, j: usize) -> (f64, f64) {
+        (self.raw_cdf(j, 0.0), self.raw_cdf(j, 1.0))
+    }
+
     /// Marginal CDF of the truncated mixture, before recalibration.
     fn truncated_cdf(&self, j: usize, u: f64) -> f64 {
-        let lo = self.raw_cdf(j, 0.0);
-        let hi = self.raw_cdf(j, 1.0);
+        self.truncated_cdf_in(j, u, self.edges(j))
+    }
+
+    /// [`Self::truncated_cdf`] with the edges given.
+    fn truncated_cdf_in(&self, j: usize, u: f64, (lo, hi): (f64, f64)) -> f64 {
         if hi - lo < 1e-300 {
             // all mass outside the box: the nearest edge
             return if self.raw_cdf(j, 0.5) > 0.5 {
@@ -186,10 +200,11 @@ impl Posterior {
 
     /// Quantile of the truncated mixture, before recalibration (bisection).
     fn truncated_quantile(&self, j: usize, q: f64) -> f64 {
+        let edges = self.edges(j);
         let (mut a, mut b) = (0.0, 1.0);
         for _ in 0..60 {
             let m = 0.5 * (a + b);
-            if self.truncated_cdf(j, m) < q {
+            if self.truncated_cdf_in(j, m, edges) < q {
                 a = m;
             } else {
                 b = m;
@@ -202,11 +217,12 @@ impl Posterior {
     /// 1000 cells of the CDF.
     pub fn marginal_moments(&self, j: usize) -> (f64, f64) {
         let n = 1000;
+        let edges = self.edges(j);
         let (mut m1, mut m2) = (0.0, 0.0);
         let mut prev = 0.0;
         for i in 1..=n {
             let u = i as f64 / n as f64;
-            let c = self.marginal_cdf(j, u);
+            let c = self.marginal_cdf_in(j, u, edges);
             let x = (i as f64 - 0.5) / n as f64;
             let p = c - prev;
             m1 += p * x;

@@ -262,13 +262,15 @@ pub(super) fn mixture(
     );
     for (q, &i) in free.iter().enumerate() {
         let par = &space.parameters()[i];
+        // one midpoint-rule pass gives the contraction and the spread (as `contraction` does)
+        let var = mix.marginal_moments(q).1;
         let pp = ParameterPosterior {
             median: par.from_unit(mix.quantile(q, 0.5)),
             q05: par.from_unit(mix.quantile(q, 0.05)),
             q95: par.from_unit(mix.quantile(q, 0.95)),
-            contraction: mix.contraction(q),
+            contraction: 1.0 - var / PRIOR_VARIANCE,
         };
-        let sd = mix.marginal_moments(q).1.sqrt();
+        let sd = var.sqrt();
         if let Some(un) = uncertainty.get_mut(&par.name) {
             un.fe_std_relative = Some(match par.scale {
                 surrogate::Scale::Log => sd * (par.high / par.low).ln(),
