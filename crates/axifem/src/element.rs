@@ -360,6 +360,13 @@ pub fn axisymmetric_inverse(f: &Matrix3<f64>) -> (f64, Matrix3<f64>) {
     (j, inv)
 }
 
+/// The element's 18 dof values (u_r, u_z interleaved per node) of the nodal field `values`
+/// (2 per node) on its connectivity `conn`.
+#[inline]
+pub fn gather(values: &[f64], conn: &[usize; 9]) -> [f64; NDOF] {
+    std::array::from_fn(|i| values[2 * conn[i / 2] + i % 2])
+}
+
 /// Adds one quadrature point's `psi dJ/du w` to `G` (3 x 18).
 #[inline]
 fn accumulate_coupling(gmat: &mut SMatrix<f64, 3, NDOF>, q: &QuadPoint, dj: &[f64; 5]) {
@@ -488,8 +495,6 @@ pub fn evaluate(
     out.material_seconds = clock.map_or(0.0, |c| c.elapsed().as_secs_f64());
     // Pass 2 (mixed): projected dilatation theta and mean stress p, both P1 on the element.
     let mut gmat = SMatrix::<f64, 3, NDOF>::zeros();
-    // G is needed by the tangent (the multiplier updates compute it alone: pressure_coupling)
-    let with_coupling = input.tangent;
     let mut vol_block = nalgebra::Matrix3::<f64>::zeros();
     if mixed {
         let minv = geometry.mass_inverse;
@@ -503,7 +508,9 @@ pub fn evaluate(
             djq[k] = dj;
             let psi = nalgebra::Vector3::from(q.psi);
             g += psi * (j * q.weight);
-            if with_coupling {
+            // G is needed by the tangent (the multiplier updates compute it alone:
+            // pressure_coupling)
+            if input.tangent {
                 accumulate_coupling(&mut gmat, q, &dj);
             }
         }
@@ -596,7 +603,7 @@ pub fn evaluate(
             }
         }
     }
-    if symmetric && input.tangent {
+    if symmetric {
         for i in 0..NDOF {
             for j in 0..i {
                 out.matrix[(i, j)] = out.matrix[(j, i)];

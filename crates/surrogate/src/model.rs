@@ -19,7 +19,7 @@ use crate::features::{
     ContourInput, ForceTransform, HistoryInput, InputSpec, Normalisation, Whitening, raw_features,
 };
 use crate::measurement::MeasurementModel;
-use crate::posterior::{PRIOR_VARIANCE, PitMap, Posterior};
+use crate::posterior::{PitMap, Posterior, contraction_of};
 use crate::rng::Rng;
 use crate::space::ParameterSpace;
 
@@ -927,8 +927,7 @@ impl TrainedModel {
                 let q =
                     |level: f64| -> Vec<f64> { (0..p).map(|j| post.quantile(j, level)).collect() };
                 let moments: Vec<(f64, f64)> = (0..p).map(|j| post.marginal_moments(j)).collect();
-                let contraction: Vec<f64> =
-                    moments.iter().map(|m| 1.0 - m.1 / PRIOR_VARIANCE).collect();
+                let contraction: Vec<f64> = moments.iter().map(|m| contraction_of(m.1)).collect();
                 Ok(Prediction {
                     names: space.names(),
                     mean: space.denormalise(&q(0.5))?,
@@ -1398,7 +1397,7 @@ fn train_in(
         held.pit
             .push((0..p).map(|j| q.marginal_cdf(j, t[j])).collect());
         for (j, c) in contraction.iter_mut().enumerate() {
-            *c += (1.0 - moments[j].1 / PRIOR_VARIANCE) / test_post.len() as f64;
+            *c += contraction_of(moments[j].1) / test_post.len() as f64;
         }
     }
     let metrics: Vec<ParameterMetrics> = (0..p)

@@ -114,6 +114,12 @@ impl PitMap {
     }
 }
 
+/// Posterior contraction `1 - var_post / var_prior` of a normalised parameter whose
+/// posterior variance is `variance` ([`Posterior::contraction`]).
+pub fn contraction_of(variance: f64) -> f64 {
+    1.0 - variance / PRIOR_VARIANCE
+}
+
 /// Standard normal cumulative distribution.
 pub fn normal_cdf(x: f64) -> f64 {
     0.5 * libm::erfc(-x / std::f64::consts::SQRT_2)
@@ -236,7 +242,7 @@ impl Posterior {
     /// data tell nothing beyond the prior; down to -2, a posterior with its mass at the
     /// box's edges).
     pub fn contraction(&self, j: usize) -> f64 {
-        1.0 - self.marginal_moments(j).1 / PRIOR_VARIANCE
+        contraction_of(self.marginal_moments(j).1)
     }
 
     /// `n` joint samples inside the box, (n, P). A component whose mass lies almost entirely

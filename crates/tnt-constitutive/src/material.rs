@@ -130,6 +130,15 @@ fn add_volumetric_tangent(
     }
 }
 
+/// The tangent columns an update computes: the axisymmetric solver's five, or all nine.
+fn tangent_columns(axisymmetric: bool) -> &'static [usize] {
+    if axisymmetric {
+        &AXISYMMETRIC_COLUMNS
+    } else {
+        &ALL_COLUMNS
+    }
+}
+
 /// Whether `F` has the axisymmetric block form (axes `(r, z, theta)`): no `r theta` or
 /// `z theta` entries.
 fn is_axisymmetric(f: &Matrix3<f64>) -> bool {
@@ -499,11 +508,6 @@ impl Material {
         assert_eq!(cache.len(), self.step_cache_len(), "step cache length");
         let mut stress = Matrix3::zeros();
         let mut tangent = tangent;
-        let columns: &[usize] = if axisymmetric {
-            &AXISYMMETRIC_COLUMNS
-        } else {
-            &ALL_COLUMNS
-        };
         let fi = self.networks_prepared(
             f_new,
             dt,
@@ -511,7 +515,7 @@ impl Material {
             state_new,
             &mut stress,
             tangent.as_deref_mut(),
-            columns,
+            axisymmetric,
         )?;
         if volumetric && let Volumetric::Compressible { .. } = self.volumetric {
             let j = f_new.determinant();
@@ -520,7 +524,8 @@ impl Material {
                 stress[(d, d)] += p;
             }
             if let Some(t) = tangent {
-                add_volumetric_tangent(t, self.volumetric.dmean_stress_dj(j) * j, &fi, columns);
+                let dp = self.volumetric.dmean_stress_dj(j) * j;
+                add_volumetric_tangent(t, dp, &fi, tangent_columns(axisymmetric));
             }
         }
         Ok(stress)
@@ -558,15 +563,7 @@ impl Material {
             &mut large
         };
         self.prepare_step(f_n, dt, state_n, cache)?;
-        self.networks_prepared(
-            f_new,
-            dt,
-            cache,
-            Some(state_new),
-            stress,
-            tangent,
-            &ALL_COLUMNS,
-        )
+        self.networks_prepared(f_new, dt, cache, Some(state_new), stress, tangent, false)
     }
 
     /// The network update of a prepared step (see [`networks_into`](Self::networks_into)).
@@ -579,11 +576,12 @@ impl Material {
         mut state_new: Option<&mut [f64]>,
         stress: &mut Matrix3<f64>,
         mut tangent: Option<&mut SMatrix<f64, 6, 9>>,
-        columns: &[usize],
+        axisymmetric: bool,
     ) -> Result<Matrix3<f64>, TntError> {
         let with_tangent = tangent.is_some();
+        let columns = tangent_columns(axisymmetric);
         // only the axisymmetric columns, at an axisymmetric F: the last two rows are zero
-        let block = columns.len() == AXISYMMETRIC_COLUMNS.len() && is_axisymmetric(f_new);
+        let block = axisymmetric && is_axisymmetric(f_new);
         if let Some(s) = state_new.as_deref() {
             assert_eq!(s.len(), self.state_len(), "state_new length");
         }

@@ -157,8 +157,8 @@ impl Simulation {
     ) -> Result<()> {
         let conn = &self.model.mesh.elements[e];
         let reg = self.model.mesh.element_regions[e];
-        let u: [f64; NDOF] = std::array::from_fn(|i| self.state.u[2 * conn[i / 2] + i % 2]);
-        let u_n: [f64; NDOF] = std::array::from_fn(|i| self.state.u_n[2 * conn[i / 2] + i % 2]);
+        let u: [f64; NDOF] = element::gather(&self.state.u, conn);
+        let u_n: [f64; NDOF] = element::gather(&self.state.u_n, conn);
         let volumetric = match self.model.formulations[reg] {
             RegionFormulation::Displacement => Volumetric::Displacement,
             RegionFormulation::Mixed => Volumetric::Mixed,

@@ -107,7 +107,7 @@ impl Simulation {
             let reg = self.model.mesh.element_regions[e];
             let m = &self.model.materials[reg];
             let ns = m.state_len();
-            let u: [f64; NDOF] = std::array::from_fn(|i| self.state.u_n[2 * conn[i / 2] + i % 2]);
+            let u: [f64; NDOF] = element::gather(&self.state.u_n, conn);
             let mut res = vec![[0.0; 4]; self.model.geometry[e].qp.len()];
             let mixed = !matches!(
                 self.model.formulations[reg],

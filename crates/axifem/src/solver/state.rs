@@ -163,7 +163,7 @@ impl Simulation {
             let m = &this.model.materials[this.model.mesh.element_regions[e]];
             let (nc, ns) = (m.step_cache_len(), m.state_len());
             let s0 = this.model.state_offset[e];
-            let u_n: [f64; NDOF] = std::array::from_fn(|i| this.state.u_n[2 * conn[i / 2] + i % 2]);
+            let u_n: [f64; NDOF] = element::gather(&this.state.u_n, conn);
             for (k, q) in this.model.geometry[e].qp.iter().enumerate() {
                 let f_n = element::deformation_gradient(q, &u_n);
                 m.prepare_step(
@@ -199,8 +199,8 @@ impl Simulation {
             let (nc, ns) = (m.step_cache_len(), m.state_len());
             let (s0, c0) = (this.model.state_offset[e], this.model.cache_offset[e]);
             let reads_start = m.prepared_reads_step_start();
-            let u: [f64; NDOF] = std::array::from_fn(|i| this.state.u[2 * conn[i / 2] + i % 2]);
-            let u_n: [f64; NDOF] = std::array::from_fn(|i| this.state.u_n[2 * conn[i / 2] + i % 2]);
+            let u: [f64; NDOF] = element::gather(&this.state.u, conn);
+            let u_n: [f64; NDOF] = element::gather(&this.state.u_n, conn);
             for (k, q) in this.model.geometry[e].qp.iter().enumerate() {
                 let f = element::deformation_gradient(q, &u);
                 let f_n = if reads_start {

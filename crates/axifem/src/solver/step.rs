@@ -187,7 +187,7 @@ impl Simulation {
                 let l = self.state.lambda[li];
                 let d = nalgebra::Vector3::new(p[0] - l[0], p[1] - l[1], p[2] - l[2]);
                 let conn = &self.model.mesh.elements[e];
-                let u: [f64; NDOF] = std::array::from_fn(|i| self.state.u[2 * conn[i / 2] + i % 2]);
+                let u: [f64; NDOF] = element::gather(&self.state.u, conn);
                 let g = element::pressure_coupling(&self.model.geometry[e], &u);
                 let dr = g.transpose() * d;
                 for (i, x) in dr.iter().enumerate() {

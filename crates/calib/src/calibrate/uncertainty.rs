@@ -268,7 +268,7 @@ pub(super) fn mixture(
             median: par.from_unit(mix.quantile(q, 0.5)),
             q05: par.from_unit(mix.quantile(q, 0.05)),
             q95: par.from_unit(mix.quantile(q, 0.95)),
-            contraction: 1.0 - var / PRIOR_VARIANCE,
+            contraction: surrogate::posterior::contraction_of(var),
         };
         let sd = var.sqrt();
         if let Some(un) = uncertainty.get_mut(&par.name) {
