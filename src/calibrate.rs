@@ -28,6 +28,7 @@ pub struct Flags {
     pub zona_thickness_um: Option<f64>,
     pub indenter: Option<String>,
     pub sharp: Option<PathBuf>,
+    pub contours: Option<PathBuf>,
     pub mesh: String,
     pub sharp_mesh: String,
     pub sharp_tip_fraction: Option<f64>,
@@ -67,6 +68,7 @@ pub fn flag_metadata(flags: &Flags) -> Result<Metadata, CliError> {
         );
     }
     m.sharp = flags.sharp.clone();
+    m.contours = flags.contours.clone();
     Ok(m)
 }
 
@@ -124,9 +126,9 @@ pub fn run(experiment: &Path, flags: &Flags) -> Result<(), CliError> {
     let opts = options(flags)?;
     check_writable(&flags.out)?;
     if experiment.is_dir() {
-        if flags.sharp.is_some() {
+        if flags.sharp.is_some() || flags.contours.is_some() {
             return Err(CliError::Usage(
-                "--sharp names the sharp curve of one experiment: in batch mode use the sidecar key `sharp`".into(),
+                "--sharp and --contours belong to one experiment: in batch mode use the sidecar keys `sharp` and `contours`".into(),
             ));
         }
         let files = experiments_in(experiment).map_err(CliError::Calib)?;

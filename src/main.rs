@@ -104,6 +104,11 @@ enum Command {
         /// Histories the network reads, comma separated (default: all of the set's).
         #[arg(long)]
         histories: Option<String>,
+        /// Also read the set's contours (every contour its samples hold, e.g. the outer
+        /// surface and the interface at each recorded time), with the measurement model's
+        /// pixel noise; `oocyte calibrate --contours DIR` then needs the same contour files.
+        #[arg(long)]
+        contours: bool,
     },
     /// Calibrate an experiment (CSV time_s,depth_um,force_nN or time_s,position_um,force_nN,
     /// optional sidecar <name>.toml): the surrogate's posterior over all parameters, then a
@@ -140,6 +145,11 @@ enum Command {
         /// A sharp-indenter curve of the same oocyte, fitted jointly.
         #[arg(long)]
         sharp: Option<PathBuf>,
+        /// Folder of deformed contours of the curve, contour_<outer|interface>_t<time>.csv
+        /// (r_um,z_um, the cell's centre at the origin, time since contact), as `oocyte
+        /// simulate` writes them: read by a model trained with `oocyte train --contours`.
+        #[arg(long)]
+        contours: Option<PathBuf>,
         /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
         #[arg(long, default_value = "fast")]
         mesh: String,
@@ -244,7 +254,7 @@ fn train(
     seed: u64,
     measurement: &str,
     mesh_pairs: Option<&std::path::Path>,
-    histories: Option<&str>,
+    (histories, contours): (Option<&str>, bool),
 ) -> Result<(), CliError> {
     use calib::surrogate::{MeasurementModel, Preset, TrainConfig, write_report};
     let preset = match preset {
@@ -267,6 +277,7 @@ fn train(
     };
     oocyte::files::check_writable(out)?;
     let mut config = TrainConfig::preset(preset, seed);
+    config.use_contours = contours;
     if let Some(h) = histories {
         let names: Vec<String> = h
             .split(',')
@@ -348,6 +359,7 @@ fn main() -> ExitCode {
             measurement,
             mesh_pairs,
             histories,
+            contours,
         } => train(
             &dataset,
             &out,
@@ -355,7 +367,7 @@ fn main() -> ExitCode {
             seed,
             &measurement,
             mesh_pairs.as_deref(),
-            histories.as_deref(),
+            (histories.as_deref(), contours),
         ),
         Command::Calibrate {
             experiment,
@@ -368,6 +380,7 @@ fn main() -> ExitCode {
             zona_thickness_um,
             indenter,
             sharp,
+            contours,
             mesh,
             sharp_mesh,
             sharp_tip_fraction,
@@ -388,6 +401,7 @@ fn main() -> ExitCode {
                 zona_thickness_um,
                 indenter,
                 sharp,
+                contours,
                 mesh,
                 sharp_mesh,
                 sharp_tip_fraction,

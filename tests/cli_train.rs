@@ -142,3 +142,146 @@ sets = [{ region = "body", key = "bulk_kpa" }]
         "{notes:?}"
     );
 }
+
+/// A sphere between plates pressed 10 um (at 1 um/s, held 2 s) with its outer contour at the
+/// end of the ramp: the set records the contour, `oocyte train --contours` reads it, and
+/// `oocyte calibrate --contours DIR` feeds the network the contour file `oocyte simulate`
+/// wrote; without the folder the calibration says which file is missing.
+#[test]
+fn a_model_trained_with_contours_reads_the_contour_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = |g: f64, kappa: f64| {
+        sphere(g, kappa)
+            .replace("depth_um = 2.0", "depth_um = 10.0")
+            .replace("rate_um_per_s = 0.5", "rate_um_per_s = 1.0")
+            + "[output]\ncontours_at_s = [10.0]\n"
+    };
+    std::fs::write(d.join("sphere.toml"), scene(1.0, 10.0)).unwrap();
+    std::fs::write(
+        d.join("spec.toml"),
+        r#"
+templates = ["sphere.toml"]
+count = 32
+seed = 5
+[outputs]
+force = true
+contours_at_s = [10.0]
+[[space.parameters]]
+name = "G"
+low = 0.5
+high = 5.0
+unit = "kPa"
+sets = [{ region = "body", key = "static.shear_kpa" }]
+[[space.parameters]]
+name = "kappa"
+low = 1.0
+high = 100.0
+unit = "kPa"
+sets = [{ region = "body", key = "bulk_kpa" }]
+"#,
+    )
+    .unwrap();
+    let (data, model) = (d.join("data"), d.join("model"));
+    ok(&[
+        "dataset",
+        path(&d.join("spec.toml")),
+        "--out",
+        path(&data),
+        "--threads",
+        "2",
+    ]);
+    ok(&["train", path(&data), "--out", path(&model), "--contours"]);
+    // the same set without its contours: --contours is refused, and nothing is written
+    let bare = d.join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    for f in ["spec.toml", "scene_sphere.toml"] {
+        std::fs::copy(data.join(f), bare.join(f)).unwrap();
+    }
+    let lines: Vec<String> = std::fs::read_to_string(data.join("samples.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            if let Some(o) = v["outputs"].as_object_mut() {
+                o.remove("contours");
+            }
+            v.to_string()
+        })
+        .collect();
+    std::fs::write(bare.join("samples.jsonl"), lines.join("\n") + "\n").unwrap();
+    let refused = d.join("refused");
+    let o = oocyte(&["train", path(&bare), "--out", path(&refused), "--contours"]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("no contours") && err.contains("contours_at_s"),
+        "{err}"
+    );
+    assert!(!refused.exists());
+    let card: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("model.json")).unwrap()).unwrap();
+    let contours = card["inputs"]["contours"].as_array().unwrap();
+    assert_eq!(contours.len(), 1, "{contours:?}");
+    assert_eq!(contours[0]["name"], "sphere.toml/outer@10");
+    assert_eq!(contours[0]["len"], 64);
+    let mm = &card["measurement"]["contour_noise_um"];
+    assert_eq!(mm[0].as_f64(), Some(0.1), "{mm}");
+    assert_eq!(mm[1].as_f64(), Some(0.6), "{mm}");
+    // an experiment at G = 2 kPa, kappa = 5 kPa: force and contour as simulate writes them
+    std::fs::write(d.join("truth.toml"), scene(2.0, 5.0)).unwrap();
+    let truth = d.join("truth");
+    ok(&[
+        "simulate",
+        path(&d.join("truth.toml")),
+        "--out",
+        path(&truth),
+    ]);
+    assert!(truth.join("contour_outer_t10.csv").is_file());
+    let exp = d.join("sphere2.csv");
+    std::fs::copy(truth.join("force.csv"), &exp).unwrap();
+    let plain = d.join("plain");
+    let o = oocyte(&[
+        "calibrate",
+        path(&exp),
+        "--model",
+        path(&model),
+        "--surrogate-only",
+        "--out",
+        path(&plain),
+    ]);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("contour_outer_t10.csv") && err.contains("--contours"),
+        "{err}"
+    );
+    assert!(
+        !plain.exists(),
+        "a failed calibration wrote {}",
+        plain.display()
+    );
+    let out = d.join("cal");
+    ok(&[
+        "calibrate",
+        path(&exp),
+        "--model",
+        path(&model),
+        "--surrogate-only",
+        "--contours",
+        path(&truth),
+        "--out",
+        path(&out),
+    ]);
+    let cal: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
+            .unwrap();
+    let g = cal["parameters"]["G"].as_f64().unwrap();
+    assert!((g / 2.0 - 1.0).abs() < 0.15, "G = {g} kPa (truth 2): {cal}");
+    let p = &cal["posterior"]["kappa"];
+    let (lo, hi) = (p["q05"].as_f64().unwrap(), p["q95"].as_f64().unwrap());
+    assert!(
+        lo <= 5.0 && 5.0 <= hi,
+        "kappa 90 % interval [{lo}, {hi}] (truth 5): {cal}"
+    );
+}

@@ -150,6 +150,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             force_scale: 1.0,
             mesh_discrepancy: None,
             noise_seed: 100 + k,
+            contour_noise_um: 0.0,
         };
         let stem = format!("{name}_twin{k}");
         let path = write_experiment(

@@ -469,6 +469,45 @@ pub fn check_templates(
     Ok(())
 }
 
+/// Rays of a contour's radial profile ([`contour_profile`]).
+pub const CONTOUR_RAYS: usize = 64;
+
+/// The radial profile a set records of a deformed contour (and the network reads): the
+/// distance (um) from the cell's centre (the origin) to the contour along
+/// [`CONTOUR_RAYS`] rays evenly spaced from the top pole (polar angle 0) to the polar angle
+/// of the contour's last point: pi for a whole cell (it ends on the axis at the bottom
+/// pole), pi/2 for a half model on a symmetry plane (it ends on z = 0)
+/// ([`oocyte_geom::radial_profile`]).
+pub fn contour_profile(
+    points: &[[f64; 2]],
+) -> std::result::Result<Vec<f64>, oocyte_geom::GeomError> {
+    use std::f64::consts::PI;
+    let last = points.last().map_or(PI, |p| p[0].atan2(p[1]));
+    // a last point on the axis below the centre ends at pi to round-off
+    let theta_max = if last >= PI * (1.0 - 1e-9) { PI } else { last };
+    oocyte_geom::radial_profile(points, [0.0, 0.0], CONTOUR_RAYS, theta_max).map(|p| p.radius_um)
+}
+
+/// The key of a contour in a sample's outputs: `"<template>/<name>@<time>"` (time in s as
+/// Rust prints an f64, e.g. `"flat40.toml/outer@40"`).
+pub fn contour_key(template: &str, name: &str, time_s: f64) -> String {
+    format!("{template}/{name}@{time_s}")
+}
+
+/// The template, contour name and time of a contour key ([`contour_key`]); None if `key`
+/// is not one.
+///
+/// ```
+/// use calib::dataset::{contour_key, parse_contour_key};
+/// let k = contour_key("flat40.toml", "interface", 90.0);
+/// assert_eq!(parse_contour_key(&k), Some(("flat40.toml", "interface", 90.0)));
+/// ```
+pub fn parse_contour_key(key: &str) -> Option<(&str, &str, f64)> {
+    let (template, rest) = key.rsplit_once('/')?;
+    let (name, time) = rest.rsplit_once('@')?;
+    Some((template, name, time.parse().ok()?))
+}
+
 /// The forward model of a dataset: every template simulated at the point's parameters
 /// (applied by [`apply_space`] with the spec's `space`)
 /// (single-threaded: datasets run one simulation per core). Force histories are keyed by
@@ -500,12 +539,9 @@ pub fn forward(
             outputs.contour_names.clone()
         };
         for c in result.contours.iter().filter(|c| names.contains(&c.name)) {
-            let profile =
-                oocyte_geom::radial_profile(&c.points, [0.0, 0.0], 64, std::f64::consts::PI)
-                    .map_err(|e| e.to_string())?;
             out.contours.insert(
-                format!("{}/{}@{}", t.name, c.name, c.time_s),
-                profile.radius_um,
+                contour_key(&t.name, &c.name, c.time_s),
+                contour_profile(&c.points).map_err(|e| e.to_string())?,
             );
         }
     }

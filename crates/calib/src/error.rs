@@ -244,6 +244,14 @@ pub enum ExperimentError {
         /// Which column, what was seen and the conversion to apply.
         message: String,
     },
+    /// A contour file or folder cannot be used.
+    #[error("{path}: {message}")]
+    Contour {
+        /// The file or folder.
+        path: PathBuf,
+        /// What is wrong and what to do.
+        message: String,
+    },
     /// No contact could be found in the force signal.
     #[error("{path}: no contact found: {message}")]
     NoContact {

@@ -209,7 +209,8 @@ fn name_seed(name: &str) -> u64 {
 /// in `scenes`: its indenter and protocol) the mesh discrepancy added when the draw has one,
 /// the record synthesised and cleaned ([`observe_curve`]; each curve its own noise, seeded
 /// by its name), and the cleaned curve made a history with [`history_from_curve`] up to the
-/// clean history's last time. Contours pass through unchanged. An `Err` names the history
+/// clean history's last time. Every contour gets the draw's pixel noise
+/// ([`MeasurementDraw::add_contour_noise`], each contour its own, seeded by its name). An `Err` names the history
 /// and what failed (a history without a scene, or a record cleaning refuses).
 pub fn observe(
     outputs: &SampleOutputs,
@@ -223,6 +224,9 @@ pub fn observe(
         contours: outputs.contours.clone(),
         ..SampleOutputs::default()
     };
+    for (name, c) in &mut out.contours {
+        draw.add_contour_noise(c, name_seed(name));
+    }
     for (name, h) in &outputs.histories {
         let (indenter, protocol) = scenes.get(name).ok_or_else(|| {
             format!(

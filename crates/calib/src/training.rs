@@ -202,6 +202,20 @@ pub fn train_model(
         move |source| TrainError::Surrogate { path, source }
     };
     let dataset = Dataset::load(data_dir).map_err(sur(data_dir))?;
+    let has_contours = dataset
+        .records
+        .iter()
+        .find_map(|r| r.outputs.as_ref())
+        .is_some_and(|o| !o.contours.is_empty());
+    if config.use_contours && !has_contours {
+        return Err(TrainError::History {
+            path: data_dir.to_path_buf(),
+            name: "*".into(),
+            message: format!(
+                "the set holds no contours to read: make it with `contours_at_s` (and `contour_names`) in the [outputs] of its {SPEC_FILE}, or train without contours"
+            ),
+        });
+    }
     let Some(model) = measurement else {
         if let Some(fine) = mesh_pairs_dir {
             return Err(TrainError::History {

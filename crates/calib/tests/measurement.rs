@@ -94,6 +94,7 @@ fn white_noise_comes_back_with_its_standard_deviation() {
         let draw = MeasurementDraw {
             white_noise: 0.01,
             noise_seed: seed,
+            contour_noise_um: 0.0,
             ..clean_draw()
         };
         let c = observe_curve(&h, &protocol(), Indenter::Flat, &draw, 0).unwrap();
@@ -143,6 +144,7 @@ fn an_insignificant_drift_on_a_short_approach_is_not_removed() {
         baseline_drift_per_s: true_drift / pk,
         approach_s: Some(6.0),
         noise_seed: SPURIOUS_SEED,
+        contour_noise_um: 0.0,
         ..clean_draw()
     };
     assert_eq!(approach_samples(6.0, 0.5), 12);
@@ -208,6 +210,7 @@ fn contact_is_found_to_about_100_ms_despite_a_contact_time_error() {
                 approach_s: Some(a),
                 contact_time_error_s: e,
                 noise_seed: 100 * i as u64 + seed,
+                contour_noise_um: 0.0,
                 ..clean_draw()
             };
             let c = observe_curve(&h, &protocol(), Indenter::Flat, &draw, 0).unwrap();
@@ -275,7 +278,16 @@ fn observe_is_deterministic_and_covers_the_span() {
     assert_eq!(a, b);
     let c = observe(&s, &scenes, &m, None, &mut Rng::new(43)).unwrap();
     assert_ne!(a, c);
-    assert_eq!(a.contours, s.contours);
+    // contours keep their keys and lengths; their pixel noise is within 5 sd of 0.6 um
+    assert_eq!(a.contours.len(), s.contours.len());
+    for (k, v) in &a.contours {
+        assert_eq!(v.len(), s.contours[k].len());
+        assert!(
+            v.iter()
+                .zip(&s.contours[k])
+                .all(|(x, y)| (x - y).abs() < 3.0)
+        );
+    }
     // the curves of one sample have their own noise: the same history twice differs
     let mut same = s.clone();
     same.histories.insert("sharp:fast".into(), history(33.0));
@@ -315,6 +327,7 @@ fn written_experiments_read_back_through_the_calibration_path() {
         baseline_offset: 0.04,
         approach_s: Some(8.0),
         noise_seed: 3,
+        contour_noise_um: 0.0,
         ..clean_draw()
     };
     let path = write_experiment(
@@ -357,4 +370,76 @@ fn written_experiments_read_back_through_the_calibration_path() {
             .to_string()
             .contains("flat and then a sharp")
     );
+}
+
+/// The contour noise is drawn from a stream of its own: a model with contour noise draws the
+/// same force effects as one without, its standard deviation lies in the model's range, and
+/// `observe` adds it to every contour value, each contour its own sequence.
+#[test]
+fn contour_noise_has_its_spread_and_leaves_the_force_effects_alone() {
+    let with = MeasurementModel::default();
+    let without = MeasurementModel {
+        contour_noise_um: [0.0, 0.0],
+        ..MeasurementModel::default()
+    };
+    let [lo, hi] = with.contour_noise_um;
+    assert!(lo > 0.0 && hi > lo);
+    let mut sigmas = Vec::new();
+    for seed in 0..200 {
+        let a = with.draw(&mut Rng::new(seed), 3);
+        let b = without.draw(&mut Rng::new(seed), 3);
+        assert_eq!(b.contour_noise_um, 0.0);
+        assert_eq!(
+            MeasurementDraw {
+                contour_noise_um: 0.0,
+                ..a.clone()
+            },
+            b
+        );
+        assert!(
+            (lo..=hi).contains(&a.contour_noise_um),
+            "{}",
+            a.contour_noise_um
+        );
+        sigmas.push(a.contour_noise_um);
+    }
+    // uniform in [lo, hi]: the mean of 200 draws within 4 standard errors of the middle
+    let mean = sigmas.iter().sum::<f64>() / sigmas.len() as f64;
+    let se = (hi - lo) / 12f64.sqrt() / (sigmas.len() as f64).sqrt();
+    assert!((mean - 0.5 * (lo + hi)).abs() < 4.0 * se, "mean {mean}");
+
+    let n = 4000;
+    let outputs = SampleOutputs {
+        histories: BTreeMap::new(),
+        contours: [
+            ("flat/outer@10".to_string(), vec![75.0; n]),
+            ("flat/interface@10".to_string(), vec![60.0; n]),
+        ]
+        .into_iter()
+        .collect(),
+    };
+    let model = MeasurementModel {
+        contour_noise_um: [0.4, 0.4],
+        ..MeasurementModel::none()
+    };
+    let o = observe(&outputs, &BTreeMap::new(), &model, None, &mut Rng::new(9)).unwrap();
+    let outer = &o.contours["flat/outer@10"];
+    let inner = &o.contours["flat/interface@10"];
+    for (c, centre) in [(outer, 75.0), (inner, 60.0)] {
+        let m = c.iter().sum::<f64>() / n as f64;
+        let sd = (c.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt();
+        // standard error of the mean 0.4 / sqrt(4000) = 0.0063; of the sd about 1.1 %
+        assert!((m - centre).abs() < 0.03, "mean {m}");
+        assert!((sd / 0.4 - 1.0).abs() < 0.05, "sd {sd}");
+    }
+    let shifted: Vec<f64> = inner.iter().map(|v| v + 15.0).collect();
+    let same = outer
+        .iter()
+        .zip(&shifted)
+        .filter(|(a, b)| (*a - *b).abs() < 1e-12)
+        .count();
+    assert_eq!(same, 0, "the two contours drew the same noise");
+    // deterministic in the generator
+    let again = observe(&outputs, &BTreeMap::new(), &model, None, &mut Rng::new(9)).unwrap();
+    assert_eq!(again, o);
 }

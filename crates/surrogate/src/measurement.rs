@@ -52,6 +52,11 @@ pub struct MeasurementModel {
     /// Scale of the mesh discrepancy curves, uniform in `[low, high]` (1: the finer mesh of
     /// the pairs; 2: about the reference mesh, whose error is twice the pairs' difference).
     pub mesh_discrepancy_scale: [f64; 2],
+    /// Pixel noise of the contours: the standard deviation of every contour value (a
+    /// radius, um), drawn uniform in `[low, high]` per sample, each value independent.
+    /// `[0, 0]` (the default of a model card without the field) leaves contours clean.
+    #[serde(default)]
+    pub contour_noise_um: [f64; 2],
     /// Augmented copies of each training sample.
     pub copies: usize,
 }
@@ -60,7 +65,9 @@ impl Default for MeasurementModel {
     /// The ranges the shipped models are trained with: noise 0.2-3 % of the peak, up to
     /// 1 % low-frequency noise with 2-20 s correlation, baselines of up to 5 % of the peak
     /// drifting up to 0.05 %/s, half the records with a 3-10 s approach, contact-time error
-    /// up to 0.3 s, force scale within 3 %, mesh discrepancy scaled by -0.5 to 2.5.
+    /// up to 0.3 s, force scale within 3 %, mesh discrepancy scaled by -0.5 to 2.5, contour
+    /// pixel noise of 0.1-0.6 um (a fraction of a pixel to about two pixels of a 20x
+    /// bright-field image).
     fn default() -> Self {
         MeasurementModel {
             white_noise: [0.002, 0.03],
@@ -73,6 +80,7 @@ impl Default for MeasurementModel {
             contact_time_error_s: 0.3,
             force_scale_error: 0.03,
             mesh_discrepancy_scale: [-0.5, 2.5],
+            contour_noise_um: [0.1, 0.6],
             copies: 8,
         }
     }
@@ -102,6 +110,9 @@ pub struct MeasurementDraw {
     pub mesh_discrepancy: Option<(usize, f64)>,
     /// Seed of the noise sequences.
     pub noise_seed: u64,
+    /// Contour pixel noise, standard deviation in um (0: clean contours).
+    #[serde(default)]
+    pub contour_noise_um: f64,
 }
 
 fn uniform_in(rng: &mut Rng, lo: f64, hi: f64) -> f64 {
@@ -130,6 +141,7 @@ impl MeasurementModel {
             contact_time_error_s: 0.0,
             force_scale_error: 0.0,
             mesh_discrepancy_scale: [0.0, 0.0],
+            contour_noise_um: [0.0, 0.0],
             copies: 1,
         }
     }
@@ -137,8 +149,8 @@ impl MeasurementModel {
     /// The measurement of the held-out validation and demo experiments: 1 % white noise, a
     /// baseline offset of up to 5 % of the peak drifting up to 0.02 % of the peak per s, half
     /// the records with a 6 s approach, the others from an instrument's contact up to 0.2 s
-    /// off; no force-scale error, no mesh discrepancy (the experiments come from a finer
-    /// mesh themselves).
+    /// off; contour pixel noise of 0.3 um; no force-scale error, no mesh discrepancy (the
+    /// experiments come from a finer mesh themselves).
     pub fn validation() -> Self {
         MeasurementModel {
             white_noise: [0.01, 0.01],
@@ -151,6 +163,7 @@ impl MeasurementModel {
             contact_time_error_s: 0.2,
             force_scale_error: 0.0,
             mesh_discrepancy_scale: [0.0, 0.0],
+            contour_noise_um: [0.3, 0.3],
             copies: 1,
         }
     }
@@ -166,6 +179,7 @@ impl MeasurementModel {
             ("low_frequency_time_s", self.low_frequency_time_s),
             ("approach_s", self.approach_s),
             ("mesh_discrepancy_scale", self.mesh_discrepancy_scale),
+            ("contour_noise_um", self.contour_noise_um),
         ];
         for (name, [lo, hi]) in pairs {
             if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
@@ -183,6 +197,7 @@ impl MeasurementModel {
             ("approach_s", self.approach_s[0]),
             ("contact_time_error_s", self.contact_time_error_s),
             ("force_scale_error", self.force_scale_error),
+            ("contour_noise_um", self.contour_noise_um[0]),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(bad(format!("{name} = {v} must be finite and >= 0")));
@@ -207,6 +222,8 @@ impl MeasurementModel {
     }
 
     /// One realisation; `n_pairs` is the number of mesh discrepancy pairs available (0: none).
+    /// The contour noise is drawn from a stream of its own (seeded by the force noise's
+    /// seed), so the force effects of a draw do not depend on whether contours are read.
     pub fn draw(&self, rng: &mut Rng, n_pairs: usize) -> MeasurementDraw {
         let [w0, w1] = self.white_noise;
         let [t0, t1] = self.low_frequency_time_s;
@@ -235,7 +252,38 @@ impl MeasurementModel {
             } else {
                 None
             },
-            noise_seed: rng.next_u64(),
+            noise_seed: 0,
+            contour_noise_um: 0.0,
+        }
+        .seeded(rng.next_u64(), self.contour_noise_um)
+    }
+}
+
+impl MeasurementDraw {
+    /// Stream of the contour noise's draws, beside the force noise's ([`Rng::with_stream`]).
+    pub const CONTOUR_STREAM: u64 = 0x636f_6e74;
+
+    /// This draw with noise seed `seed` and its contour noise drawn uniform in `[lo, hi]`
+    /// from the contour stream of that seed.
+    fn seeded(mut self, seed: u64, [lo, hi]: [f64; 2]) -> Self {
+        self.noise_seed = seed;
+        self.contour_noise_um = if hi > 0.0 {
+            uniform_in(&mut Rng::with_stream(seed, Self::CONTOUR_STREAM), lo, hi)
+        } else {
+            0.0
+        };
+        self
+    }
+
+    /// Adds the draw's contour pixel noise to `values` (one contour's radii, um): independent
+    /// normal deviates from a stream of the noise seed and `salt` (each contour its own).
+    pub fn add_contour_noise(&self, values: &mut [f64], salt: u64) {
+        if self.contour_noise_um <= 0.0 {
+            return;
+        }
+        let mut rng = Rng::with_stream(self.noise_seed ^ salt, Self::CONTOUR_STREAM + 1);
+        for v in values {
+            *v += self.contour_noise_um * rng.normal();
         }
     }
 }

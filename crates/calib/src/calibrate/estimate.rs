@@ -9,6 +9,7 @@ use surrogate::{ParameterSpace, Posterior, SampleOutputs, TrainedModel};
 
 use super::model::{CalibrationModel, history_indenter};
 use super::{CalibrationOptions, ParameterPosterior};
+use crate::dataset::{contour_profile, parse_contour_key};
 use crate::error::{Result, invalid};
 use crate::experiment::{Experiment, history_from_curve, median};
 use crate::scene::{GeometrySpec, IndenterSpec, Scene};
@@ -16,7 +17,10 @@ use crate::scene::{GeometrySpec, IndenterSpec, Scene};
 /// The surrogate's inputs from the experiment: every history the model reads, the curve of
 /// its indenter with the contact point (0, 0) prepended. A history is read from the curve
 /// its name says (`flat...`, `sharp...`), else from the curve of its scene's indenter kind
-/// (a [`Model`](super::Model) with the history's scene file).
+/// (a [`Model`](super::Model) with the history's scene file). Every contour the model reads
+/// (`"<history>/<name>@<time>"`) is the radial profile of the experiment's contour of that
+/// name and time ([`crate::dataset::contour_profile`]); only the main curve's contours can
+/// be given.
 pub fn surrogate_inputs<M: CalibrationModel + ?Sized>(
     model: &M,
     experiment: &Experiment,
@@ -38,7 +42,60 @@ pub fn surrogate_inputs<M: CalibrationModel + ?Sized>(
         out.histories
             .insert(h.name.clone(), history_from_curve(c, Some(h.t_end_s)));
     }
+    for c in &model.network().card().inputs.contours {
+        out.contours
+            .insert(c.name.clone(), contour_input(model, experiment, &c.name)?);
+    }
     Ok(out)
+}
+
+/// The radial profile of the experiment's contour that the model's contour input `key`
+/// reads.
+fn contour_input<M: CalibrationModel + ?Sized>(
+    model: &M,
+    experiment: &Experiment,
+    key: &str,
+) -> Result<Vec<f64>> {
+    let bad = |message: String| invalid("experiment", &experiment.name, message);
+    let (history, name, time_s) = parse_contour_key(key).ok_or_else(|| {
+        invalid(
+            "model.inputs",
+            key,
+            "not a contour key <history>/<name>@<time>",
+        )
+    })?;
+    let main = experiment.curves.first().map(|c| c.indenter);
+    if Some(history_indenter(model, history)?) != main {
+        return Err(bad(format!(
+            "the model reads contours of its `{history}` curve, which is not this experiment's main curve: give the contours of that curve's experiment"
+        )));
+    }
+    let found = experiment
+        .contours
+        .iter()
+        .find(|c| c.name == name && (c.time_s - time_s).abs() <= 1e-6 * time_s.abs().max(1.0));
+    let Some(c) = found else {
+        let have: Vec<String> = experiment
+            .contours
+            .iter()
+            .map(|c| format!("{} at {} s", c.name, c.time_s))
+            .collect();
+        return Err(bad(format!(
+            "the model reads the {name} contour at {time_s} s (file contour_{name}_t{time_s}.csv): give it with --contours DIR (or the sidecar key `contours`){}",
+            if have.is_empty() {
+                String::new()
+            } else {
+                format!("; the contours given: {}", have.join(", "))
+            }
+        )));
+    };
+    contour_profile(&c.points).map_err(|e| {
+        invalid(
+            "contour",
+            c.path.display().to_string(),
+            format!("{e}: the contour must span the top pole to the bottom pole around the cell's centre at the origin"),
+        )
+    })
 }
 
 /// The surrogate's posterior for `experiment`, conditioned on the fixed parameters.
@@ -119,6 +176,11 @@ pub(super) fn estimate<M: CalibrationModel + ?Sized>(
     notes: &mut Vec<String>,
 ) -> Result<Estimate> {
     let inputs = surrogate_inputs(model, experiment)?;
+    if !experiment.contours.is_empty() && inputs.contours.is_empty() {
+        notes.push(
+            "the model reads no contours (trained without `--contours`): the experiment's contours were not used".into(),
+        );
+    }
     let model = model.network();
     check_force_scale(model, experiment, &inputs, notes)?;
     let posts = model.posteriors(&[&inputs]).map_err(|e| {

@@ -58,6 +58,7 @@ impl Default for Geometry {
 /// rate_um_per_s = 1.0
 /// hold_s = 50.0
 /// sharp = "cell1_sharp.csv"   # a sharp curve of the same oocyte, fitted jointly
+/// contours = "cell1_contours" # contour_<name>_t<time>.csv files of the main curve
 /// [truth]                     # known parameters (synthetic data), reported beside the fit
 /// g_zs = 1.3
 /// ```
@@ -82,6 +83,9 @@ pub struct Metadata {
     pub sharp: Option<PathBuf>,
     /// Known parameters (name -> value, kPa, 1/s), for synthetic experiments.
     pub truth: Option<BTreeMap<String, f64>>,
+    /// A folder of deformed contours of the main curve, `contour_<name>_t<time>.csv` as
+    /// `oocyte simulate` writes them (path relative to the sidecar's directory).
+    pub contours: Option<PathBuf>,
 }
 
 impl Metadata {
@@ -93,11 +97,12 @@ impl Metadata {
             return Ok(Metadata::default());
         }
         let mut m: Metadata = crate::files::read_toml(&path)?;
-        if let Some(s) = &mut m.sharp
-            && s.is_relative()
-            && let Some(dir) = path.parent()
-        {
-            *s = dir.join(&*s);
+        for s in [&mut m.sharp, &mut m.contours].into_iter().flatten() {
+            if s.is_relative()
+                && let Some(dir) = path.parent()
+            {
+                *s = dir.join(&*s);
+            }
         }
         Ok(m)
     }
@@ -129,6 +134,7 @@ impl Metadata {
             hold_s: over.hold_s.or(self.hold_s),
             sharp: over.sharp.clone().or_else(|| self.sharp.clone()),
             truth: over.truth.clone().or_else(|| self.truth.clone()),
+            contours: over.contours.clone().or_else(|| self.contours.clone()),
         }
     }
 

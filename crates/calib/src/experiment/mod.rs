@@ -54,11 +54,13 @@ use serde::{Deserialize, Serialize};
 
 mod clean;
 mod contact;
+mod contours;
 mod metadata;
 mod read;
 
 pub(crate) use clean::median;
 pub use clean::{DRIFT_SIGNIFICANCE, MIN_DRIFT_SAMPLES, Preprocessing, process_curve};
+pub use contours::{ObservedContour, contour_file_key, read_contours};
 pub use metadata::{DepthReference, Geometry, MAX_CELL_RADIUS_UM, Metadata};
 use read::read_text;
 pub use read::{MIN_ROWS, RawCurve, parse_csv};
@@ -142,6 +144,10 @@ pub struct Experiment {
     pub curves: Vec<Curve>,
     /// Known parameters (synthetic experiments), from the metadata.
     pub truth: Option<BTreeMap<String, f64>>,
+    /// Deformed contours of the main curve (metadata `contours`, `--contours`; empty
+    /// without).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub contours: Vec<ObservedContour>,
 }
 
 /// Linear interpolation in a table with increasing `x` (clamped at the ends; 0 for an
@@ -160,6 +166,9 @@ impl Experiment {
         if let Some(sharp) = &meta.sharp {
             e.add_sharp_csv(&read_text(sharp)?, sharp, &meta)?;
         }
+        if let Some(dir) = &meta.contours {
+            e.contours = read_contours(dir)?;
+        }
         Ok(e)
     }
 
@@ -177,6 +186,7 @@ impl Experiment {
             geometry,
             curves: vec![curve],
             truth: meta.truth.clone(),
+            contours: Vec::new(),
         })
     }
 

@@ -1,0 +1,260 @@
+//! Hidden samples for models that read contours: each sample is simulated from the first
+//! model's own scene file on another mesh than the training one (`--mesh`, default
+//! balanced), its files written exactly as `oocyte simulate` writes them (`force.csv`,
+//! `contour_<name>_t<time>.csv`), read back as an experiment with those contours
+//! (`calib::Experiment::from_file` with the metadata key `contours`, what `oocyte calibrate
+//! --contours` sets) and calibrated surrogate-only by every model given, on the same
+//! samples: a model trained with `oocyte train --contours` reads the contours, one trained
+//! without reads the force only.
+//!
+//! The hidden points are a scrambled Halton design (`--seed`, default 91) over the first
+//! model's space, `--n` of them (default 48). With `--noise U`, the force curve gets the
+//! held-out measurement (`MeasurementModel::validation`: 1 % white noise, baseline offset and
+//! drift, half the records raw positions with a 6 s approach) and every contour point
+//! independent normal noise of U um in r and in z; without, the files are used as
+//! simulated.
+//!
+//! Prints one markdown table: per model and parameter, R^2 of the log parameters (posterior
+//! median against truth) and the coverage of the 90 % intervals; then the wall time of the
+//! hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present) and
+//! `OUT/report.json`.
+//!
+//! ```text
+//! cargo run --release -p calib --example contour_validation -- \
+//!     models/oocyte-flat40-contours models/oocyte-flat40-force [--n 48] [--seed 91] \
+//!     [--mesh balanced] [--noise 0.3] [--out out/contour_validation]
+//! ```
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use calib::calibrate::{CalibrationOptions, Model, calibrate, load_model};
+use calib::dataset::{apply_space, parse_contour_key};
+use calib::experiment::{Geometry, Indenter, Metadata, contour_file_key};
+use calib::measurement::write_experiment;
+use calib::surrogate::rng::Rng;
+use calib::surrogate::sampling::Sampler;
+use calib::surrogate::{ForceHistory, MeasurementModel};
+use calib::{Experiment, SimulationOptions, simulate};
+use rayon::prelude::*;
+use serde::Serialize;
+
+mod common;
+use common::Args;
+
+#[derive(Serialize)]
+struct Row {
+    model: String,
+    contours: usize,
+    parameter: String,
+    r2_log: f64,
+    coverage_90: f64,
+    n: usize,
+}
+
+/// The experiment of hidden sample `dir` (its `force.csv` and contour files, made with
+/// `protocol`), noisy when `noise` holds the contour noise (um) and the draws' seed.
+fn experiment(
+    dir: &Path,
+    protocol: calib::scene::ProtocolSpec,
+    noise: Option<(f64, u64)>,
+) -> Result<Experiment, Box<dyn std::error::Error>> {
+    let Some((sigma, seed)) = noise else {
+        let meta = Metadata {
+            contours: Some(dir.to_path_buf()),
+            ..Metadata::default()
+        };
+        return Ok(Experiment::from_file(&dir.join("force.csv"), &meta)?);
+    };
+    let noisy = dir.join("noisy");
+    std::fs::create_dir_all(&noisy)?;
+    let mut rng = Rng::with_stream(seed, 3);
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        let Some(file) = path.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
+        if contour_file_key(file).is_none() {
+            continue;
+        }
+        let text = std::fs::read_to_string(&path)?;
+        let mut s = String::from("r_um,z_um\n");
+        for line in text.lines().skip(1) {
+            let mut it = line.split(',').map(str::parse::<f64>);
+            let (Some(Ok(r)), Some(Ok(z))) = (it.next(), it.next()) else {
+                return Err(format!("{}: bad row `{line}`", path.display()).into());
+            };
+            s.push_str(&format!(
+                "{},{}\n",
+                r + sigma * rng.normal(),
+                z + sigma * rng.normal()
+            ));
+        }
+        std::fs::write(noisy.join(file), s)?;
+    }
+    let text = std::fs::read_to_string(dir.join("force.csv"))?;
+    let (mut t, mut f) = (Vec::new(), Vec::new());
+    for line in text.lines().skip(1) {
+        let cells: Vec<f64> = line.split(',').map(str::parse).collect::<Result<_, _>>()?;
+        t.push(cells[0]);
+        f.push(cells[2]);
+    }
+    let draw = MeasurementModel::validation().draw(&mut rng, 0);
+    let history = ForceHistory {
+        time_s: t,
+        force_nn: f,
+    };
+    let csv = write_experiment(
+        &noisy,
+        "experiment",
+        &[(Indenter::Flat, history, protocol)],
+        &draw,
+        None,
+        Geometry::default(),
+    )?;
+    let meta = Metadata {
+        contours: Some(noisy.clone()),
+        ..Metadata::default()
+    };
+    Ok(Experiment::from_file(&csv, &meta)?)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args = Args::from_env();
+    let usage = "usage: contour_validation MODEL_DIR [MODEL_DIR...] [--n N] [--seed S] [--mesh PRESET] [--noise CONTOUR_UM] [--out DIR]";
+    let dirs: Vec<PathBuf> = args.positional().iter().map(PathBuf::from).collect();
+    if dirs.is_empty() {
+        return Err(usage.into());
+    }
+    let n: usize = args.parse_or("--n", 48)?;
+    let seed: u64 = args.parse_or("--seed", 91)?;
+    let mesh = args.value("--mesh").unwrap_or_else(|| "balanced".into());
+    let noise: Option<f64> = args.value("--noise").map(|v| v.parse()).transpose()?;
+    let out = PathBuf::from(
+        args.value("--out")
+            .unwrap_or_else(|| "out/contour_validation".into()),
+    );
+    let models: Vec<Model> = dirs
+        .iter()
+        .map(|d| load_model(d))
+        .collect::<Result<_, _>>()?;
+    let first = &models[0];
+    let card = first.card();
+    let space = &card.space;
+    let history = &card
+        .inputs
+        .histories
+        .first()
+        .ok_or("the first model reads no history")?
+        .name;
+    let template = first
+        .scenes
+        .get(history)
+        .ok_or("the first model's directory has no scene file of its history")?;
+    let mut times: Vec<f64> = models
+        .iter()
+        .flat_map(|m| m.card().inputs.contours.iter())
+        .filter_map(|c| parse_contour_key(&c.name).map(|(_, _, t)| t))
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let points = space.sample(Sampler::Halton, n, seed)?;
+    let hidden = out.join("hidden");
+    let clock = Instant::now();
+    let simulated: Vec<Result<(PathBuf, BTreeMap<String, f64>), String>> = points
+        .par_iter()
+        .map(|p| {
+            let dir = hidden.join(format!("{:03}", p.id));
+            if !dir.join("summary.json").is_file() {
+                let mut scene = apply_space(template, p, space)?;
+                scene.mesh.preset = Some(mesh.clone());
+                scene.output.contours_at_s = times.clone();
+                let r = simulate(&scene, &SimulationOptions::default())
+                    .map_err(|e| format!("sample {}: {e}", p.id))?;
+                r.write(&dir).map_err(|e| e.to_string())?;
+            }
+            Ok((dir, p.values.clone()))
+        })
+        .collect();
+    let sim_s = clock.elapsed().as_secs_f64();
+    let ok: Vec<(PathBuf, BTreeMap<String, f64>)> = simulated
+        .into_iter()
+        .filter_map(|r| r.map_err(|e| eprintln!("contour_validation: {e}")).ok())
+        .collect();
+    let options = CalibrationOptions {
+        surrogate_only: true,
+        ..CalibrationOptions::default()
+    };
+    let names = space.names();
+    let mut rows = Vec::new();
+    println!(
+        "| model | contours read | parameter | R^2 (log) | 90 % coverage |\n|---|---|---|---|---|"
+    );
+    for (dir, model) in dirs.iter().zip(&models) {
+        let mut truth: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+        let mut pred: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
+        let mut covered = vec![0usize; names.len()];
+        for (k, (sample, values)) in ok.iter().enumerate() {
+            let e = experiment(
+                sample,
+                template.protocol,
+                noise.map(|s| (s, seed + k as u64)),
+            )?;
+            let cal = calibrate(&e, model, &options)?;
+            for (j, name) in names.iter().enumerate() {
+                let post = &cal.posterior[name];
+                let v = values[name];
+                truth[j].push(v.ln());
+                pred[j].push(post.median.ln());
+                covered[j] += usize::from(post.q05 <= v && v <= post.q95);
+            }
+        }
+        let label = dir
+            .file_name()
+            .map_or_else(|| dir.display().to_string(), |s| s.to_string_lossy().into());
+        for (j, name) in names.iter().enumerate() {
+            let m = truth[j].iter().sum::<f64>() / truth[j].len() as f64;
+            let ss_res: f64 = truth[j]
+                .iter()
+                .zip(&pred[j])
+                .map(|(a, b)| (a - b).powi(2))
+                .sum();
+            let ss_tot: f64 = truth[j].iter().map(|a| (a - m).powi(2)).sum();
+            let row = Row {
+                model: label.clone(),
+                contours: model.card().inputs.contours.len(),
+                parameter: name.clone(),
+                r2_log: 1.0 - ss_res / ss_tot.max(1e-300),
+                coverage_90: covered[j] as f64 / truth[j].len() as f64,
+                n: truth[j].len(),
+            };
+            println!(
+                "| {} | {} | {} | {:.3} | {:.0} % |",
+                row.model,
+                row.contours,
+                row.parameter,
+                row.r2_log,
+                100.0 * row.coverage_90
+            );
+            rows.push(row);
+        }
+    }
+    println!(
+        "\n{} of {} hidden samples simulated on the {mesh} mesh ({sim_s:.1} s wall, 0 if reused); {}.",
+        ok.len(),
+        n,
+        match noise {
+            Some(s) => format!(
+                "1 % force noise with offset, drift and approach; contour noise {s} um in r and z"
+            ),
+            None => "noise-free files".into(),
+        }
+    );
+    std::fs::create_dir_all(&out)?;
+    std::fs::write(
+        out.join("report.json"),
+        serde_json::to_string_pretty(&rows)?,
+    )?;
+    Ok(())
+}

@@ -1,0 +1,128 @@
+//! Deformed contours of an experiment's main curve: the files `contour_<name>_t<time>.csv`
+//! (header `r_um,z_um`, one point per row from the top pole along the surface, in the frame
+//! of the model: the cell's centre at the origin, z along the indenter's axis, time in s
+//! since contact), exactly what `oocyte simulate` writes. The network reads each one as the
+//! radial profile the training set recorded ([`crate::dataset::contour_profile`]).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ExperimentError;
+
+/// One contour of an experiment: `name` (`outer`, `interface`) at `time_s` (s since contact).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ObservedContour {
+    /// `outer` or `interface`.
+    pub name: String,
+    /// Time since contact, s.
+    pub time_s: f64,
+    /// (r, z) points, um, from the top pole along the surface.
+    pub points: Vec<[f64; 2]>,
+    /// The file it was read from.
+    pub path: PathBuf,
+}
+
+/// The name and time of a contour file name `contour_<name>_t<time>.csv` (a negative time
+/// written with `m` for the minus, as `oocyte simulate` writes it); None for another name.
+///
+/// ```
+/// use calib::experiment::contour_file_key;
+/// assert_eq!(contour_file_key("contour_outer_t40.csv"), Some(("outer".to_string(), 40.0)));
+/// assert_eq!(contour_file_key("contour_interface_t12.5.csv"), Some(("interface".to_string(), 12.5)));
+/// assert_eq!(contour_file_key("force.csv"), None);
+/// ```
+pub fn contour_file_key(file_name: &str) -> Option<(String, f64)> {
+    let stem = file_name.strip_prefix("contour_")?.strip_suffix(".csv")?;
+    let (name, time) = stem.rsplit_once("_t")?;
+    let t: f64 = time.replace('m', "-").parse().ok()?;
+    (!name.is_empty() && t.is_finite()).then(|| (name.to_string(), t))
+}
+
+/// Reads every `contour_<name>_t<time>.csv` of `dir`, sorted by name and time. A folder
+/// without one, a file that is not `r_um,z_um` rows of finite numbers, or a contour of fewer
+/// than 3 points is an error naming the file.
+pub fn read_contours(dir: &Path) -> Result<Vec<ObservedContour>, ExperimentError> {
+    let bad = |path: &Path, message: String| ExperimentError::Contour {
+        path: path.to_path_buf(),
+        message,
+    };
+    let entries = std::fs::read_dir(dir).map_err(|source| ExperimentError::Read {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    let mut out = Vec::new();
+    for entry in entries {
+        let entry = entry.map_err(|source| ExperimentError::Read {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let path = entry.path();
+        let Some((name, time_s)) = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(contour_file_key)
+        else {
+            continue;
+        };
+        let text = std::fs::read_to_string(&path).map_err(|source| ExperimentError::Read {
+            path: path.clone(),
+            source,
+        })?;
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'));
+        match lines.next() {
+            Some((_, h)) if h.trim().replace(' ', "") == "r_um,z_um" => {}
+            other => {
+                return Err(bad(
+                    &path,
+                    format!(
+                        "header is `{}`: expected `r_um,z_um` (the contour files `oocyte simulate` writes)",
+                        other.map_or("", |(_, h)| h.trim())
+                    ),
+                ));
+            }
+        }
+        let mut points = Vec::new();
+        for (i, line) in lines {
+            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+            let parsed: Option<Vec<f64>> = (cells.len() == 2)
+                .then(|| cells.iter().map(|c| c.parse::<f64>().ok()).collect())
+                .flatten();
+            match parsed.as_deref() {
+                Some(&[r, z]) if r.is_finite() && z.is_finite() => points.push([r, z]),
+                _ => {
+                    return Err(bad(
+                        &path,
+                        format!(
+                            "line {}: `{line}` is not two finite numbers r_um,z_um",
+                            i + 1
+                        ),
+                    ));
+                }
+            }
+        }
+        if points.len() < 3 {
+            return Err(bad(
+                &path,
+                format!("{} points: a contour needs at least 3", points.len()),
+            ));
+        }
+        out.push(ObservedContour {
+            name,
+            time_s,
+            points,
+            path,
+        });
+    }
+    if out.is_empty() {
+        return Err(bad(
+            dir,
+            "no contour_<name>_t<time>.csv file: give the folder `oocyte simulate` wrote, or the contours in that format".into(),
+        ));
+    }
+    out.sort_by(|a, b| a.name.cmp(&b.name).then(a.time_s.total_cmp(&b.time_s)));
+    Ok(out)
+}

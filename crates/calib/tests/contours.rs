@@ -1,0 +1,92 @@
+//! Contours of an experiment (`calib::experiment::read_contours`) read back exactly what
+//! `calib::simulate` writes, and the radial profile a set records of them
+//! (`calib::dataset::contour_profile`) is the analytic one of a circle, whole or half.
+
+use calib::dataset::{CONTOUR_RAYS, contour_profile};
+use calib::experiment::{contour_file_key, read_contours};
+use calib::{Scene, SimulationOptions, simulate};
+
+/// `n + 1` points of a circle of radius `r` from the top pole to the polar angle `end`.
+fn arc(r: f64, end: f64, n: usize) -> Vec<[f64; 2]> {
+    (0..=n)
+        .map(|k| {
+            let t = end * k as f64 / n as f64;
+            [r * t.sin(), r * t.cos()]
+        })
+        .collect()
+}
+
+#[test]
+fn the_profile_of_a_circle_is_its_radius_whole_or_half() {
+    for end in [std::f64::consts::PI, std::f64::consts::FRAC_PI_2] {
+        let p = contour_profile(&arc(40.0, end, 400)).unwrap();
+        assert_eq!(p.len(), CONTOUR_RAYS);
+        // chords of a 400-segment arc: at most r (1 - cos(pi / 800)) = 3.1e-4 um inside
+        for v in &p {
+            assert!(v <= &(40.0 + 1e-9) && *v > 40.0 - 4e-4, "{v}");
+        }
+    }
+    // a contour that ends before the equator spans only its own angles: the profile of an
+    // arc to 1.2 rad is still the radius, not a miss
+    let p = contour_profile(&arc(40.0, 1.2, 200)).unwrap();
+    assert!(p.iter().all(|v| (v - 40.0).abs() < 1e-3));
+}
+
+#[test]
+fn contour_files_read_back_what_simulate_wrote() {
+    let mut scene = Scene::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples/scenes/oocyte_flat.toml"),
+    )
+    .unwrap();
+    scene.mesh.preset = Some("fast".into());
+    scene.protocol.hold_s = 1.0;
+    scene.output.contours_at_s = vec![5.0, 10.5];
+    let result = simulate(&scene, &SimulationOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    result.write(dir.path()).unwrap();
+    let read = read_contours(dir.path()).unwrap();
+    let mut want: Vec<_> = result.contours.iter().collect();
+    want.sort_by(|a, b| a.name.cmp(&b.name).then(a.time_s.total_cmp(&b.time_s)));
+    assert_eq!(read.len(), 4);
+    for (r, w) in read.iter().zip(want) {
+        assert_eq!((r.name.as_str(), r.time_s), (w.name.as_str(), w.time_s));
+        // the file's decimal text is the shortest round-trip form of each f64
+        assert_eq!(r.points, w.points);
+        let file = r.path.file_name().unwrap().to_str().unwrap();
+        assert_eq!(contour_file_key(file), Some((w.name.clone(), w.time_s)));
+    }
+}
+
+#[test]
+fn bad_contour_folders_are_refused_with_the_file_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let err = read_contours(d).unwrap_err().to_string();
+    assert!(err.contains("no contour_<name>_t<time>.csv"), "{err}");
+    std::fs::write(d.join("contour_outer_t10.csv"), "x,y\n1,2\n").unwrap();
+    let err = read_contours(d).unwrap_err().to_string();
+    assert!(
+        err.contains("contour_outer_t10.csv") && err.contains("r_um,z_um"),
+        "{err}"
+    );
+    std::fs::write(
+        d.join("contour_outer_t10.csv"),
+        "r_um,z_um\n0,75\n1,NaN\n2,74\n",
+    )
+    .unwrap();
+    let err = read_contours(d).unwrap_err().to_string();
+    assert!(err.contains("line 3") && err.contains("finite"), "{err}");
+    std::fs::write(d.join("contour_outer_t10.csv"), "r_um,z_um\n0,75\n1,74.9\n").unwrap();
+    let err = read_contours(d).unwrap_err().to_string();
+    assert!(err.contains("at least 3"), "{err}");
+    std::fs::write(
+        d.join("contour_outer_t10.csv"),
+        "r_um,z_um\n0,75\n1,74.9\n2,74.8\n",
+    )
+    .unwrap();
+    std::fs::write(d.join("notes.csv"), "anything").unwrap();
+    let ok = read_contours(d).unwrap();
+    assert_eq!(ok.len(), 1);
+    assert_eq!((ok[0].name.as_str(), ok[0].time_s), ("outer", 10.0));
+}
