@@ -33,6 +33,7 @@ use calib::calibrate::{CalibrationOptions, Model, calibrate, load_model};
 use calib::dataset::{apply_space, parse_contour_key};
 use calib::experiment::{Geometry, Indenter, Metadata, contour_file_key};
 use calib::measurement::write_experiment;
+use calib::scene::IndenterSpec;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::sampling::Sampler;
 use calib::surrogate::{ForceHistory, MeasurementModel};
@@ -57,12 +58,13 @@ struct Row {
 /// `protocol`), noisy when `noise` holds the contour noise (um) and the draws' seed.
 fn experiment(
     dir: &Path,
-    protocol: calib::scene::ProtocolSpec,
+    (indenter, protocol): (Indenter, calib::scene::ProtocolSpec),
     noise: Option<(f64, u64)>,
 ) -> Result<Experiment, Box<dyn std::error::Error>> {
     let Some((sigma, seed)) = noise else {
         let meta = Metadata {
             contours: Some(dir.to_path_buf()),
+            indenter: Some(indenter),
             ..Metadata::default()
         };
         return Ok(Experiment::from_file(&dir.join("force.csv"), &meta)?);
@@ -108,7 +110,7 @@ fn experiment(
     let csv = write_experiment(
         &noisy,
         "experiment",
-        &[(Indenter::Flat, history, protocol)],
+        &[(indenter, history, protocol)],
         &draw,
         None,
         Geometry::default(),
@@ -152,6 +154,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .scenes
         .get(history)
         .ok_or("the first model's directory has no scene file of its history")?;
+    // the kind a calibration reads the curve as: a flat punch, or any sphere as `sharp`
+    let indenter = match template.indenter {
+        IndenterSpec::Flat => Indenter::Flat,
+        IndenterSpec::Sphere { .. } => Indenter::Sharp,
+    };
     let mut times: Vec<f64> = models
         .iter()
         .flat_map(|m| m.card().inputs.contours.iter())
@@ -184,6 +191,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect();
     let options = CalibrationOptions {
         surrogate_only: true,
+        simulate_surrogate_only: false,
         ..CalibrationOptions::default()
     };
     let names = space.names();
@@ -198,7 +206,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (k, (sample, values)) in ok.iter().enumerate() {
             let e = experiment(
                 sample,
-                template.protocol,
+                (indenter, template.protocol),
                 noise.map(|s| (s, seed + k as u64)),
             )?;
             let cal = calibrate(&e, model, &options)?;

@@ -4,7 +4,8 @@
 //! Templates (the dataset spec's `templates`): `"flat"` and `"sharp"` are the default
 //! oocyte with a flat or a 5 um spherical indenter; a suffix `:fast`, `:balanced` or
 //! `:reference` picks the mesh preset (default `balanced`); anything else is a scene file
-//! path (relative to the spec's directory).
+//! path (relative to the spec's directory), whose mesh preset the same suffix overrides
+//! (`"flat40.toml:balanced"`: the pairs of a set of `"flat40.toml"` on a finer mesh).
 //!
 //! Parameters: a parameter of the space with `sets` ([`surrogate::SceneTarget`]) writes
 //! each of its scene keys (region, network and key, times a factor: ties), so a space can
@@ -50,12 +51,17 @@ pub fn template(name: &str, base: &Path) -> Result<Template> {
                 return Err(invalid(
                     "templates",
                     format!("\"{name}\""),
-                    "use \"flat\" or \"sharp\" (optionally \":fast\", \":balanced\", \":reference\") or a scene file path",
+                    "use \"flat\" or \"sharp\" (optionally \":fast\", \":balanced\", \":reference\") or a scene file path (optionally with such a suffix)",
                 ));
+            }
+            let mut scene = Scene::from_file(&p)?;
+            if name.contains(':') {
+                scene.mesh.preset = Some(preset.to_string());
+                scene.validate()?;
             }
             return Ok(Template {
                 name: name.to_string(),
-                scene: Scene::from_file(&p)?,
+                scene,
             });
         }
     };

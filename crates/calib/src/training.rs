@@ -26,7 +26,7 @@ use crate::calibrate::ModelScenes;
 use crate::dataset::{Template, recorded_template, scene_file_name, template};
 use crate::experiment::Indenter;
 use crate::measurement::observe;
-use crate::scene::{IndenterSpec, ProtocolSpec, SHARP_TIP_RADIUS_UM};
+use crate::scene::{IndenterSpec, ProtocolSpec};
 
 /// What can go wrong in [`train_model`]; each message is one line naming the directory.
 #[derive(Debug, Error)]
@@ -148,20 +148,17 @@ pub fn spec_model_scenes(specs: &[PathBuf], card: &ModelCard) -> Result<ModelSce
 }
 
 /// The indenter and protocol of each template of the set in `dir` (names as in its
-/// `spec.toml`, scenes as [`dataset_templates`] resolves them).
+/// `spec.toml`, scenes as [`dataset_templates`] resolves them): a flat punch is
+/// [`Indenter::Flat`], any sphere [`Indenter::Sharp`] (the kind a calibration reads the
+/// curve as).
 pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, TrainError> {
     let mut out = BTreeMap::new();
     for t in dataset_templates(dir)? {
         let indenter = match t.scene.indenter {
-            IndenterSpec::Flat => Some(Indenter::Flat),
-            IndenterSpec::Sphere { radius_um } if radius_um == SHARP_TIP_RADIUS_UM => {
-                Some(Indenter::Sharp)
-            }
-            _ => None,
+            IndenterSpec::Flat => Indenter::Flat,
+            IndenterSpec::Sphere { .. } => Indenter::Sharp,
         };
-        if let Some(i) = indenter {
-            out.insert(t.name, (i, t.scene.protocol));
-        }
+        out.insert(t.name, (indenter, t.scene.protocol));
     }
     Ok(out)
 }
@@ -234,7 +231,7 @@ pub fn train_model(
             path: data_dir.to_path_buf(),
             name: name.clone(),
             message: format!(
-                "not a flat or sharp template of {SPEC_FILE} (its observable templates: {:?}): the measurement model needs the indenter and protocol",
+                "not a template of {SPEC_FILE} (its templates: {:?}): the measurement model needs the indenter and protocol of every history",
                 all.keys().collect::<Vec<_>>()
             ),
         })?;

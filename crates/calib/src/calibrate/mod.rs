@@ -325,10 +325,21 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         let at = probe.map_or_else(|| optima.swap_remove(0).eval, |p| p.eval);
         final_eval = Some(at);
     } else if !options.surrogate_only || options.simulate_surrogate_only {
-        let e = problem.evaluate(&theta)?;
         diagnostics.simulations += 1;
-        diagnostics.stop_reason = "no refinement".into();
-        final_eval = Some(e);
+        match problem.evaluate(&theta) {
+            Ok(e) => {
+                diagnostics.stop_reason = "no refinement".into();
+                final_eval = Some(e);
+            }
+            // surrogate only: the posterior stands without the curve at its estimate
+            Err(e) if options.surrogate_only => {
+                notes.push(format!(
+                    "the finite element model at the surrogate's estimate failed, so no fitted curve is reported: {e}"
+                ));
+                diagnostics.stop_reason = "no refinement, simulation failed".into();
+            }
+            Err(e) => return Err(e),
+        }
     } else {
         diagnostics.stop_reason = "no refinement, not simulated".into();
     }
