@@ -109,6 +109,14 @@ enum Command {
         /// pixel noise; `oocyte calibrate --contours DIR` then needs the same contour files.
         #[arg(long)]
         contours: bool,
+        /// Pixel noise of the contours in the measurement model, um: a standard deviation
+        /// per sample drawn uniform in LOW,HIGH (one value: fixed; default 0.1,0.6).
+        #[arg(long)]
+        contour_noise_um: Option<String>,
+        /// Whiten the standardised inputs by principal components, keeping at most N
+        /// (default preset; default: no whitening).
+        #[arg(long)]
+        pca_components: Option<usize>,
     },
     /// Calibrate an experiment (CSV time_s,depth_um,force_nN or time_s,position_um,force_nN,
     /// optional sidecar <name>.toml): the surrogate's posterior over all parameters, then a
@@ -254,7 +262,7 @@ fn train(
     seed: u64,
     measurement: &str,
     mesh_pairs: Option<&std::path::Path>,
-    (histories, contours): (Option<&str>, bool),
+    (histories, contours, contour_noise, pca): (Option<&str>, bool, Option<&str>, Option<usize>),
 ) -> Result<(), CliError> {
     use calib::surrogate::{MeasurementModel, Preset, TrainConfig, write_report};
     let preset = match preset {
@@ -266,7 +274,7 @@ fn train(
             )));
         }
     };
-    let measurement = match measurement {
+    let mut measurement = match measurement {
         "default" => Some(MeasurementModel::default()),
         "none" => None,
         other => {
@@ -275,9 +283,42 @@ fn train(
             )));
         }
     };
+    if let Some(text) = contour_noise {
+        let usage = || {
+            CliError::Usage(format!(
+                "--contour-noise-um {text}: give LOW,HIGH or one value, um, finite and >= 0 (e.g. 0.1,0.6)"
+            ))
+        };
+        let v: Vec<f64> = text
+            .split(',')
+            .map(|x| x.trim().parse::<f64>())
+            .collect::<Result<_, _>>()
+            .map_err(|_| usage())?;
+        let range = match v[..] {
+            [a] => [a, a],
+            [a, b] => [a, b],
+            _ => return Err(usage()),
+        };
+        if !(range[0].is_finite()
+            && range[1].is_finite()
+            && 0.0 <= range[0]
+            && range[0] <= range[1])
+        {
+            return Err(usage());
+        }
+        match measurement.as_mut() {
+            Some(m) if contours => m.contour_noise_um = range,
+            _ => {
+                return Err(CliError::Usage(
+                    "--contour-noise-um needs --contours and the default measurement model".into(),
+                ));
+            }
+        }
+    }
     oocyte::files::check_writable(out)?;
     let mut config = TrainConfig::preset(preset, seed);
     config.use_contours = contours;
+    config.pca_components = pca;
     if let Some(h) = histories {
         let names: Vec<String> = h
             .split(',')
@@ -360,6 +401,8 @@ fn main() -> ExitCode {
             mesh_pairs,
             histories,
             contours,
+            contour_noise_um,
+            pca_components,
         } => train(
             &dataset,
             &out,
@@ -367,7 +410,12 @@ fn main() -> ExitCode {
             seed,
             &measurement,
             mesh_pairs.as_deref(),
-            (histories.as_deref(), contours),
+            (
+                histories.as_deref(),
+                contours,
+                contour_noise_um.as_deref(),
+                pca_components,
+            ),
         ),
         Command::Calibrate {
             experiment,

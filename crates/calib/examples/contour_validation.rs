@@ -16,13 +16,15 @@
 //!
 //! Prints one markdown table: per model and parameter, R^2 of the log parameters (posterior
 //! median against truth) and the coverage of the 90 % intervals; then the wall time of the
-//! hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present) and
-//! `OUT/report.json`.
+//! hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present),
+//! `OUT/report.json` and the predicted-against-true figure (normalised log coordinates, a
+//! row per model, a column per parameter) to `--figure PATH` (default
+//! `OUT/predicted_vs_true.png`).
 //!
 //! ```text
 //! cargo run --release -p calib --example contour_validation -- \
 //!     models/oocyte-flat40-contours models/oocyte-flat40-force [--n 48] [--seed 91] \
-//!     [--mesh balanced] [--noise 0.3] [--out out/contour_validation]
+//!     [--mesh balanced] [--noise 0.3] [--out out/contour_validation] [--figure PNG]
 //! ```
 
 use std::collections::BTreeMap;
@@ -34,10 +36,12 @@ use calib::dataset::{apply_space, parse_contour_key};
 use calib::experiment::{Geometry, Indenter, Metadata, contour_file_key};
 use calib::measurement::write_experiment;
 use calib::scene::IndenterSpec;
+use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::sampling::Sampler;
 use calib::surrogate::{ForceHistory, MeasurementModel};
 use calib::{Experiment, SimulationOptions, simulate};
+use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -196,6 +200,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let names = space.names();
     let mut rows = Vec::new();
+    let mut scatter: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
     println!(
         "| model | contours read | parameter | R^2 (log) | 90 % coverage |\n|---|---|---|---|---|"
     );
@@ -218,6 +223,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 covered[j] += usize::from(post.q05 <= v && v <= post.q95);
             }
         }
+        scatter.push(
+            (0..names.len())
+                .map(|j| {
+                    let par = &space.parameters()[j];
+                    let u = |v: f64| par.to_unit_unchecked(v.exp());
+                    truth[j]
+                        .iter()
+                        .zip(&pred[j])
+                        .map(|(&t, &p)| (u(t), u(p)))
+                        .collect()
+                })
+                .collect(),
+        );
         let label = dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |s| s.to_string_lossy().into());
@@ -264,5 +282,51 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         out.join("report.json"),
         serde_json::to_string_pretty(&rows)?,
     )?;
+    let figure = args
+        .value("--figure")
+        .map_or_else(|| out.join("predicted_vs_true.png"), PathBuf::from);
+    plot(&figure, &scatter)?;
+    Ok(())
+}
+
+/// Predicted against true, normalised log coordinates: a row per model, a column per
+/// parameter, the diagonal in grey.
+fn plot(path: &Path, scatter: &[Vec<Vec<(f64, f64)>>]) -> Result<(), Box<dyn std::error::Error>> {
+    let s = |e: &dyn std::fmt::Display| e.to_string();
+    let rows = scatter.len();
+    let cols = scatter.first().map_or(1, Vec::len).max(1);
+    let labels = calib::surrogate::report::font_available();
+    render_png(path, (220 * cols as u32, 220 * rows as u32), |root| {
+        root.fill(&WHITE).map_err(|e| s(&e))?;
+        let panels = root.split_evenly((rows, cols));
+        for (panel, points) in panels.iter().zip(scatter.iter().flatten()) {
+            let mut chart = ChartBuilder::on(panel)
+                .margin(8)
+                .x_label_area_size(if labels { 20 } else { 0 })
+                .y_label_area_size(if labels { 30 } else { 0 })
+                .build_cartesian_2d(-0.05..1.05, -0.05..1.05)
+                .map_err(|e| s(&e))?;
+            if labels {
+                chart
+                    .configure_mesh()
+                    .disable_mesh()
+                    .x_labels(3)
+                    .y_labels(3)
+                    .draw()
+                    .map_err(|e| s(&e))?;
+            }
+            chart
+                .draw_series(LineSeries::new([(0.0, 0.0), (1.0, 1.0)], BLACK.mix(0.3)))
+                .map_err(|e| s(&e))?;
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|&(x, y)| Circle::new((x, y), 2, BLUE.mix(0.7).filled())),
+                )
+                .map_err(|e| s(&e))?;
+        }
+        Ok(())
+    })?;
     Ok(())
 }

@@ -94,58 +94,19 @@ pub struct Whitening {
     pub eigenvalues: Vec<f64>,
 }
 
-/// Eigen-decomposition of a symmetric matrix (cyclic Jacobi). Returns (eigenvalues,
-/// eigenvectors as rows), sorted by decreasing eigenvalue. `a` is (n, n), row-major.
-#[allow(clippy::needless_range_loop)] // index notation mirrors the Jacobi rotation formulas
-pub fn symmetric_eigen(mut a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
+/// Eigen-decomposition of a symmetric matrix (nalgebra's `SymmetricEigen`: Householder
+/// tridiagonalisation and implicit QR). Returns (eigenvalues, eigenvectors as rows), sorted
+/// by decreasing eigenvalue. `a` is (n, n), row-major.
+pub fn symmetric_eigen(a: Vec<Vec<f64>>) -> (Vec<f64>, Vec<Vec<f64>>) {
     let n = a.len();
-    let mut v = vec![vec![0.0; n]; n];
-    for (i, row) in v.iter_mut().enumerate() {
-        row[i] = 1.0;
-    }
-    for _sweep in 0..100 {
-        let off: f64 = (0..n)
-            .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
-            .map(|(i, j)| a[i][j] * a[i][j])
-            .sum();
-        let diag: f64 = (0..n).map(|i| a[i][i] * a[i][i]).sum();
-        if off <= 1e-30 * diag.max(1e-300) {
-            break;
-        }
-        for p in 0..n {
-            for q in p + 1..n {
-                if a[p][q].abs() < 1e-300 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-                let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-                let t = if theta == 0.0 { 1.0 } else { t };
-                let c = 1.0 / (t * t + 1.0).sqrt();
-                let s = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
-                for row in v.iter_mut() {
-                    let (vp, vq) = (row[p], row[q]);
-                    row[p] = c * vp - s * vq;
-                    row[q] = s * vp + c * vq;
-                }
-            }
-        }
-    }
+    let m = nalgebra::DMatrix::from_fn(n, n, |i, j| a[i][j]);
+    let e = m.symmetric_eigen();
     let mut idx: Vec<usize> = (0..n).collect();
-    idx.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
-    let vals = idx.iter().map(|&i| a[i][i]).collect();
+    idx.sort_by(|&i, &j| e.eigenvalues[j].total_cmp(&e.eigenvalues[i]));
+    let vals = idx.iter().map(|&i| e.eigenvalues[i]).collect();
     let vecs = idx
         .iter()
-        .map(|&i| (0..n).map(|k| v[k][i]).collect())
+        .map(|&i| e.eigenvectors.column(i).iter().copied().collect())
         .collect();
     (vals, vecs)
 }

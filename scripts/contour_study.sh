@@ -1,0 +1,82 @@
+#!/usr/bin/env bash
+# A contour study of the paper, one command: its resumable training set and mesh pairs, the
+# network with contours (shipped as models/<model>; inputs whitened to 64 principal
+# components) and without (same set, force only), and
+# both validated surrogate-only on hidden samples simulated on the balanced mesh from the
+# model's own scene file, noise-free and with 1 % force noise plus 0.3 um contour noise.
+#
+# Usage: scripts/contour_study.sh flat40|sphere [WORKDIR]
+#   flat40  section 6.3, Fig. 11: the oocyte pressed 40 um by the flat punch
+#           (examples/datasets/oocyte_flat40_contours.toml -> models/oocyte-flat40-contours)
+#   sphere  section 6.1, Fig. 9b: a compressible sphere pressed to the depth R by a sphere
+#           of R/2 (examples/datasets/sphere_contours.toml -> models/sphere-contours)
+# Environment: THREADS (dataset threads, default 2), HIDDEN (hidden samples, default 48).
+#
+# Prints the cost of each step (wall s) and the validation tables (markdown, the ones in
+# docs/studies.md); writes the figure docs/figures/<study>_contours.png (noise-free) and
+# docs/figures/<study>_contours_noisy.png. WORKDIR (default: a new temporary directory)
+# keeps the sets, so a second run resumes them.
+set -euo pipefail
+
+root=$(cd "$(dirname "$0")/.." && pwd)
+study=${1:?usage: scripts/contour_study.sh flat40|sphere [WORKDIR]}
+case $study in
+flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours ;;
+sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours ;;
+*)
+    echo "unknown study \`$study\`: use flat40 or sphere" >&2
+    exit 2
+    ;;
+esac
+work=${2:-$(mktemp -d)}
+mkdir -p "$work"
+work=$(cd "$work" && pwd)
+threads=${THREADS:-2}
+hidden=${HIDDEN:-48}
+
+cd "$root"
+cargo build --release --quiet --bin oocyte
+cargo build --release --quiet -p calib --example contour_validation
+target=${CARGO_TARGET_DIR:-$root/target}/release
+bin=$target/oocyte
+
+rows=()
+step() {
+    local label=$1 start
+    shift
+    start=$(date +%s.%N)
+    "$@" >&2
+    rows+=("| $label | $(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.0f", b - a }') |")
+}
+ok_samples() { grep -c '"status":"ok"' "$1/samples.jsonl" || true; }
+
+step "training set ($spec, $threads threads)" \
+    "$bin" dataset "examples/datasets/$spec" --out "$work/set" --threads "$threads" --resume
+step "mesh pairs (first 150 of $pairs)" \
+    "$bin" dataset "examples/datasets/$pairs" --out "$work/pairs" --samples 150 --threads "$threads" --resume
+rm -rf "$work/force-only"
+step "training with contours (models/$model)" \
+    "$bin" train "$work/set" --out "models/$model" --mesh-pairs "$work/pairs" --contours --pca-components 64
+step "training without contours (force only)" \
+    "$bin" train "$work/set" --out "$work/force-only" --mesh-pairs "$work/pairs"
+step "hidden samples (balanced mesh) and noise-free validation" \
+    "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
+    --out "$work/validation" --figure "docs/figures/${study}_contours.png" >"$work/clean.md"
+step "validation with noise" \
+    "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
+    --out "$work/validation" --noise 0.3 --figure "docs/figures/${study}_contours_noisy.png" >"$work/noisy.md"
+
+echo "| step | wall s |"
+echo "|---|---|"
+printf '%s\n' "${rows[@]}"
+echo
+echo "Training set: $(ok_samples "$work/set") samples ok of $(wc -l <"$work/set/samples.jsonl");" \
+    "mesh pairs: $(ok_samples "$work/pairs") ok."
+echo
+echo "Noise-free hidden samples:"
+echo
+cat "$work/clean.md"
+echo
+echo "With 1 % force noise (offset, drift, approach) and 0.3 um contour noise:"
+echo
+cat "$work/noisy.md"
