@@ -12,6 +12,10 @@
 #           of R/2 (examples/datasets/sphere_contours.toml -> models/sphere-contours)
 # Environment: THREADS (dataset threads, default 2), HIDDEN (hidden samples, default 48).
 #
+# Then the gain against the contours' pixel noise: for each NOISES level s (um, default
+# "0 0.1 0.3 1"), a network trained with contour noise s (`--contour-noise-um s`) and
+# validated on the same hidden samples with 1 % force noise and contour noise s.
+#
 # Prints the cost of each step (wall s) and the validation tables (markdown, the ones in
 # docs/studies.md); writes the figure docs/figures/<study>_contours.png (noise-free) and
 # docs/figures/<study>_contours_noisy.png. WORKDIR (default: a new temporary directory)
@@ -33,6 +37,7 @@ mkdir -p "$work"
 work=$(cd "$work" && pwd)
 threads=${THREADS:-2}
 hidden=${HIDDEN:-48}
+noises=${NOISES:-0 0.1 0.3 1}
 
 cd "$root"
 cargo build --release --quiet --bin oocyte
@@ -66,6 +71,13 @@ step "validation with noise" \
     "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
     --out "$work/validation" --noise 0.3 --figure "docs/figures/${study}_contours_noisy.png" >"$work/noisy.md"
 
+for s in $noises; do
+    step "noise curve: training and validation at $s um" bash -c '
+        "$1" train "$2/set" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours --pca-components 64 --contour-noise-um "$3" &&
+        "$4" "$2/noise_$3" --n "$5" --out "$2/validation" --noise "$3" --figure "$2/noise_$3.png" >"$2/noise_$3.md"' \
+        _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden"
+done
+
 echo "| step | wall s |"
 echo "|---|---|"
 printf '%s\n' "${rows[@]}"
@@ -80,3 +92,11 @@ echo
 echo "With 1 % force noise (offset, drift, approach) and 0.3 um contour noise:"
 echo
 cat "$work/noisy.md"
+echo
+echo "Contour pixel noise in training and in the hidden samples (1 % force noise too):"
+for s in $noises; do
+    echo
+    echo "$s um:"
+    echo
+    cat "$work/noise_$s.md"
+done

@@ -166,7 +166,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut times: Vec<f64> = models
         .iter()
         .flat_map(|m| m.card().inputs.contours.iter())
-        .filter_map(|c| parse_contour_key(&c.name).map(|(_, _, t)| t))
+        .filter_map(|c| parse_contour_key(&c.name).map(|(_, _, t, _)| t))
         .collect();
     times.sort_by(f64::total_cmp);
     times.dedup();

@@ -21,7 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
-use surrogate::{ForceHistory, OutputRequest, ParameterPoint, SampleOutputs};
+use surrogate::{ContourSampling, ForceHistory, OutputRequest, ParameterPoint, SampleOutputs};
 use tnt_constitutive::spec::{KineticsSpec, NetworkSpec, VolumetricSpec};
 
 use crate::error::{Result, invalid};
@@ -475,43 +475,66 @@ pub fn check_templates(
     Ok(())
 }
 
-/// Rays of a contour's radial profile ([`contour_profile`]).
+/// Rays of a contour's radial profile, and points of its arc-length sampling
+/// ([`contour_profile`]).
 pub const CONTOUR_RAYS: usize = 64;
 
-/// The radial profile a set records of a deformed contour (and the network reads): the
-/// distance (um) from the cell's centre (the origin) to the contour along
-/// [`CONTOUR_RAYS`] rays evenly spaced from the top pole (polar angle 0) to the polar angle
-/// of the contour's last point: pi for a whole cell (it ends on the axis at the bottom
-/// pole), pi/2 for a half model on a symmetry plane (it ends on z = 0)
-/// ([`oocyte_geom::radial_profile`]).
+/// The fixed-length vector a set records of a deformed contour (and the network reads).
+/// [`ContourSampling::Radial`]: the distance (um) from the cell's centre (the origin) to the
+/// contour along [`CONTOUR_RAYS`] rays evenly spaced from the top pole (polar angle 0) to
+/// the polar angle of the contour's last point: pi for a whole cell (it ends on the axis at
+/// the bottom pole), pi/2 for a half model on a symmetry plane (it ends on z = 0)
+/// ([`oocyte_geom::radial_profile`]). [`ContourSampling::ArcLength`]: [`CONTOUR_RAYS`]
+/// points equally spaced in arc length from the top pole, `r0, z0, r1, z1, ...` (um,
+/// [`oocyte_geom::arc_length_resample`]), for shapes the rays cannot read (a top pressed
+/// past the centre).
 pub fn contour_profile(
     points: &[[f64; 2]],
+    sampling: ContourSampling,
 ) -> std::result::Result<Vec<f64>, oocyte_geom::GeomError> {
     use std::f64::consts::PI;
-    let last = points.last().map_or(PI, |p| p[0].atan2(p[1]));
-    // a last point on the axis below the centre ends at pi to round-off
-    let theta_max = if last >= PI * (1.0 - 1e-9) { PI } else { last };
-    oocyte_geom::radial_profile(points, [0.0, 0.0], CONTOUR_RAYS, theta_max).map(|p| p.radius_um)
+    match sampling {
+        ContourSampling::Radial => {
+            let last = points.last().map_or(PI, |p| p[0].atan2(p[1]));
+            // a last point on the axis below the centre ends at pi to round-off
+            let theta_max = if last >= PI * (1.0 - 1e-9) { PI } else { last };
+            oocyte_geom::radial_profile(points, [0.0, 0.0], CONTOUR_RAYS, theta_max)
+                .map(|p| p.radius_um)
+        }
+        ContourSampling::ArcLength => oocyte_geom::arc_length_resample(points, CONTOUR_RAYS)
+            .map(|p| p.into_iter().flatten().collect()),
+    }
 }
 
 /// The key of a contour in a sample's outputs: `"<template>/<name>@<time>"` (time in s as
-/// Rust prints an f64, e.g. `"flat40.toml/outer@40"`).
-pub fn contour_key(template: &str, name: &str, time_s: f64) -> String {
-    format!("{template}/{name}@{time_s}")
+/// Rust prints an f64, e.g. `"flat40.toml/outer@40"`), with `#arc` appended for the
+/// arc-length sampling.
+pub fn contour_key(template: &str, name: &str, time_s: f64, sampling: ContourSampling) -> String {
+    match sampling {
+        ContourSampling::Radial => format!("{template}/{name}@{time_s}"),
+        ContourSampling::ArcLength => format!("{template}/{name}@{time_s}#arc"),
+    }
 }
 
-/// The template, contour name and time of a contour key ([`contour_key`]); None if `key`
-/// is not one.
+/// The template, contour name, time and sampling of a contour key ([`contour_key`]); None
+/// if `key` is not one.
 ///
 /// ```
 /// use calib::dataset::{contour_key, parse_contour_key};
-/// let k = contour_key("flat40.toml", "interface", 90.0);
-/// assert_eq!(parse_contour_key(&k), Some(("flat40.toml", "interface", 90.0)));
+/// use calib::surrogate::ContourSampling;
+/// for sampling in [ContourSampling::Radial, ContourSampling::ArcLength] {
+///     let k = contour_key("flat40.toml", "interface", 90.0, sampling);
+///     assert_eq!(parse_contour_key(&k), Some(("flat40.toml", "interface", 90.0, sampling)));
+/// }
 /// ```
-pub fn parse_contour_key(key: &str) -> Option<(&str, &str, f64)> {
+pub fn parse_contour_key(key: &str) -> Option<(&str, &str, f64, ContourSampling)> {
+    let (key, sampling) = match key.strip_suffix("#arc") {
+        Some(k) => (k, ContourSampling::ArcLength),
+        None => (key, ContourSampling::Radial),
+    };
     let (template, rest) = key.rsplit_once('/')?;
     let (name, time) = rest.rsplit_once('@')?;
-    Some((template, name, time.parse().ok()?))
+    Some((template, name, time.parse().ok()?, sampling))
 }
 
 /// The forward model of a dataset: every template simulated at the point's parameters
@@ -546,8 +569,8 @@ pub fn forward(
         };
         for c in result.contours.iter().filter(|c| names.contains(&c.name)) {
             out.contours.insert(
-                contour_key(&t.name, &c.name, c.time_s),
-                contour_profile(&c.points).map_err(|e| e.to_string())?,
+                contour_key(&t.name, &c.name, c.time_s, outputs.contour_sampling),
+                contour_profile(&c.points, outputs.contour_sampling).map_err(|e| e.to_string())?,
             );
         }
     }

@@ -4,6 +4,7 @@
 
 use calib::dataset::{CONTOUR_RAYS, contour_profile};
 use calib::experiment::{contour_file_key, read_contours};
+use calib::surrogate::ContourSampling;
 use calib::{Scene, SimulationOptions, simulate};
 
 /// `n + 1` points of a circle of radius `r` from the top pole to the polar angle `end`.
@@ -19,7 +20,7 @@ fn arc(r: f64, end: f64, n: usize) -> Vec<[f64; 2]> {
 #[test]
 fn the_profile_of_a_circle_is_its_radius_whole_or_half() {
     for end in [std::f64::consts::PI, std::f64::consts::FRAC_PI_2] {
-        let p = contour_profile(&arc(40.0, end, 400)).unwrap();
+        let p = contour_profile(&arc(40.0, end, 400), ContourSampling::Radial).unwrap();
         assert_eq!(p.len(), CONTOUR_RAYS);
         // chords of a 400-segment arc: at most r (1 - cos(pi / 800)) = 3.1e-4 um inside
         for v in &p {
@@ -28,8 +29,36 @@ fn the_profile_of_a_circle_is_its_radius_whole_or_half() {
     }
     // a contour that ends before the equator spans only its own angles: the profile of an
     // arc to 1.2 rad is still the radius, not a miss
-    let p = contour_profile(&arc(40.0, 1.2, 200)).unwrap();
+    let p = contour_profile(&arc(40.0, 1.2, 200), ContourSampling::Radial).unwrap();
     assert!(p.iter().all(|v| (v - 40.0).abs() < 1e-3));
+    // arc length: 64 (r, z) points at equal angles along the half circle, ends exact
+    let q = contour_profile(
+        &arc(40.0, std::f64::consts::PI, 400),
+        ContourSampling::ArcLength,
+    )
+    .unwrap();
+    assert_eq!(q.len(), 2 * CONTOUR_RAYS);
+    assert_eq!((q[0], q[1]), (0.0, 40.0));
+    for (k, p) in q.chunks_exact(2).enumerate() {
+        let t = std::f64::consts::PI * k as f64 / (CONTOUR_RAYS - 1) as f64;
+        assert!((p[0] - 40.0 * t.sin()).abs() < 1e-3 && (p[1] - 40.0 * t.cos()).abs() < 1e-3);
+    }
+}
+
+/// A sphere pressed to the depth of its radius: its top passes the initial centre, which the
+/// rays cannot read; the arc-length sampling can.
+#[test]
+fn a_top_pressed_past_the_centre_needs_the_arc_length_sampling() {
+    // a circle of radius 40 centred 45 um below the origin: its top pole at z = -5, below
+    // the origin, so the ray at 0 from the origin misses it
+    let pts: Vec<[f64; 2]> = arc(40.0, std::f64::consts::PI, 200)
+        .into_iter()
+        .map(|[r, z]| [r, z - 45.0])
+        .collect();
+    let e = contour_profile(&pts, ContourSampling::Radial).unwrap_err();
+    assert!(e.to_string().contains("misses"), "{e}");
+    let q = contour_profile(&pts, ContourSampling::ArcLength).unwrap();
+    assert_eq!((q[0], q[1]), (0.0, -5.0));
 }
 
 #[test]

@@ -151,6 +151,22 @@ pub struct OutputRequest {
     /// Contour names ("outer", "interface"); default `["outer"]` when times are given.
     #[serde(default)]
     pub contour_names: Vec<String>,
+    /// How each contour becomes a fixed-length vector (default `radial`).
+    #[serde(default)]
+    pub contour_sampling: ContourSampling,
+}
+
+/// The fixed-length parametrisation of a recorded contour (`[outputs] contour_sampling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContourSampling {
+    /// The distance from the cell's centre along rays from the top pole: for a cell that
+    /// stays star-shaped about its initial centre (indentation shallower than the radius).
+    #[default]
+    Radial,
+    /// Points equally spaced in arc length from the top pole, (r, z) each: for any shape
+    /// (a sphere pressed to the depth of its radius, whose top passes its initial centre).
+    ArcLength,
 }
 
 fn yes() -> bool {
@@ -163,6 +179,7 @@ impl Default for OutputRequest {
             force: true,
             contours_at_s: Vec::new(),
             contour_names: Vec::new(),
+            contour_sampling: ContourSampling::Radial,
         }
     }
 }

@@ -15,9 +15,9 @@ pub mod space;
 pub mod toy;
 
 pub use dataset::{
-    Dataset, DatasetSpec, ForceHistory, LoadedSamples, MAX_COUNT, MergeSummary, OutputRequest,
-    Progress, RunOptions, RunSummary, SampleOutputs, SampleRecord, SampleStatus, Shard,
-    load_samples, merge_shards, run_dataset,
+    ContourSampling, Dataset, DatasetSpec, ForceHistory, LoadedSamples, MAX_COUNT, MergeSummary,
+    OutputRequest, Progress, RunOptions, RunSummary, SampleOutputs, SampleRecord, SampleStatus,
+    Shard, load_samples, merge_shards, run_dataset,
 };
 pub use error::{Error, Result};
 pub use features::{ForceTransform, InputSpec, Normalisation};

@@ -57,7 +57,7 @@ fn contour_input<M: CalibrationModel + ?Sized>(
     key: &str,
 ) -> Result<Vec<f64>> {
     let bad = |message: String| invalid("experiment", &experiment.name, message);
-    let (history, name, time_s) = parse_contour_key(key).ok_or_else(|| {
+    let (history, name, time_s, sampling) = parse_contour_key(key).ok_or_else(|| {
         invalid(
             "model.inputs",
             key,
@@ -89,7 +89,7 @@ fn contour_input<M: CalibrationModel + ?Sized>(
             }
         )));
     };
-    contour_profile(&c.points).map_err(|e| {
+    contour_profile(&c.points, sampling).map_err(|e| {
         invalid(
             "contour",
             c.path.display().to_string(),
