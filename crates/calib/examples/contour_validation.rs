@@ -214,7 +214,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 (indenter, template.protocol),
                 noise.map(|s| (s, seed + k as u64)),
             )?;
-            let cal = calibrate(&e, model, &options)?;
+            let cal = match calibrate(&e, model, &options) {
+                Ok(c) => c,
+                Err(err) => {
+                    eprintln!("contour_validation: {}: {err}", sample.display());
+                    continue;
+                }
+            };
             for (j, name) in names.iter().enumerate() {
                 let post = &cal.posterior[name];
                 let v = values[name];

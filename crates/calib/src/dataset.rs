@@ -483,8 +483,8 @@ pub const CONTOUR_RAYS: usize = 64;
 /// [`ContourSampling::Radial`]: the distance (um) from the cell's centre (the origin) to the
 /// contour along [`CONTOUR_RAYS`] rays evenly spaced from the top pole (polar angle 0) to
 /// the polar angle of the contour's last point: pi for a whole cell (it ends on the axis at
-/// the bottom pole), pi/2 for a half model on a symmetry plane (it ends on z = 0)
-/// ([`oocyte_geom::radial_profile`]). [`ContourSampling::ArcLength`]: [`CONTOUR_RAYS`]
+/// the bottom pole), pi/2 for a half model on a symmetry plane (it ends on z = 0), its ends
+/// first put on the axis (and on the plane) ([`oocyte_geom::radial_profile`]). [`ContourSampling::ArcLength`]: [`CONTOUR_RAYS`]
 /// points equally spaced in arc length from the top pole, `r0, z0, r1, z1, ...` (um,
 /// [`oocyte_geom::arc_length_resample`]), for shapes the rays cannot read (a top pressed
 /// past the centre).
@@ -495,10 +495,25 @@ pub fn contour_profile(
     use std::f64::consts::PI;
     match sampling {
         ContourSampling::Radial => {
-            let last = points.last().map_or(PI, |p| p[0].atan2(p[1]));
-            // a last point on the axis below the centre ends at pi to round-off
-            let theta_max = if last >= PI * (1.0 - 1e-9) { PI } else { last };
-            oocyte_geom::radial_profile(points, [0.0, 0.0], CONTOUR_RAYS, theta_max)
+            // the ends onto the axis (and a half model's onto its plane), so that a contour
+            // traced from an image, its poles a little off, spans the same rays
+            let mut p = points.to_vec();
+            if let Some(first) = p.first_mut() {
+                first[0] = 0.0;
+            }
+            let mut theta_max = PI;
+            if let Some(last) = p.last_mut() {
+                let angle = last[0].abs().atan2(last[1]);
+                if angle > 0.75 * PI {
+                    last[0] = 0.0;
+                } else if (angle - 0.5 * PI).abs() < PI / 8.0 {
+                    last[1] = 0.0;
+                    theta_max = 0.5 * PI;
+                } else {
+                    theta_max = angle;
+                }
+            }
+            oocyte_geom::radial_profile(&p, [0.0, 0.0], CONTOUR_RAYS, theta_max)
                 .map(|p| p.radius_um)
         }
         ContourSampling::ArcLength => oocyte_geom::arc_length_resample(points, CONTOUR_RAYS)

@@ -27,9 +27,9 @@ fn the_profile_of_a_circle_is_its_radius_whole_or_half() {
             assert!(v <= &(40.0 + 1e-9) && *v > 40.0 - 4e-4, "{v}");
         }
     }
-    // a contour that ends before the equator spans only its own angles: the profile of an
-    // arc to 1.2 rad is still the radius, not a miss
-    let p = contour_profile(&arc(40.0, 1.2, 200), ContourSampling::Radial).unwrap();
+    // a contour that ends well before the equator spans only its own angles: the profile of
+    // an arc to 1 rad is still the radius, not a miss
+    let p = contour_profile(&arc(40.0, 1.0, 200), ContourSampling::Radial).unwrap();
     assert!(p.iter().all(|v| (v - 40.0).abs() < 1e-3));
     // arc length: 64 (r, z) points at equal angles along the half circle, ends exact
     let q = contour_profile(
@@ -118,4 +118,25 @@ fn bad_contour_folders_are_refused_with_the_file_named() {
     let ok = read_contours(d).unwrap();
     assert_eq!(ok.len(), 1);
     assert_eq!((ok[0].name.as_str(), ok[0].time_s), ("outer", 10.0));
+}
+
+/// A contour traced from an image has its poles a little off the axis: the radial profile
+/// puts them back, so the rays at 0 and pi still read it (the noisy circle's profile stays
+/// within the noise of its radius).
+#[test]
+fn poles_off_the_axis_are_put_back_on_it() {
+    let mut pts = arc(40.0, std::f64::consts::PI, 400);
+    pts[0][0] = 0.3;
+    if let Some(last) = pts.last_mut() {
+        last[0] = -0.2;
+    }
+    let p = contour_profile(&pts, ContourSampling::Radial).unwrap();
+    assert!(p.iter().all(|v| (v - 40.0).abs() < 1e-3), "{p:?}");
+    // a half model's last point a little below its plane
+    let mut half = arc(40.0, std::f64::consts::FRAC_PI_2, 400);
+    if let Some(last) = half.last_mut() {
+        last[1] = -0.2;
+    }
+    let p = contour_profile(&half, ContourSampling::Radial).unwrap();
+    assert!(p.iter().all(|v| (v - 40.0).abs() < 1e-3), "{p:?}");
 }
