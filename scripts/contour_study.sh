@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # A contour study of the paper, one command: its resumable training set and mesh pairs, the
-# network with contours (shipped as models/<model>; inputs whitened to 64 principal
-# components) and without (same set, force only), and
+# network with contours (shipped as models/<model>; for flat40, whose 18 contours give 1152
+# inputs, whitened to 64 principal components) and without (same set, force only), and
 # both validated surrogate-only on hidden samples simulated on the balanced mesh from the
 # model's own scene file, noise-free and with 1 % force noise plus 0.3 um contour noise.
 #
@@ -25,8 +25,8 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 study=${1:?usage: scripts/contour_study.sh flat40|sphere [WORKDIR]}
 case $study in
-flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours ;;
-sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours ;;
+flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours pca="--pca-components 64" ;;
+sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours pca="" ;;
 *)
     echo "unknown study \`$study\`: use flat40 or sphere" >&2
     exit 2
@@ -46,36 +46,42 @@ target=${CARGO_TARGET_DIR:-$root/target}/release
 bin=$target/oocyte
 
 rows=()
+# step LABEL OUT CMD...: runs CMD (its output into OUT, or to stderr when OUT is ""),
+# appends a row of its wall time
 step() {
-    local label=$1 start
-    shift
+    local label=$1 out=$2 start
+    shift 2
     start=$(date +%s.%N)
-    "$@" >&2
+    if [[ -n $out ]]; then
+        "$@" >"$out"
+    else
+        "$@" >&2
+    fi
     rows+=("| $label | $(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.0f", b - a }') |")
 }
 ok_samples() { grep -c '"status":"ok"' "$1/samples.jsonl" || true; }
 
-step "training set ($spec, $threads threads)" \
+step "training set ($spec, $threads threads)" "" \
     "$bin" dataset "examples/datasets/$spec" --out "$work/set" --threads "$threads" --resume
-step "mesh pairs (first 150 of $pairs)" \
+step "mesh pairs (first 150 of $pairs)" "" \
     "$bin" dataset "examples/datasets/$pairs" --out "$work/pairs" --samples 150 --threads "$threads" --resume
 rm -rf "$work/force-only"
-step "training with contours (models/$model)" \
-    "$bin" train "$work/set" --out "models/$model" --mesh-pairs "$work/pairs" --contours --pca-components 64
-step "training without contours (force only)" \
+step "training with contours (models/$model)" "" \
+    "$bin" train "$work/set" --out "models/$model" --mesh-pairs "$work/pairs" --contours $pca
+step "training without contours (force only)" "" \
     "$bin" train "$work/set" --out "$work/force-only" --mesh-pairs "$work/pairs"
-step "hidden samples (balanced mesh) and noise-free validation" \
+step "hidden samples (balanced mesh) and noise-free validation" "$work/clean.md" \
     "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
-    --out "$work/validation" --figure "docs/figures/${study}_contours.png" >"$work/clean.md"
-step "validation with noise" \
+    --out "$work/validation" --figure "docs/figures/${study}_contours.png"
+step "validation with noise" "$work/noisy.md" \
     "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
-    --out "$work/validation" --noise 0.3 --figure "docs/figures/${study}_contours_noisy.png" >"$work/noisy.md"
+    --out "$work/validation" --noise 0.3 --figure "docs/figures/${study}_contours_noisy.png"
 
 for s in $noises; do
-    step "noise curve: training and validation at $s um" bash -c '
-        "$1" train "$2/set" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours --pca-components 64 --contour-noise-um "$3" &&
+    step "noise curve: training and validation at $s um" "" bash -c '
+        "$1" train "$2/set" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours $6 --contour-noise-um "$3" &&
         "$4" "$2/noise_$3" --n "$5" --out "$2/validation" --noise "$3" --figure "$2/noise_$3.png" >"$2/noise_$3.md"' \
-        _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden"
+        _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden" "$pca"
 done
 
 echo "| step | wall s |"

@@ -209,7 +209,8 @@ fn name_seed(name: &str) -> u64 {
 /// in `scenes`: its indenter and protocol) the mesh discrepancy added when the draw has one,
 /// the record synthesised and cleaned ([`observe_curve`]; each curve its own noise, seeded
 /// by its name), and the cleaned curve made a history with [`history_from_curve`] up to the
-/// clean history's last time. Every contour gets the draw's pixel noise
+/// clean history's last time. Every contour gets the draw's mesh discrepancy (when the
+/// pairs record it) and pixel noise
 /// ([`MeasurementDraw::add_contour_noise`], each contour its own, seeded by its name). An `Err` names the history
 /// and what failed (a history without a scene, or a record cleaning refuses).
 pub fn observe(
@@ -225,6 +226,9 @@ pub fn observe(
         ..SampleOutputs::default()
     };
     for (name, c) in &mut out.contours {
+        if let (Some(d), Some((index, scale))) = (discrepancy, draw.mesh_discrepancy) {
+            d.apply_contour(name, c, index, scale);
+        }
         draw.add_contour_noise(c, name_seed(name));
     }
     for (name, h) in &outputs.histories {

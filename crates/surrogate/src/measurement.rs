@@ -297,33 +297,65 @@ pub type DifferenceCurve = (Vec<f64>, Vec<f64>);
 pub struct MeshDiscrepancy {
     /// History name (of the training set) -> pairs, each (time_s, delta).
     pub curves: BTreeMap<String, Vec<DifferenceCurve>>,
+    /// Contour key (of the training set) -> pairs, each the fine contour minus the training
+    /// one (um, value by value), when both sets record that contour; the same pairs, in the
+    /// same order, as `curves`.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub contours: BTreeMap<String, Vec<Vec<f64>>>,
 }
 
 impl MeshDiscrepancy {
     /// Pairs the samples of `train` and `fine` by id. `names` maps each history name of the
     /// training set to the name of the same scene in the fine set (e.g. `"flat:fast"` ->
-    /// `"flat:balanced"`). Samples missing in either set, or failed, are skipped.
+    /// `"flat:balanced"`). Samples missing in either set, or failed, are skipped. When the
+    /// fine set records contours, every contour of a training history (key
+    /// `"<history>/<rest>"`) pairs with the fine set's `"<fine name>/<rest>"`, and a sample
+    /// without all of them is skipped too.
     pub fn from_pairs(train: &Dataset, fine: &Dataset, names: &[(String, String)]) -> Result<Self> {
         let fine_by_id: BTreeMap<u64, &SampleOutputs> = fine
             .records
             .iter()
             .filter_map(|r| r.outputs.as_ref().map(|o| (r.id, o)))
             .collect();
+        let fine_has_contours = fine_by_id.values().any(|o| !o.contours.is_empty());
         let mut curves: BTreeMap<String, Vec<DifferenceCurve>> = BTreeMap::new();
+        let mut contours: BTreeMap<String, Vec<Vec<f64>>> = BTreeMap::new();
         for r in &train.records {
             let (Some(o), Some(f)) = (r.outputs.as_ref(), fine_by_id.get(&r.id)) else {
                 continue;
             };
             let mut per = Vec::new();
+            let mut per_contour = Vec::new();
+            let mut complete = true;
             for (tn, fname) in names {
                 let (Some(ht), Some(hf)) = (o.histories.get(tn), f.histories.get(fname)) else {
-                    per.clear();
+                    complete = false;
                     break;
                 };
                 per.push((tn.clone(), relative_difference(ht, hf)));
+                if !fine_has_contours {
+                    continue;
+                }
+                for (key, ct) in o.contours.iter().filter(|(k, _)| {
+                    k.strip_prefix(tn.as_str())
+                        .is_some_and(|rest| rest.starts_with('/'))
+                }) {
+                    let fine_key = format!("{fname}{}", &key[tn.len()..]);
+                    match f.contours.get(&fine_key) {
+                        Some(cf) if cf.len() == ct.len() => per_contour
+                            .push((key.clone(), cf.iter().zip(ct).map(|(a, b)| a - b).collect())),
+                        _ => complete = false,
+                    }
+                }
+            }
+            if !complete {
+                continue;
             }
             for (name, d) in per {
                 curves.entry(name).or_default().push(d);
+            }
+            for (key, d) in per_contour {
+                contours.entry(key).or_default().push(d);
             }
         }
         if curves.values().all(|v| v.is_empty()) {
@@ -334,7 +366,22 @@ impl MeshDiscrepancy {
                 ),
             });
         }
-        Ok(MeshDiscrepancy { curves })
+        Ok(MeshDiscrepancy { curves, contours })
+    }
+
+    /// `values` (contour `key` of the training set) with pair `index` scaled by `scale`
+    /// added: `c + scale (c_fine - c_train)`. A key without pairs is left as it is.
+    pub fn apply_contour(&self, key: &str, values: &mut [f64], index: usize, scale: f64) {
+        let Some(d) = self
+            .contours
+            .get(key)
+            .and_then(|v| v.get(index % v.len().max(1)))
+        else {
+            return;
+        };
+        for (v, d) in values.iter_mut().zip(d) {
+            *v += scale * d;
+        }
     }
 
     /// Number of pairs (the smallest count over the history names).
@@ -470,10 +517,63 @@ mod tests {
         let (tt, d) = relative_difference(&train, &fine);
         let disc = MeshDiscrepancy {
             curves: BTreeMap::from([("flat".to_string(), vec![(tt, d)])]),
+            contours: BTreeMap::new(),
         };
         let h = disc.apply("flat", &train, 0, 1.0);
         approx::assert_relative_eq!(h.force_nn[10], 102.0, max_relative = 1e-12);
         let h = disc.apply("flat", &train, 0, 2.0);
         approx::assert_relative_eq!(h.force_nn[5], 52.0, max_relative = 1e-12);
+    }
+
+    /// Pairs by id give each training contour the fine set's same contour (its template
+    /// name swapped) minus its own; a scaled pair is added value by value.
+    #[test]
+    fn contour_pairs_pair_by_id_and_key() {
+        let h = |k: f64| ForceHistory {
+            time_s: vec![0.0, 1.0, 2.0],
+            force_nn: vec![0.0, k, 2.0 * k],
+        };
+        let record = |id: u64, name: &str, k: f64, c: Vec<f64>| crate::dataset::SampleRecord {
+            id,
+            parameters: BTreeMap::new(),
+            status: crate::dataset::SampleStatus::Ok,
+            reason: None,
+            wall_s: 0.0,
+            outputs: Some(SampleOutputs {
+                histories: BTreeMap::from([(name.to_string(), h(k))]),
+                contours: BTreeMap::from([(format!("{name}/outer@10"), c)]),
+            }),
+        };
+        let set = |records| Dataset {
+            space: crate::ParameterSpace::oocyte_default(),
+            records,
+            n_failed: 0,
+        };
+        let train = set(vec![
+            record(1, "f.toml", 1.0, vec![75.0, 74.0]),
+            record(2, "f.toml", 2.0, vec![70.0, 69.0]),
+            record(3, "f.toml", 3.0, vec![60.0, 61.0]),
+        ]);
+        let fine = set(vec![
+            record(3, "f.toml:balanced", 3.3, vec![60.5, 60.0]),
+            record(1, "f.toml:balanced", 1.1, vec![75.1, 74.3]),
+        ]);
+        let names = [("f.toml".to_string(), "f.toml:balanced".to_string())];
+        let d = MeshDiscrepancy::from_pairs(&train, &fine, &names).unwrap();
+        assert_eq!(d.len(), 2);
+        let pairs = &d.contours["f.toml/outer@10"];
+        assert_eq!(pairs.len(), 2);
+        for (got, want) in pairs.iter().zip([[0.1, 0.3], [0.5, -1.0]]) {
+            for (g, w) in got.iter().zip(want) {
+                approx::assert_abs_diff_eq!(*g, w, epsilon = 1e-12);
+            }
+        }
+        let mut c = vec![10.0, 20.0];
+        d.apply_contour("f.toml/outer@10", &mut c, 1, 2.0);
+        approx::assert_abs_diff_eq!(c[0], 11.0, epsilon = 1e-12);
+        approx::assert_abs_diff_eq!(c[1], 18.0, epsilon = 1e-12);
+        // an unknown key is left alone
+        d.apply_contour("g.toml/outer@10", &mut c, 0, 1.0);
+        approx::assert_abs_diff_eq!(c[0], 11.0, epsilon = 1e-12);
     }
 }
