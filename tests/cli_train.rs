@@ -52,6 +52,37 @@ sample_dt_s = 0.5
     )
 }
 
+/// A set spec over the sphere's `G` (0.5-5 kPa) and `kappa` (`kappa` kPa), with `outputs`
+/// (TOML, may be empty).
+fn sphere_spec(count: usize, seed: u64, kappa: [f64; 2], outputs: &str) -> String {
+    format!(
+        r#"
+templates = ["sphere.toml"]
+count = {count}
+seed = {seed}
+{outputs}
+[[space.parameters]]
+name = "G"
+low = 0.5
+high = 5.0
+unit = "kPa"
+sets = [{{ region = "body", key = "static.shear_kpa" }}]
+[[space.parameters]]
+name = "kappa"
+low = {:?}
+high = {:?}
+unit = "kPa"
+sets = [{{ region = "body", key = "bulk_kpa" }}]
+"#,
+        kappa[0], kappa[1]
+    )
+}
+
+/// `DIR/calibration.json`.
+fn calibration(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("calibration.json")).unwrap()).unwrap()
+}
+
 fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
@@ -61,27 +92,7 @@ fn a_model_trained_on_a_sphere_calibrates_on_the_sphere() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     std::fs::write(d.join("sphere.toml"), sphere(1.0, 10.0)).unwrap();
-    std::fs::write(
-        d.join("spec.toml"),
-        r#"
-templates = ["sphere.toml"]
-count = 24
-seed = 3
-[[space.parameters]]
-name = "G"
-low = 0.5
-high = 5.0
-unit = "kPa"
-sets = [{ region = "body", key = "static.shear_kpa" }]
-[[space.parameters]]
-name = "kappa"
-low = 5.0
-high = 50.0
-unit = "kPa"
-sets = [{ region = "body", key = "bulk_kpa" }]
-"#,
-    )
-    .unwrap();
+    std::fs::write(d.join("spec.toml"), sphere_spec(24, 3, [5.0, 50.0], "")).unwrap();
     let (data, model) = (d.join("data"), d.join("model"));
     ok(&[
         "dataset",
@@ -127,9 +138,7 @@ sets = [{ region = "body", key = "bulk_kpa" }]
         "--out",
         path(&out),
     ]);
-    let cal: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
-            .unwrap();
+    let cal = calibration(&out);
     let g = cal["parameters"]["G"].as_f64().unwrap();
     assert!((g / 2.0 - 1.0).abs() < 0.05, "G = {g} kPa (truth 2): {cal}");
     // the model's scene, not the default oocyte, and its protocol is the training one
@@ -158,28 +167,10 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
             + "[output]\ncontours_at_s = [10.0]\n"
     };
     std::fs::write(d.join("sphere.toml"), scene(1.0, 10.0)).unwrap();
+    let outputs = "[outputs]\nforce = true\ncontours_at_s = [10.0]\n";
     std::fs::write(
         d.join("spec.toml"),
-        r#"
-templates = ["sphere.toml"]
-count = 32
-seed = 5
-[outputs]
-force = true
-contours_at_s = [10.0]
-[[space.parameters]]
-name = "G"
-low = 0.5
-high = 5.0
-unit = "kPa"
-sets = [{ region = "body", key = "static.shear_kpa" }]
-[[space.parameters]]
-name = "kappa"
-low = 1.0
-high = 100.0
-unit = "kPa"
-sets = [{ region = "body", key = "bulk_kpa" }]
-"#,
+        sphere_spec(32, 5, [1.0, 100.0], outputs),
     )
     .unwrap();
     let (data, model) = (d.join("data"), d.join("model"));
@@ -273,9 +264,7 @@ sets = [{ region = "body", key = "bulk_kpa" }]
         "--out",
         path(&out),
     ]);
-    let cal: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("calibration.json")).unwrap())
-            .unwrap();
+    let cal = calibration(&out);
     let g = cal["parameters"]["G"].as_f64().unwrap();
     assert!((g / 2.0 - 1.0).abs() < 0.15, "G = {g} kPa (truth 2): {cal}");
     let p = &cal["posterior"]["kappa"];

@@ -14,9 +14,10 @@
 //! independent normal noise of U um in r and in z; without, the files are used as
 //! simulated.
 //!
-//! Prints one markdown table: per model and parameter, R^2 of the log parameters (posterior
-//! median against truth) and the coverage of the 90 % intervals; then the wall time of the
-//! hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present),
+//! Prints one markdown table: per model and parameter, the samples it calibrated (a
+//! calibration that fails is reported on stderr and left out), R^2 of the log parameters
+//! (posterior median against truth) and the coverage of the 90 % intervals; then the wall
+//! time of the hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present),
 //! `OUT/report.json` and the predicted-against-true figure (normalised log coordinates, a
 //! row per model, a column per parameter) to `--figure PATH` (default
 //! `OUT/predicted_vs_true.png`).
@@ -202,7 +203,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut rows = Vec::new();
     let mut scatter: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
     println!(
-        "| model | contours read | parameter | R^2 (log) | 90 % coverage |\n|---|---|---|---|---|"
+        "| model | contours read | parameter | calibrated | R^2 (log) | 90 % coverage |\n|---|---|---|---|---|---|"
     );
     for (dir, model) in dirs.iter().zip(&models) {
         let mut truth: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
@@ -262,10 +263,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 n: truth[j].len(),
             };
             println!(
-                "| {} | {} | {} | {:.3} | {:.0} % |",
+                "| {} | {} | {} | {} of {} | {:.3} | {:.0} % |",
                 row.model,
                 row.contours,
                 row.parameter,
+                row.n,
+                ok.len(),
                 row.r2_log,
                 100.0 * row.coverage_90
             );
