@@ -208,7 +208,7 @@ def calibrate(
     *,
     model: PathLike,
     sharp: Union[None, PathLike, Mapping[str, Any]] = None,
-    contours: Any = None,
+    contours: Union[None, PathLike, Mapping[str, Mapping[float, Any]]] = None,
     fix: Optional[Mapping[str, float]] = None,
     surrogate_only: bool = False,
     refine: Optional[Sequence[str]] = None,
@@ -245,8 +245,12 @@ def calibrate(
     sharp:
         A sharp-indenter curve of the same cell (CSV path or dict of arrays), fitted jointly.
     contours:
-        Reserved: contour-based calibration is not implemented in the engine yet; giving
-        contours raises ``ValueError``.
+        Deformed contours of the main curve, for a model trained with contours (``oocyte
+        train --contours``): a folder of ``contour_<name>_t<time>.csv`` files as ``oocyte
+        simulate`` writes them (``--contours DIR``), or ``{name: {time_s: (n, 2) array of
+        (r_um, z_um)}}``, the shape ``simulate`` returns (the cell's centre at the origin,
+        from the top pole, time since contact). A model that reads none ignores them, with a
+        note.
     fix:
         Parameters known beforehand, ``{name: value}`` (``--fix``), in the model's units.
     surrogate_only:
@@ -289,11 +293,28 @@ def calibrate(
     RuntimeError
         A simulation of the fit failed.
     """
-    if contours is not None:
-        raise ValueError(
-            "contours: contour-based calibration is not implemented yet: the engine fits force"
-            " curves only; leave contours out"
-        )
+    contour_dir, contour_list = None, None
+    if isinstance(contours, Mapping):
+        contour_list = []
+        for cname, by_time in contours.items():
+            if not isinstance(by_time, Mapping):
+                raise ValueError(
+                    f"contours[{cname!r}]: give {{time_s: (n, 2) array}}, as simulate returns"
+                )
+            for t, pts in by_time.items():
+                a = np.asarray(pts, dtype=np.float64)
+                if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < 3 or not np.isfinite(a).all():
+                    raise ValueError(
+                        f"contours[{cname!r}][{t!r}]: an (n, 2) array of finite (r_um, z_um),"
+                        f" n >= 3 (got shape {a.shape})"
+                    )
+                contour_list.append((str(cname), float(t), a.tolist()))
+    elif contours is not None:
+        contour_dir = _path(contours, "contours")
+        if contour_dir is None:
+            raise ValueError(
+                f"contours: a {type(contours).__name__} is neither a folder nor a dict of contours"
+            )
     for flag, value in (("mesh", mesh), ("sharp_mesh", sharp_mesh)):
         if value not in MESH_PRESETS:
             raise ValueError(f'{flag} {value}: use "fast", "balanced" or "reference"')
@@ -324,6 +345,7 @@ def calibrate(
         meta or None,
         name,
         (sharp_path, sharp_cols),
+        (contour_dir, contour_list),
         model_path,
         fixed,
         None if refine is None else [str(r) for r in refine],
@@ -504,6 +526,9 @@ def train(
     measurement: str = "default",
     mesh_pairs: Optional[PathLike] = None,
     histories: Optional[Sequence[str]] = None,
+    contours: bool = False,
+    contour_noise_um: Union[None, float, Sequence[float]] = None,
+    pca_components: Optional[int] = None,
     progress: bool = True,
 ) -> Dict[str, Any]:
     """Train the inverse network on a dataset (``oocyte train DIR --out MODEL_DIR``).
@@ -528,6 +553,14 @@ def train(
         A set of the same design on a finer mesh (mesh discrepancy of the measurement model).
     histories:
         Histories the network reads (default: all of the set's), e.g. ``["flat:fast"]``.
+    contours:
+        Also read the set's contours, with the measurement model's pixel noise
+        (``--contours``).
+    contour_noise_um:
+        That pixel noise, um: ``(low, high)`` (a standard deviation per sample drawn
+        uniform between them) or one number (default 0.1-0.6; ``--contour-noise-um``).
+    pca_components:
+        Whiten the inputs to at most this many principal components (``--pca-components``).
     progress:
         Show a progress display while training (the engine reports no epochs: it shows the
         elapsed time).
@@ -544,6 +577,16 @@ def train(
         histories = [str(h).strip() for h in histories if str(h).strip()]
         if not histories:
             raise ValueError("histories: give history names, e.g. ['flat:fast', 'sharp:fast']")
+    noise = None
+    if contour_noise_um is not None:
+        lo_hi = np.atleast_1d(np.asarray(contour_noise_um, dtype=np.float64))
+        if lo_hi.shape not in ((1,), (2,)) or not np.isfinite(lo_hi).all() or lo_hi.min() < 0 or lo_hi[0] > lo_hi[-1]:
+            raise ValueError(
+                f"contour_noise_um {contour_noise_um!r}: (low, high) or one number, um, finite, >= 0, low <= high"
+            )
+        noise = [float(lo_hi[0]), float(lo_hi[-1])]
+    if pca_components is not None and (not isinstance(pca_components, int) or pca_components < 1):
+        raise ValueError(f"pca_components {pca_components!r}: use a positive integer")
     bar = _Progress(None, "train", "s", progress)
     start = time.monotonic()
     try:
@@ -555,6 +598,9 @@ def train(
             measurement,
             _path(mesh_pairs, "mesh_pairs"),
             histories,
+            bool(contours),
+            noise,
+            pca_components,
             lambda: bar.update(int(time.monotonic() - start)),
         )
     finally:

@@ -276,10 +276,48 @@ def test_posterior_samples_are_arrays(surrogate_cal: dict):
     assert fixed["fixed"] == {"kappa_z": 40.0}
 
 
+SPHERE_MODEL = ROOT / "models/sphere-contours"
+SPHERE_SCENE = ROOT / "examples/datasets/sphere61.toml"
+
+
+def test_calibrate_reads_contours_as_the_cli_does(tmp_path: Path, cli):
+    """A sphere pressed to its radius (G = kappa = 1 kPa): the contours simulate returns, or
+    the folder it writes, feed the contour model exactly as `oocyte calibrate --contours`;
+    without them the model says which file it needs."""
+    sim = oocyte.simulate(SPHERE_SCENE, out=tmp_path / "sim")
+    force = tmp_path / "sim/force.csv"
+    by_dict = oocyte.calibrate(force, model=SPHERE_MODEL, indenter="sharp", contours=sim["contours"],
+                               surrogate_only=True, samples=0)
+    by_dir = oocyte.calibrate(force, model=SPHERE_MODEL, indenter="sharp", contours=tmp_path / "sim",
+                              surrogate_only=True, samples=0)
+    p = cli("calibrate", str(force), "--model", str(SPHERE_MODEL), "--indenter", "sharp", "--contours",
+            str(tmp_path / "sim"), "--surrogate-only", "--out", str(tmp_path / "c"))
+    assert p.returncode == 0, p.stderr
+    ref = json.loads((tmp_path / "c/calibration.json").read_text())
+    assert comparable(by_dir) == comparable(ref)
+    assert by_dict["posterior"] == by_dir["posterior"]
+    for name in ("G", "kappa"):
+        q = by_dir["posterior"][name]
+        assert q["q05"] <= 1.0 <= q["q95"], (name, q)
+    assert abs(by_dir["parameters"]["G"] - 1.0) < 0.1, by_dir["parameters"]
+    one_line_value_error(
+        lambda: oocyte.calibrate(force, model=SPHERE_MODEL, indenter="sharp", surrogate_only=True),
+        "contour_outer_t10.csv", "--contours",
+    )
+
+
 def test_calibrate_bad_input(tmp_path: Path):
     one_line_value_error(
         lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, contours={"outer": np.zeros((3, 2))}),
-        "contours", "not implemented",
+        "contours['outer']", "time_s",
+    )
+    one_line_value_error(
+        lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, contours={"outer": {10.0: np.zeros((2, 2))}}),
+        "contours['outer'][10.0]", "n >= 3",
+    )
+    one_line_value_error(
+        lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, contours=tmp_path, surrogate_only=True),
+        "no contour_<name>_t<time>.csv",
     )
     one_line_value_error(lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, fix={"nope": 1.0}, surrogate_only=True), "nope")
     one_line_value_error(lambda: oocyte.calibrate(EXPERIMENT, model=tmp_path, surrogate_only=True))

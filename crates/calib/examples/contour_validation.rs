@@ -49,6 +49,9 @@ use serde::Serialize;
 mod common;
 use common::Args;
 
+/// A hidden sample: its folder and its true parameters.
+type Hidden = (PathBuf, BTreeMap<String, f64>);
+
 #[derive(Serialize)]
 struct Row {
     model: String,
@@ -174,7 +177,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let points = space.sample(Sampler::Halton, n, seed)?;
     let hidden = out.join("hidden");
     let clock = Instant::now();
-    let simulated: Vec<Result<(PathBuf, BTreeMap<String, f64>), String>> = points
+    let simulated: Vec<Result<Hidden, String>> = points
         .par_iter()
         .map(|p| {
             let dir = hidden.join(format!("{:03}", p.id));
@@ -190,7 +193,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         })
         .collect();
     let sim_s = clock.elapsed().as_secs_f64();
-    let ok: Vec<(PathBuf, BTreeMap<String, f64>)> = simulated
+    let ok: Vec<Hidden> = simulated
         .into_iter()
         .filter_map(|r| r.map_err(|e| eprintln!("contour_validation: {e}")).ok())
         .collect();

@@ -319,6 +319,10 @@ type CurveArg = (
     Option<(Vec<f64>, Vec<f64>, Vec<f64>, bool)>,
 );
 
+/// Contours of the main curve: a folder of `contour_<name>_t<time>.csv` files, or
+/// `(name, time_s, points)` triples.
+type ContourArg = (Option<PathBuf>, Option<Vec<(String, f64, Vec<[f64; 2]>)>>);
+
 fn columns((t, d, f, position): (Vec<f64>, Vec<f64>, Vec<f64>, bool)) -> Columns {
     Columns {
         time_s: t,
@@ -347,9 +351,9 @@ fn metadata_from(dict: Option<&Bound<'_, PyAny>>, origin: &str) -> PyResult<Meta
 
 /// `calibrate(...)`: `calibration.json` text and `samples` posterior draws (names, rows).
 #[pyfunction]
-#[pyo3(signature = (experiment, meta, name, sharp, model, fix, refine, surrogate_only,
-    radius_um, zona_thickness_um, indenter, image, pixel_size_um, mesh, sharp_mesh,
-    max_simulations, samples, seed))]
+#[pyo3(signature = (experiment, meta, name, sharp, contours, model, fix, refine,
+    surrogate_only, radius_um, zona_thickness_um, indenter, image, pixel_size_um, mesh,
+    sharp_mesh, max_simulations, samples, seed))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate_experiment(
     py: Python<'_>,
@@ -357,6 +361,7 @@ fn calibrate_experiment(
     meta: Option<&Bound<'_, PyAny>>,
     name: String,
     sharp: CurveArg,
+    contours: ContourArg,
     model: PathBuf,
     fix: BTreeMap<String, f64>,
     refine: Option<Vec<String>>,
@@ -421,6 +426,24 @@ fn calibrate_experiment(
         }
         (None, None) => return Err(value_err("experiment: give a path or a dict of arrays")),
     };
+    match contours {
+        (Some(dir), _) => {
+            exp.contours = calib::experiment::read_contours(&dir)
+                .map_err(|e| calib_err(None, e.into()))?;
+        }
+        (None, Some(list)) => {
+            exp.contours = list
+                .into_iter()
+                .map(|(name, time_s, points)| calib::experiment::ObservedContour {
+                    path: PathBuf::from(format!("contours[{name:?}][{time_s}]")),
+                    name,
+                    time_s,
+                    points,
+                })
+                .collect();
+        }
+        (None, None) => {}
+    }
     if let (None, Some(cols)) = sharp {
         let sharp_name = format!("{}_sharp", exp.name);
         let text = columns(cols)
@@ -520,11 +543,13 @@ fn dataset_size(
     Ok((parsed.count, in_shard))
 }
 
-/// `train(dataset, out, preset, seed, measurement, mesh_pairs, histories, progress)`:
+/// `train(dataset, out, preset, seed, measurement, mesh_pairs, histories, contours,
+/// contour_noise_um, pca_components, progress)`:
 /// `oocyte train`; saves the model, its report and the scene file of each history its
 /// network reads into `out`, returns (report JSON, table).
 #[pyfunction]
-#[pyo3(signature = (dataset, out, preset, seed, measurement, mesh_pairs, histories, progress))]
+#[pyo3(signature = (dataset, out, preset, seed, measurement, mesh_pairs, histories, contours,
+    contour_noise_um, pca_components, progress))]
 #[allow(clippy::too_many_arguments)]
 fn train(
     py: Python<'_>,
@@ -535,6 +560,9 @@ fn train(
     measurement: String,
     mesh_pairs: Option<PathBuf>,
     histories: Option<Vec<String>>,
+    contours: bool,
+    contour_noise_um: Option<[f64; 2]>,
+    pca_components: Option<usize>,
     progress: Option<&Bound<'_, PyAny>>,
 ) -> PyResult<(String, String)> {
     let preset = match preset.as_str() {
@@ -555,8 +583,21 @@ fn train(
             )));
         }
     };
+    let mut measurement = measurement;
+    if let Some(range) = contour_noise_um {
+        match measurement.as_mut() {
+            Some(m) if contours => m.contour_noise_um = range,
+            _ => {
+                return Err(value_err(
+                    "contour_noise_um needs contours=True and the default measurement model",
+                ));
+            }
+        }
+    }
     let mut config = TrainConfig::preset(preset, seed);
     config.histories = histories;
+    config.use_contours = contours;
+    config.pca_components = pca_components;
     // the templates before the training, as `oocyte train` reads them
     let templates = calib::training::dataset_templates(&dataset)
         .map_err(|e| value_err(one_line(e.to_string())))?;
