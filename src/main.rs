@@ -299,21 +299,8 @@ fn train(
             [a, b] => [a, b],
             _ => return Err(usage()),
         };
-        if !(range[0].is_finite()
-            && range[1].is_finite()
-            && 0.0 <= range[0]
-            && range[0] <= range[1])
-        {
-            return Err(usage());
-        }
-        match measurement.as_mut() {
-            Some(m) if contours => m.contour_noise_um = range,
-            _ => {
-                return Err(CliError::Usage(
-                    "--contour-noise-um needs --contours and the default measurement model".into(),
-                ));
-            }
-        }
+        calib::training::set_contour_noise(measurement.as_mut(), contours, range)
+            .map_err(|e| CliError::Usage(format!("--contour-noise-um {text}: {e}")))?;
     }
     oocyte::files::check_writable(out)?;
     let mut config = TrainConfig::preset(preset, seed);

@@ -36,7 +36,6 @@ use calib::calibrate::{CalibrationOptions, Model, calibrate, load_model};
 use calib::dataset::{apply_space, parse_contour_key};
 use calib::experiment::{Geometry, Indenter, Metadata, contour_file_key};
 use calib::measurement::write_experiment;
-use calib::scene::IndenterSpec;
 use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::sampling::Sampler;
@@ -163,10 +162,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .get(history)
         .ok_or("the first model's directory has no scene file of its history")?;
     // the kind a calibration reads the curve as: a flat punch, or any sphere as `sharp`
-    let indenter = match template.indenter {
-        IndenterSpec::Flat => Indenter::Flat,
-        IndenterSpec::Sphere { .. } => Indenter::Sharp,
-    };
+    let indenter = Indenter::of_spec(&template.indenter);
     let mut times: Vec<f64> = models
         .iter()
         .flat_map(|m| m.card().inputs.contours.iter())

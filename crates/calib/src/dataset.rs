@@ -21,6 +21,7 @@
 
 use std::path::{Path, PathBuf};
 
+use oocyte_geom::ContourKind;
 use surrogate::{ContourSampling, ForceHistory, OutputRequest, ParameterPoint, SampleOutputs};
 use tnt_constitutive::spec::{KineticsSpec, NetworkSpec, VolumetricSpec};
 
@@ -484,10 +485,10 @@ pub const CONTOUR_RAYS: usize = 64;
 /// contour along [`CONTOUR_RAYS`] rays evenly spaced from the top pole (polar angle 0) to
 /// the polar angle of the contour's last point: pi for a whole cell (it ends on the axis at
 /// the bottom pole), pi/2 for a half model on a symmetry plane (it ends on z = 0), its ends
-/// first put on the axis (and on the plane) ([`oocyte_geom::radial_profile`]). [`ContourSampling::ArcLength`]: [`CONTOUR_RAYS`]
-/// points equally spaced in arc length from the top pole, `r0, z0, r1, z1, ...` (um,
-/// [`oocyte_geom::arc_length_resample`]), for shapes the rays cannot read (a top pressed
-/// past the centre).
+/// first put on the axis (and on the plane). [`ContourSampling::ArcLength`]:
+/// [`CONTOUR_RAYS`] points equally spaced in arc length from the top pole, `r0, z0, r1, z1,
+/// ...` (um), for shapes the rays cannot read (a top pressed past the centre). Both are
+/// [`oocyte_geom::ContourKind::features`].
 pub fn contour_profile(
     points: &[[f64; 2]],
     sampling: ContourSampling,
@@ -513,11 +514,15 @@ pub fn contour_profile(
                     theta_max = angle;
                 }
             }
-            oocyte_geom::radial_profile(&p, [0.0, 0.0], CONTOUR_RAYS, theta_max)
-                .map(|p| p.radius_um)
+            ContourKind::Radial {
+                n: CONTOUR_RAYS,
+                theta_max_rad: theta_max,
+            }
+            .features(&p, [0.0, 0.0])
         }
-        ContourSampling::ArcLength => oocyte_geom::arc_length_resample(points, CONTOUR_RAYS)
-            .map(|p| p.into_iter().flatten().collect()),
+        ContourSampling::ArcLength => {
+            ContourKind::ArcLength { n: CONTOUR_RAYS }.features(points, [0.0, 0.0])
+        }
     }
 }
 

@@ -30,6 +30,14 @@ impl Indenter {
         }
     }
 
+    /// The kind a calibration reads a curve of `spec` as: flat, or sharp for any sphere.
+    pub fn of_spec(spec: &IndenterSpec) -> Self {
+        match spec {
+            IndenterSpec::Flat => Indenter::Flat,
+            IndenterSpec::Sphere { .. } => Indenter::Sharp,
+        }
+    }
+
     /// `"flat"` or `"sharp"`.
     pub fn name(self) -> &'static str {
         match self {

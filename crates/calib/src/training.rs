@@ -26,7 +26,7 @@ use crate::calibrate::ModelScenes;
 use crate::dataset::{Template, recorded_template, scene_file_name, template};
 use crate::experiment::Indenter;
 use crate::measurement::observe;
-use crate::scene::{IndenterSpec, ProtocolSpec};
+use crate::scene::ProtocolSpec;
 
 /// What can go wrong in [`train_model`]; each message is one line naming the directory.
 #[derive(Debug, Error)]
@@ -154,13 +154,35 @@ pub fn spec_model_scenes(specs: &[PathBuf], card: &ModelCard) -> Result<ModelSce
 pub fn scenes(dir: &Path) -> Result<BTreeMap<String, (Indenter, ProtocolSpec)>, TrainError> {
     let mut out = BTreeMap::new();
     for t in dataset_templates(dir)? {
-        let indenter = match t.scene.indenter {
-            IndenterSpec::Flat => Indenter::Flat,
-            IndenterSpec::Sphere { .. } => Indenter::Sharp,
-        };
-        out.insert(t.name, (indenter, t.scene.protocol));
+        out.insert(
+            t.name,
+            (Indenter::of_spec(&t.scene.indenter), t.scene.protocol),
+        );
     }
     Ok(out)
+}
+
+/// Sets the contour pixel noise of `measurement` to `range` (um, a standard deviation per
+/// sample drawn uniform in it): what `oocyte train --contour-noise-um` and the Python
+/// package's `contour_noise_um` set. It needs a measurement model and `use_contours`; the
+/// range is checked as [`MeasurementModel::validate`] checks it. The `Err` says what to fix.
+pub fn set_contour_noise(
+    measurement: Option<&mut MeasurementModel>,
+    use_contours: bool,
+    range: [f64; 2],
+) -> Result<(), String> {
+    let Some(m) = measurement.filter(|_| use_contours) else {
+        return Err(
+            "the contour noise needs contours read and the default measurement model".into(),
+        );
+    };
+    let checked = MeasurementModel {
+        contour_noise_um: range,
+        ..m.clone()
+    };
+    checked.validate().map_err(|e| e.to_string())?;
+    *m = checked;
+    Ok(())
 }
 
 /// The history names the network will read: `config.histories`, or every history of the

@@ -585,14 +585,8 @@ fn train(
     };
     let mut measurement = measurement;
     if let Some(range) = contour_noise_um {
-        match measurement.as_mut() {
-            Some(m) if contours => m.contour_noise_um = range,
-            _ => {
-                return Err(value_err(
-                    "contour_noise_um needs contours=True and the default measurement model",
-                ));
-            }
-        }
+        calib::training::set_contour_noise(measurement.as_mut(), contours, range)
+            .map_err(|e| value_err(format!("contour_noise_um {range:?}: {e}")))?;
     }
     let mut config = TrainConfig::preset(preset, seed);
     config.histories = histories;

@@ -230,7 +230,7 @@ impl MeasurementModel {
         let approach = rng.uniform() < self.approach_probability;
         let [a0, a1] = self.approach_s;
         let [m0, m1] = self.mesh_discrepancy_scale;
-        MeasurementDraw {
+        let mut draw = MeasurementDraw {
             white_noise: log_uniform_in(rng, w0, w1),
             low_frequency_noise: self.low_frequency_noise * rng.uniform(),
             low_frequency_time_s: log_uniform_in(rng, t0, t1),
@@ -252,28 +252,21 @@ impl MeasurementModel {
             } else {
                 None
             },
-            noise_seed: 0,
+            noise_seed: rng.next_u64(),
             contour_noise_um: 0.0,
+        };
+        let [lo, hi] = self.contour_noise_um;
+        if hi > 0.0 {
+            let mut stream = Rng::with_stream(draw.noise_seed, MeasurementDraw::CONTOUR_STREAM);
+            draw.contour_noise_um = uniform_in(&mut stream, lo, hi);
         }
-        .seeded(rng.next_u64(), self.contour_noise_um)
+        draw
     }
 }
 
 impl MeasurementDraw {
     /// Stream of the contour noise's draws, beside the force noise's ([`Rng::with_stream`]).
     pub const CONTOUR_STREAM: u64 = 0x636f_6e74;
-
-    /// This draw with noise seed `seed` and its contour noise drawn uniform in `[lo, hi]`
-    /// from the contour stream of that seed.
-    fn seeded(mut self, seed: u64, [lo, hi]: [f64; 2]) -> Self {
-        self.noise_seed = seed;
-        self.contour_noise_um = if hi > 0.0 {
-            uniform_in(&mut Rng::with_stream(seed, Self::CONTOUR_STREAM), lo, hi)
-        } else {
-            0.0
-        };
-        self
-    }
 
     /// Adds the draw's contour pixel noise to `values` (one contour's radii, um): independent
     /// normal deviates from a stream of the noise seed and `salt` (each contour its own).

@@ -11,7 +11,7 @@ use super::model::{CalibrationModel, history_indenter};
 use super::{CalibrationOptions, ParameterPosterior};
 use crate::dataset::{contour_profile, parse_contour_key};
 use crate::error::{Result, invalid};
-use crate::experiment::{Experiment, history_from_curve, median};
+use crate::experiment::{Experiment, contour_file_name, history_from_curve, median};
 use crate::scene::{GeometrySpec, IndenterSpec, Scene};
 
 /// The surrogate's inputs from the experiment: every history the model reads, the curve of
@@ -81,7 +81,8 @@ fn contour_input<M: CalibrationModel + ?Sized>(
             .map(|c| format!("{} at {} s", c.name, c.time_s))
             .collect();
         return Err(bad(format!(
-            "the model reads the {name} contour at {time_s} s (file contour_{name}_t{time_s}.csv): give it with --contours DIR (or the sidecar key `contours`){}",
+            "the model reads the {name} contour at {time_s} s (file {}): give it with --contours DIR (or the sidecar key `contours`){}",
+            contour_file_name(name, time_s),
             if have.is_empty() {
                 String::new()
             } else {

@@ -130,10 +130,7 @@ pub(super) fn named_indenter(history: &str) -> Option<Indenter> {
 
 /// The kind of curve a scene simulates: flat, or sharp for any sphere.
 pub(super) fn scene_indenter(scene: &Scene) -> Indenter {
-    match scene.indenter {
-        IndenterSpec::Flat => Indenter::Flat,
-        IndenterSpec::Sphere { .. } => Indenter::Sharp,
-    }
+    Indenter::of_spec(&scene.indenter)
 }
 
 /// A trained model directory: the network and its histories' scenes. Dereferences to the

@@ -23,6 +23,24 @@ pub struct ObservedContour {
     pub path: PathBuf,
 }
 
+/// The file name of contour `name` at `time_s`: `contour_<name>_t<time>.csv`, the time as
+/// Rust prints an f64 with `m` for a minus (what `oocyte simulate` writes and
+/// [`contour_file_key`] reads).
+///
+/// ```
+/// use calib::experiment::contour_file_name;
+/// assert_eq!(contour_file_name("outer", 40.0), "contour_outer_t40.csv");
+/// assert_eq!(contour_file_name("interface", -0.5), "contour_interface_tm0.5.csv");
+/// ```
+pub fn contour_file_name(name: &str, time_s: f64) -> String {
+    format!("contour_{name}_t{}.csv", file_time(time_s))
+}
+
+/// A time in a file name: as Rust prints an f64, with `m` for a minus.
+pub(crate) fn file_time(t: f64) -> String {
+    format!("{t}").replace('-', "m")
+}
+
 /// The name and time of a contour file name `contour_<name>_t<time>.csv` (a negative time
 /// written with `m` for the minus, as `oocyte simulate` writes it); None for another name.
 ///

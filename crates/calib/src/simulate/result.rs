@@ -5,6 +5,8 @@ use std::path::Path;
 
 use super::SimulationResult;
 use crate::error::{Error, Result};
+use crate::experiment::contour_file_name;
+use crate::experiment::contours::file_time;
 
 /// The process's peak resident memory (bytes, `VmHWM` of `/proc/self/status`; Linux only).
 pub(super) fn peak_memory_bytes() -> Option<u64> {
@@ -12,11 +14,6 @@ pub(super) fn peak_memory_bytes() -> Option<u64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
-}
-
-fn format_time(t: f64) -> String {
-    let s = format!("{t}");
-    s.replace('-', "m")
 }
 
 impl SimulationResult {
@@ -35,10 +32,10 @@ impl SimulationResult {
         names.extend(
             self.contours
                 .iter()
-                .map(|c| format!("contour_{}_t{}.csv", c.name, format_time(c.time_s))),
+                .map(|c| contour_file_name(&c.name, c.time_s)),
         );
         if let Some((_, _, t)) = &self.fields {
-            names.push(format!("fields_t{}.vtu", format_time(*t)));
+            names.push(format!("fields_t{}.vtu", file_time(*t)));
         }
         names
     }
@@ -57,7 +54,7 @@ impl SimulationResult {
             for p in &c.points {
                 s.push_str(&format!("{},{}\n", p[0], p[1]));
             }
-            let name = format!("contour_{}_t{}.csv", c.name, format_time(c.time_s));
+            let name = contour_file_name(&c.name, c.time_s);
             files.push((name, s.into_bytes()));
         }
         if let Some((mesh, u, t)) = &self.fields {
@@ -71,10 +68,7 @@ impl SimulationResult {
                 context: "output.vtk".into(),
                 source,
             })?;
-            files.push((
-                format!("fields_t{}.vtu", format_time(*t)),
-                text.into_bytes(),
-            ));
+            files.push((format!("fields_t{}.vtu", file_time(*t)), text.into_bytes()));
         }
         let json = serde_json::to_string_pretty(&self.summary)
             .map_err(|e| crate::error::invalid("summary", "(json)", e.to_string()))?;
