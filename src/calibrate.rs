@@ -29,6 +29,8 @@ pub struct Flags {
     pub indenter: Option<String>,
     pub sharp: Option<PathBuf>,
     pub contours: Option<PathBuf>,
+    pub contour_noise_um: Option<f64>,
+    pub contours_surrogate_only: bool,
     pub mesh: String,
     pub sharp_mesh: String,
     pub sharp_tip_fraction: Option<f64>,
@@ -91,6 +93,8 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         max_simulations: flags.max_simulations,
         sample_dt_s: flags.fe_dt_s.unwrap_or(defaults.sample_dt_s),
         ramp_rate_step: flags.fe_ramp_rate_step.unwrap_or(defaults.ramp_rate_step),
+        fit_contours: !flags.contours_surrogate_only,
+        contour_noise_um: flags.contour_noise_um,
         ..defaults
     };
     opts.check().map_err(CliError::Calib)?;

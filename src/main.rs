@@ -155,9 +155,17 @@ enum Command {
         sharp: Option<PathBuf>,
         /// Folder of deformed contours of the curve, contour_<outer|interface>_t<time>.csv
         /// (r_um,z_um, the cell's centre at the origin, time since contact), as `oocyte
-        /// simulate` writes them: read by a model trained with `oocyte train --contours`.
+        /// simulate` writes them: read by a model trained with `oocyte train --contours`,
+        /// and fitted with the force by the finite element refinement.
         #[arg(long)]
         contours: Option<PathBuf>,
+        /// Pixel noise of the contours in the refinement, um (default: estimated from the
+        /// contours themselves); the mesh's contour error is added to it.
+        #[arg(long, allow_negative_numbers = true)]
+        contour_noise_um: Option<f64>,
+        /// Give the contours to the surrogate only: the refinement fits the force alone.
+        #[arg(long)]
+        contours_surrogate_only: bool,
         /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
         #[arg(long, default_value = "fast")]
         mesh: String,
@@ -416,6 +424,8 @@ fn main() -> ExitCode {
             indenter,
             sharp,
             contours,
+            contour_noise_um,
+            contours_surrogate_only,
             mesh,
             sharp_mesh,
             sharp_tip_fraction,
@@ -437,6 +447,8 @@ fn main() -> ExitCode {
                 indenter,
                 sharp,
                 contours,
+                contour_noise_um,
+                contours_surrogate_only,
                 mesh,
                 sharp_mesh,
                 sharp_tip_fraction,

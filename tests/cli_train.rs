@@ -273,4 +273,49 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
         lo <= 5.0 && 5.0 <= hi,
         "kappa 90 % interval [{lo}, {hi}] (truth 5): {cal}"
     );
+    assert_eq!(cal["contours"].as_array().map(Vec::len), Some(0), "{cal}");
+    // the refinement fits the contour with the force: the truth's own mesh, so at the
+    // optimum the model's contour lies on the observed one, far inside its sd (nearly all
+    // of it the fast mesh's contour error at 10 um, one pattern over the contour's 64
+    // values), and the truth is found
+    let refine = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            path(&exp),
+            "--model",
+            path(&model),
+            "--contours",
+            path(&truth),
+            "--max-simulations",
+            "16",
+            "--out",
+            path(out),
+        ];
+        args.extend_from_slice(extra);
+        ok(&args);
+        calibration(out)
+    };
+    let cal = refine(&d.join("fit"), &[]);
+    let fitted = cal["contours"].as_array().unwrap();
+    assert_eq!(fitted.len(), 1, "{cal}");
+    assert_eq!(fitted[0]["name"], "outer");
+    assert_eq!(fitted[0]["time_s"].as_f64(), Some(10.0));
+    let (rms, sd) = (
+        fitted[0]["rms_um"].as_f64().unwrap(),
+        fitted[0]["sigma_um"].as_f64().unwrap(),
+    );
+    let mesh = oocyte::calib::calibrate::mesh_contour_error("fast", 10.0)
+        * (64.0 / oocyte::calib::calibrate::MESH_CONTOUR_DOF).sqrt();
+    assert!(sd >= mesh && sd < mesh + 0.01, "sd {sd} um (mesh {mesh})");
+    assert!(rms < 0.2 * sd, "contour RMS {rms} um against sd {sd}");
+    // a noise-free contour reads as nearly no pixel noise (the kinks of its polyline)
+    assert!(cal["contour_noise_um"].as_f64().unwrap() < 0.03, "{cal}");
+    for (name, truth) in [("G", 2.0), ("kappa", 5.0)] {
+        let v = cal["parameters"][name].as_f64().unwrap();
+        assert!((v / truth - 1.0).abs() < 0.05, "{name} {v} (truth {truth})");
+    }
+    // given to the surrogate only: the refinement fits the force alone
+    let cal = refine(&d.join("force"), &["--contours-surrogate-only"]);
+    assert_eq!(cal["contours"].as_array().map(Vec::len), Some(0), "{cal}");
+    assert!(cal["contour_noise_um"].is_null(), "{cal}");
 }

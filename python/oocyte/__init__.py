@@ -209,6 +209,8 @@ def calibrate(
     model: PathLike,
     sharp: Union[None, PathLike, Mapping[str, Any]] = None,
     contours: Union[None, PathLike, Mapping[str, Mapping[float, Any]]] = None,
+    contour_noise_um: Optional[float] = None,
+    contours_surrogate_only: bool = False,
     fix: Optional[Mapping[str, float]] = None,
     surrogate_only: bool = False,
     refine: Optional[Sequence[str]] = None,
@@ -249,8 +251,14 @@ def calibrate(
         train --contours``): a folder of ``contour_<name>_t<time>.csv`` files as ``oocyte
         simulate`` writes them (``--contours DIR``), or ``{name: {time_s: (n, 2) array of
         (r_um, z_um)}}``, the shape ``simulate`` returns (the cell's centre at the origin,
-        from the top pole, time since contact). A model that reads none ignores them, with a
-        note.
+        from the top pole, time since contact). The finite element refinement fits them with
+        the force, whether the model reads them or not.
+    contour_noise_um:
+        Pixel noise of the contours in the refinement, um (``--contour-noise-um``; default:
+        estimated from the contours); the mesh's contour error is added to it.
+    contours_surrogate_only:
+        Give the contours to the surrogate only; the refinement fits the force alone
+        (``--contours-surrogate-only``).
     fix:
         Parameters known beforehand, ``{name: value}`` (``--fix``), in the model's units.
     surrogate_only:
@@ -358,6 +366,8 @@ def calibrate(
         mesh,
         sharp_mesh,
         max_simulations,
+        None if contour_noise_um is None else float(contour_noise_um),
+        bool(contours_surrogate_only),
         samples,
         int(seed),
     )

@@ -322,6 +322,9 @@ def test_calibrate_bad_input(tmp_path: Path):
     one_line_value_error(lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, fix={"nope": 1.0}, surrogate_only=True), "nope")
     one_line_value_error(lambda: oocyte.calibrate(EXPERIMENT, model=tmp_path, surrogate_only=True))
     one_line_value_error(lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, mesh="coarse"), "mesh coarse")
+    one_line_value_error(
+        lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, contour_noise_um=-0.3), "--contour-noise-um", "[0, 10] um",
+    )
     one_line_value_error(lambda: oocyte.calibrate({"time_s": [0, 1]}, model=MODEL), "depth_um")
     d = experiment_dict(EXPERIMENT)
     d["time_s"] = d["time_s"].copy()

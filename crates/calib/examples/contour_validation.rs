@@ -14,6 +14,15 @@
 //! independent normal noise of U um in r and in z; without, the files are used as
 //! simulated.
 //!
+//! `--contour-times 10,50` records contours at those times too (s since contact; for a
+//! model that reads none, whose refinement fits them).
+//!
+//! With `--refine force|contours`, each calibration also runs the finite element refinement
+//! (on the fast mesh, `CalibrationOptions::default`) of the first `--n-refine` samples
+//! (default 6), fitting the force only or the force and the contours
+//! (`CalibrationOptions::fit_contours`), and the table gives the final posterior's, with
+//! the median refinement time.
+//!
 //! Prints one markdown table: per model and parameter, the samples it calibrated (a
 //! calibration that fails is reported on stderr and left out), R^2 of the log parameters
 //! (posterior median against truth) and the coverage of the 90 % intervals; then the wall
@@ -34,7 +43,7 @@ use std::time::Instant;
 
 use calib::calibrate::{CalibrationOptions, Model, calibrate, load_model};
 use calib::dataset::{apply_space, parse_contour_key};
-use calib::experiment::{Geometry, Indenter, Metadata, contour_file_key};
+use calib::experiment::{Geometry, Indenter, Metadata, contour_file_name, read_contours};
 use calib::measurement::write_experiment;
 use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
@@ -79,28 +88,18 @@ fn experiment(
     let noisy = dir.join("noisy");
     std::fs::create_dir_all(&noisy)?;
     let mut rng = Rng::with_stream(seed, 3);
-    for entry in std::fs::read_dir(dir)? {
-        let path = entry?.path();
-        let Some(file) = path.file_name().and_then(|n| n.to_str()) else {
-            continue;
-        };
-        if contour_file_key(file).is_none() {
-            continue;
-        }
-        let text = std::fs::read_to_string(&path)?;
+    // the contours in name and time order (not the folder's), so the draws are the same on
+    // every machine
+    for c in read_contours(dir)? {
         let mut s = String::from("r_um,z_um\n");
-        for line in text.lines().skip(1) {
-            let mut it = line.split(',').map(str::parse::<f64>);
-            let (Some(Ok(r)), Some(Ok(z))) = (it.next(), it.next()) else {
-                return Err(format!("{}: bad row `{line}`", path.display()).into());
-            };
+        for [r, z] in &c.points {
             s.push_str(&format!(
                 "{},{}\n",
                 r + sigma * rng.normal(),
                 z + sigma * rng.normal()
             ));
         }
-        std::fs::write(noisy.join(file), s)?;
+        std::fs::write(noisy.join(contour_file_name(&c.name, c.time_s)), s)?;
     }
     let text = std::fs::read_to_string(dir.join("force.csv"))?;
     let (mut t, mut f) = (Vec::new(), Vec::new());
@@ -168,6 +167,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .flat_map(|m| m.card().inputs.contours.iter())
         .filter_map(|c| parse_contour_key(&c.name).map(|(_, _, t, _)| t))
         .collect();
+    if let Some(list) = args.value("--contour-times") {
+        for t in list.split(',').map(str::trim).filter(|t| !t.is_empty()) {
+            times.push(t.parse().map_err(|e| format!("--contour-times {t}: {e}"))?);
+        }
+    }
     times.sort_by(f64::total_cmp);
     times.dedup();
     let points = space.sample(Sampler::Halton, n, seed)?;
@@ -193,10 +197,24 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .into_iter()
         .filter_map(|r| r.map_err(|e| eprintln!("contour_validation: {e}")).ok())
         .collect();
-    let options = CalibrationOptions {
-        surrogate_only: true,
-        simulate_surrogate_only: false,
-        ..CalibrationOptions::default()
+    let refine = args.value("--refine");
+    let options = match refine.as_deref() {
+        None => CalibrationOptions {
+            surrogate_only: true,
+            simulate_surrogate_only: false,
+            ..CalibrationOptions::default()
+        },
+        Some(fit @ ("force" | "contours")) => CalibrationOptions {
+            fit_contours: fit == "contours",
+            ..CalibrationOptions::default()
+        },
+        Some(other) => return Err(format!("--refine {other}: use force or contours").into()),
+    };
+    let ok: Vec<Hidden> = if refine.is_some() {
+        let m: usize = args.parse_or("--n-refine", 6)?;
+        ok.into_iter().take(m).collect()
+    } else {
+        ok
     };
     let names = space.names();
     let mut rows = Vec::new();
@@ -208,6 +226,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut truth: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         let mut pred: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
         let mut covered = vec![0usize; names.len()];
+        let mut seconds = Vec::new();
         for (k, (sample, values)) in ok.iter().enumerate() {
             let e = experiment(
                 sample,
@@ -215,7 +234,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 noise.map(|s| (s, seed + k as u64)),
             )?;
             let cal = match calibrate(&e, model, &options) {
-                Ok(c) => c,
+                Ok(c) => {
+                    seconds.push(c.diagnostics.refinement_seconds);
+                    if refine.is_some() {
+                        eprintln!(
+                            "contour_validation: {}: {:.1} s, chi^2/n {:.2}, contours {}",
+                            sample.display(),
+                            c.diagnostics.refinement_seconds,
+                            c.diagnostics.chi2_per_sample,
+                            c.contours
+                                .iter()
+                                .map(|f| format!("{:.2}", f.rms_um))
+                                .collect::<Vec<_>>()
+                                .join(" ")
+                        );
+                    }
+                    c
+                }
                 Err(err) => {
                     eprintln!("contour_validation: {}: {err}", sample.display());
                     continue;
@@ -242,9 +277,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 })
                 .collect(),
         );
-        let label = dir
+        let mut label = dir
             .file_name()
             .map_or_else(|| dir.display().to_string(), |s| s.to_string_lossy().into());
+        if let Some(fit) = &refine {
+            seconds.sort_by(f64::total_cmp);
+            let median = seconds.get(seconds.len() / 2).copied().unwrap_or(f64::NAN);
+            label = format!(
+                "{label}, FE fit of {} ({median:.0} s median)",
+                if fit == "force" {
+                    "the force"
+                } else {
+                    "force and contours"
+                }
+            );
+        }
         for (j, name) in names.iter().enumerate() {
             let m = truth[j].iter().sum::<f64>() / truth[j].len() as f64;
             let ss_res: f64 = truth[j]

@@ -18,6 +18,12 @@
 //! `--pairs fit=reference,...` names the pairs of templates to compare (default
 //! `flat:fast=flat:reference,sharp_fast_tip02.toml=sharp:reference`); `--ramp-s` the ramp's
 //! duration (default 10 s, the default protocol's 10 um at 1 um/s).
+//!
+//! `--contours fit=reference,...` compares the pairs' contours instead, for a set that
+//! records them (`examples/datasets/contour_mesh_discrepancy.toml`, the size behind
+//! `calib::calibrate::mesh_contour_error`): per oocyte and contour (name and time), the RMS
+//! over the profile's values of the fit's mesh against the reference, um; printed are its
+//! median and its largest over the oocytes and contours, and the largest per contour name.
 
 mod common;
 
@@ -44,6 +50,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .unwrap_or_else(|| "flat:fast=flat:reference,sharp_fast_tip02.toml=sharp:reference".into());
     let ramp_s: f64 = args.parse_or("--ramp-s", 10.0)?;
     let data = Dataset::load(dir.as_ref())?;
+    if let Some(list) = args.value("--contours") {
+        return contours(&data, &list);
+    }
     println!(
         "| fit's mesh | reference | oocytes | best scale (median) | ramp RMS % of peak (median) | ramp RMS (largest) | hold RMS (median) |"
     );
@@ -104,6 +113,53 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             percentile(&mut ramp, 0.5),
             percentile(&mut ramp, 1.0),
             percentile(&mut hold, 0.5)
+        );
+    }
+    Ok(())
+}
+
+/// The `--contours` table (see the crate docs).
+fn contours(data: &Dataset, list: &str) -> Result<(), Box<dyn std::error::Error>> {
+    println!(
+        "| fit's mesh | reference | oocytes | contours | RMS um (median) | RMS um (largest) | largest per contour |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    for pair in list.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (fit, reference) = pair
+            .split_once('=')
+            .ok_or_else(|| format!("--contours: \"{pair}\" is not fit=reference"))?;
+        let mut all = Vec::new();
+        let mut by_name: std::collections::BTreeMap<String, f64> = Default::default();
+        let mut oocytes = 0;
+        for r in &data.records {
+            let Some(o) = &r.outputs else { continue };
+            oocytes += 1;
+            for (key, f) in &o.contours {
+                let Some(rest) = key.strip_prefix(&format!("{fit}/")) else {
+                    continue;
+                };
+                let g = o
+                    .contours
+                    .get(&format!("{reference}/{rest}"))
+                    .ok_or_else(|| format!("sample {}: no {reference}/{rest}", r.id))?;
+                let d: Vec<f64> = f.iter().zip(g).map(|(a, b)| a - b).collect();
+                let e = rms(&d);
+                all.push(e);
+                let name = rest.split('@').next().unwrap_or(rest).to_string();
+                let m = by_name.entry(name).or_insert(0.0);
+                *m = m.max(e);
+            }
+        }
+        if all.is_empty() {
+            return Err(format!("the set records no contours of {fit}").into());
+        }
+        let per: Vec<String> = by_name.iter().map(|(n, e)| format!("{n} {e:.3}")).collect();
+        println!(
+            "| {fit} | {reference} | {oocytes} | {} | {:.3} | {:.3} | {} |",
+            all.len(),
+            percentile(&mut all.clone(), 0.5),
+            percentile(&mut all, 1.0),
+            per.join(", ")
         );
     }
     Ok(())

@@ -353,7 +353,7 @@ fn metadata_from(dict: Option<&Bound<'_, PyAny>>, origin: &str) -> PyResult<Meta
 #[pyfunction]
 #[pyo3(signature = (experiment, meta, name, sharp, contours, model, fix, refine,
     surrogate_only, radius_um, zona_thickness_um, indenter, image, pixel_size_um, mesh,
-    sharp_mesh, max_simulations, samples, seed))]
+    sharp_mesh, max_simulations, contour_noise_um, contours_surrogate_only, samples, seed))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate_experiment(
     py: Python<'_>,
@@ -374,6 +374,8 @@ fn calibrate_experiment(
     mesh: String,
     sharp_mesh: String,
     max_simulations: Option<usize>,
+    contour_noise_um: Option<f64>,
+    contours_surrogate_only: bool,
     samples: usize,
     seed: u64,
 ) -> PyResult<(String, Vec<String>, Vec<Vec<f64>>)> {
@@ -399,6 +401,8 @@ fn calibrate_experiment(
         surrogate_only,
         refine,
         max_simulations,
+        fit_contours: !contours_surrogate_only,
+        contour_noise_um,
         ..CalibrationOptions::default()
     };
     // read and check everything before the long part

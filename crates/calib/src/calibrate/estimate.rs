@@ -179,7 +179,7 @@ pub(super) fn estimate<M: CalibrationModel + ?Sized>(
     let inputs = surrogate_inputs(model, experiment)?;
     if !experiment.contours.is_empty() && inputs.contours.is_empty() {
         notes.push(
-            "the model reads no contours (trained without `--contours`): the experiment's contours were not used".into(),
+            "the surrogate reads no contours (trained without `--contours`): the experiment's contours inform only the finite element refinement, if one runs".into(),
         );
     }
     let model = model.network();

@@ -91,20 +91,23 @@ pub use estimate::{FORCE_RATIO_ERROR, FORCE_RATIO_NOTE, surrogate_inputs};
 use estimate::{check_fixed, estimate, training_range_notes};
 use fit::search;
 pub use model::{CalibrationModel, Model, ModelScenes};
-use problem::{Evaluation, Problem, relative_error, total_relative_error};
+use problem::{Evaluation, Problem, contour_terms, relative_error, total_relative_error};
 pub use problem::{
-    SHAPE_KNOT_SPACING_UM, curve_scene, model_curve_scene, noise_estimate, shape_coefficient_sd,
-    shape_functions, simulate_curve, simulate_curves, template_curve_scene,
+    MESH_CONTOUR_DOF, SHAPE_KNOT_SPACING_UM, contour_noise_estimate, curve_scene,
+    model_curve_scene, noise_estimate, shape_coefficient_sd, shape_functions, simulate_curve,
+    simulate_curves, template_curve_scene,
 };
 use uncertainty::mixture;
 
 pub use options::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP,
     MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE, MAX_SIMULATIONS_PAIR, MESH_PRESETS,
-    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_force_error, mesh_shape_error,
-    parse_assignments, parse_names,
+    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_contour_error, mesh_depth_factor,
+    mesh_force_error, mesh_shape_error, parse_assignments, parse_names,
 };
-pub use result::{Calibration, Diagnostics, FittedCurve, ParameterPosterior, Uncertainty};
+pub use result::{
+    Calibration, Diagnostics, FittedContour, FittedCurve, ParameterPosterior, Uncertainty,
+};
 
 /// Calibrates `experiment` with `model` (see the module docs): a [`Model`] loaded from its
 /// directory ([`load_model`]) models each curve on its history's scene file, a bare
@@ -217,7 +220,7 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         .filter(|n| !refine.contains(n) && !options.fixed.contains_key(*n))
         .collect();
     // 2. problem
-    let problem = Problem::new(
+    let mut problem = Problem::new(
         experiment,
         options,
         space,
@@ -226,6 +229,33 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         free.clone(),
         &est.posterior,
     );
+    let mut contour_noise_um = None;
+    if !options.surrogate_only && options.fit_contours && !experiment.contours.is_empty() {
+        // the model's reading of a contour (radial, or arc length), else radial
+        let sampling = card
+            .inputs
+            .contours
+            .iter()
+            .find_map(|c| crate::dataset::parse_contour_key(&c.name).map(|(_, _, _, s)| s))
+            .unwrap_or_default();
+        let (terms, pixel) = contour_terms(experiment, options, sampling)?;
+        if !terms.is_empty() {
+            notes.push(format!(
+                "{} contours fitted with the force, each value at {:.3} um ({} pixel noise {pixel:.3} um; the {} mesh's contour error {:.3} um, one pattern per contour)",
+                terms.len(),
+                terms[0].sigma_um,
+                if options.contour_noise_um.is_some() { "given" } else { "estimated" },
+                options.preset_for(experiment.curves[0].indenter),
+                mesh_contour_error(
+                    options.preset_for(experiment.curves[0].indenter),
+                    experiment.curves[0].protocol.depth_um,
+                ),
+            ));
+            contour_noise_um = Some(pixel);
+        }
+        problem.contours = terms;
+        problem.contour_sampling = sampling;
+    }
     let noise = problem.noise.clone();
     let mut diagnostics = Diagnostics {
         surrogate_seconds,
@@ -402,6 +432,26 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
             ));
         }
     }
+    let fitted_contours: Vec<FittedContour> = match &final_eval {
+        Some(e) => problem
+            .contours
+            .iter()
+            .zip(&e.contours)
+            .map(|(t, sim)| FittedContour {
+                name: t.name.clone(),
+                time_s: t.time_s,
+                sigma_um: t.sigma_um,
+                rms_um: (sim
+                    .iter()
+                    .zip(&t.observed)
+                    .map(|(a, b)| (a - b).powi(2))
+                    .sum::<f64>()
+                    / t.observed.len().max(1) as f64)
+                    .sqrt(),
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     let relative_error = final_eval
         .as_ref()
         .map_or(f64::NAN, |e| total_relative_error(experiment, &e.fitted));
@@ -432,6 +482,8 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         correlation,
         truth: experiment.truth.clone(),
         curves,
+        contours: fitted_contours,
+        contour_noise_um,
         preprocessing: experiment
             .curves
             .iter()

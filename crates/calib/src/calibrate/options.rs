@@ -114,6 +114,20 @@ pub struct CalibrationOptions {
     pub force_scale_error: f64,
     /// Seed of the posterior samples.
     pub seed: u64,
+    /// Fit the experiment's contours ([`Experiment::contours`](crate::Experiment::contours))
+    /// with the force in the finite element refinement (default true; without contours,
+    /// nothing to fit). False: they inform the surrogate's posterior only.
+    #[serde(default = "default_fit_contours")]
+    pub fit_contours: bool,
+    /// Pixel noise of the contours' profiles in the refinement, um (None: estimated from
+    /// the contours themselves, [`contour_noise_estimate`](super::contour_noise_estimate));
+    /// the mesh's contour error ([`mesh_contour_error`]) is added in quadrature.
+    #[serde(default)]
+    pub contour_noise_um: Option<f64>,
+}
+
+fn default_fit_contours() -> bool {
+    true
 }
 
 impl Default for CalibrationOptions {
@@ -137,6 +151,8 @@ impl Default for CalibrationOptions {
             starts: 3,
             force_scale_error: 0.0,
             seed: 0,
+            fit_contours: true,
+            contour_noise_um: None,
         }
     }
 }
@@ -195,6 +211,15 @@ impl CalibrationOptions {
                 "newton_tolerance",
                 t,
                 "use a relative tolerance in (0, 1e-3]",
+            ));
+        }
+        if let Some(s) = self.contour_noise_um
+            && !(s.is_finite() && (0.0..=10.0).contains(&s))
+        {
+            return Err(option(
+                "--contour-noise-um",
+                s,
+                "use a pixel noise in [0, 10] um",
             ));
         }
         for (n, v) in &self.fixed {
@@ -267,6 +292,35 @@ pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
     }
 }
 
+/// How much a flat curve's mesh errors ([`mesh_force_error`], [`mesh_shape_error`]) grow
+/// with its depth beyond the default scene's 10 um, on a mesh preset: `(d / 10)^p` from 10
+/// um on (1 shallower, and for sharp curves, measured at their default depth only), `p`
+/// through the largest force error at 40 um, against a mesh finer than the reference preset
+/// (examples/datasets/contour_mesh_flat40.toml; docs/calibration.md, "Contours in the
+/// fit"): fast 16.1 %, balanced 13.8 %, reference 5.9 % (3 oocytes of the centre of the
+/// default space). A 40 um indentation is not resolved by the presets to a percent.
+///
+/// ```
+/// use calib::calibrate::mesh_depth_factor;
+/// use calib::experiment::Indenter;
+/// assert_eq!(mesh_depth_factor("fast", Indenter::Flat, 10.0), 1.0);
+/// assert_eq!(mesh_depth_factor("fast", Indenter::Flat, 5.0), 1.0);
+/// assert_eq!(mesh_depth_factor("fast", Indenter::Sharp, 40.0), 1.0);
+/// assert!(mesh_depth_factor("fast", Indenter::Flat, 40.0) > 5.0);
+/// ```
+pub fn mesh_depth_factor(preset: &str, indenter: Indenter, depth_um: f64) -> f64 {
+    if indenter == Indenter::Sharp || depth_um <= 10.0 {
+        return 1.0;
+    }
+    // the force error at 40 um over the one at 10 um
+    let growth: f64 = match preset {
+        "fast" => 0.161 / 0.0113,
+        "balanced" => 0.138 / 0.0057,
+        _ => 0.059 / 0.001,
+    };
+    (depth_um / 10.0).powf(growth.ln() / 4f64.ln())
+}
+
 /// Pointwise size of the finite element model's force discrepancy along the ramp that a
 /// force scale does not remove, on a mesh preset, relative to the peak force: the prior
 /// size of the ramp's shape nuisance (`docs/calibration.md`, "The mesh's discrepancy").
@@ -283,6 +337,37 @@ pub fn mesh_shape_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
         Indenter::Sharp => 0.0016 / 0.0038,
     };
     ratio * mesh_force_error(preset, indenter, tip_size_fraction)
+}
+
+/// The finite element model's contour error on a mesh preset at an indentation depth, um:
+/// the RMS over a radial profile's values ([`crate::dataset::contour_profile`]) of the
+/// difference from a finer mesh, the largest over the outer and interface contours of
+/// the ramp and the hold. Measured on the default flat scene pressed 10 um (6 oocytes of
+/// the centre of the default space, against the reference preset: fast 0.039, balanced
+/// 0.030 um) and on the 40 um flat scene of the contour study (3 oocytes, against a mesh
+/// finer than the reference preset: fast 1.195, balanced 0.967, reference 0.446 um);
+/// between and beyond the two depths a power of the depth through them, and shallower than
+/// 10 um the 10 um error (docs/calibration.md, "Contours in the fit"). The refinement adds
+/// it to the contours' pixel noise as one pattern per contour
+/// ([`MESH_CONTOUR_DOF`](super::MESH_CONTOUR_DOF)).
+///
+/// ```
+/// use calib::calibrate::mesh_contour_error;
+/// assert!((mesh_contour_error("fast", 10.0) - 0.039).abs() < 1e-12);
+/// // an order of magnitude more at 40 um, and more on a coarser mesh
+/// assert!(mesh_contour_error("fast", 40.0) > 10.0 * mesh_contour_error("fast", 10.0));
+/// assert!(mesh_contour_error("balanced", 20.0) < mesh_contour_error("fast", 20.0));
+/// ```
+pub fn mesh_contour_error(preset: &str, depth_um: f64) -> f64 {
+    // (at 10 um, at 40 um)
+    let (e10, e40): (f64, f64) = match preset {
+        "fast" => (0.039, 1.195),
+        "balanced" => (0.030, 0.967),
+        _ => (0.01, 0.446),
+    };
+    // shallower than 10 um: the 10 um error (not measured below)
+    let p = (e40 / e10).ln() / 4f64.ln();
+    e10 * (depth_um / 10.0).max(1.0).powf(p)
 }
 
 /// The mesh presets a calibration can simulate on.

@@ -9,16 +9,16 @@ use std::collections::BTreeMap;
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
-use surrogate::{ParameterPoint, ParameterSpace, Posterior};
+use surrogate::{ContourSampling, ParameterPoint, ParameterSpace, Posterior};
 
 use super::estimate::prior_over;
 use super::model::{CalibrationModel, curve_history, scene_indenter};
 use super::ridge::Coordinates;
 use super::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, OFFSET_PRIOR_NO_APPROACH,
-    mesh_force_error, mesh_shape_error,
+    mesh_contour_error, mesh_depth_factor, mesh_force_error, mesh_shape_error,
 };
-use crate::dataset::{apply, apply_space};
+use crate::dataset::{apply, apply_space, contour_profile};
 use crate::error::{Result, invalid};
 use crate::experiment::{Curve, Experiment, Indenter, interp, median};
 use crate::scene::{GeometrySpec, IndenterSpec, OutputSpec, ProtocolSpec, Scene};
@@ -161,25 +161,194 @@ pub fn simulate_curve(
     params: &BTreeMap<String, f64>,
     options: &CalibrationOptions,
 ) -> Result<Vec<f64>> {
-    simulate_in(None, experiment, curve, params, options)
+    simulate_in(
+        None,
+        experiment,
+        curve,
+        params,
+        options,
+        &ContourRequest::NONE,
+    )
+    .map(|(f, _)| f)
 }
 
-/// [`simulate_curve`] on `template` ([`template_curve_scene`]) when it is given.
+/// The contours a simulation of a curve records for the fit: `terms`, at their times
+/// later by `shift` s (a contact earlier by `shift`), each read as `sampling` reads it.
+pub(super) struct ContourRequest<'a> {
+    pub(super) terms: &'a [ContourTerm],
+    pub(super) shift: f64,
+    pub(super) sampling: ContourSampling,
+}
+
+impl ContourRequest<'_> {
+    const NONE: ContourRequest<'static> = ContourRequest {
+        terms: &[],
+        shift: 0.0,
+        sampling: ContourSampling::Radial,
+    };
+}
+
+/// A curve's simulated force at its sample times, and the profiles of the contours asked
+/// for.
+type CurveRun = (Vec<f64>, Vec<Vec<f64>>);
+
+/// [`simulate_curve`] on `template` ([`template_curve_scene`]) when it is given, with the
+/// profiles of the `contours` requested (in their order).
 fn simulate_in(
     template: CurveTemplate<'_>,
     experiment: &Experiment,
     curve: &Curve,
     params: &BTreeMap<String, f64>,
     options: &CalibrationOptions,
-) -> Result<Vec<f64>> {
-    let scene = match template {
+    contours: &ContourRequest<'_>,
+) -> Result<CurveRun> {
+    let mut scene = match template {
         Some((t, space)) => template_curve_scene(t, space, experiment, curve, params, options)?,
         None => curve_scene(experiment, curve, params, options)?,
     };
+    let end = scene.protocol.duration_s();
+    let at = |c: &ContourTerm| (c.time_s + contours.shift).clamp(0.0, end);
+    scene.output.contours_at_s = contours.terms.iter().map(at).collect();
     let r = simulate(&scene, &SimulationOptions::default())?;
     let t: Vec<f64> = r.force.iter().map(|f| f.time_s).collect();
     let f: Vec<f64> = r.force.iter().map(|f| f.force_nn).collect();
-    Ok(curve.time_s.iter().map(|&ti| interp(&t, &f, ti)).collect())
+    let profiles = contours
+        .terms
+        .iter()
+        .map(|c| {
+            let ti = at(c);
+            let found = r
+                .contours
+                .iter()
+                .find(|s| s.name == c.name && (s.time_s - ti).abs() <= 1e-6 * (1.0 + ti))
+                .ok_or_else(|| {
+                    invalid(
+                        "contours",
+                        &c.name,
+                        format!(
+                            "the finite element model records no `{}` contour at {ti} s (its surfaces: outer, and interface where the geometry has one)",
+                            c.name
+                        ),
+                    )
+                })?;
+            contour_profile(&found.points, contours.sampling).map_err(|e| {
+                invalid(
+                    "contours",
+                    &c.name,
+                    format!("the simulated contour at {ti} s cannot be read: {e}"),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok((
+        curve.time_s.iter().map(|&ti| interp(&t, &f, ti)).collect(),
+        profiles,
+    ))
+}
+
+/// One observed contour of the main curve in the finite element fit: its profile
+/// ([`contour_profile`]) and the standard deviation of each of its values.
+#[derive(Debug, Clone)]
+pub(super) struct ContourTerm {
+    /// `outer` or `interface`.
+    pub(super) name: String,
+    /// Time since contact, s.
+    pub(super) time_s: f64,
+    /// The observed profile, um.
+    pub(super) observed: Vec<f64>,
+    /// Standard deviation of one value, um: the pixel noise and the mesh's contour error
+    /// ([`contour_terms`]).
+    pub(super) sigma_um: f64,
+}
+
+/// Noise of contour profiles (um) from their own values: per series (a radial profile; an
+/// arc-length profile's r and z apart), `1.4826 MAD(d4) / sqrt(70)` of the fourth
+/// differences `x[i-2] - 4 x[i-1] + 6 x[i] - 4 x[i+1] + x[i+2]` (white noise of sd s has
+/// sd `sqrt(70) s` there, and a smooth contour next to none); the median over the series.
+/// 0 without a series of at least 8 values.
+pub fn contour_noise_estimate(profiles: &[Vec<f64>], sampling: ContourSampling) -> f64 {
+    let series: Vec<Vec<f64>> = profiles
+        .iter()
+        .flat_map(|p| match sampling {
+            ContourSampling::Radial => vec![p.clone()],
+            ContourSampling::ArcLength => vec![
+                p.iter().step_by(2).copied().collect(),
+                p.iter().skip(1).step_by(2).copied().collect(),
+            ],
+        })
+        .filter(|x| x.len() >= 8)
+        .collect();
+    if series.is_empty() {
+        return 0.0;
+    }
+    median(
+        series
+            .iter()
+            .map(|x| {
+                let d: Vec<f64> = x
+                    .windows(5)
+                    .map(|w| w[0] - 4.0 * w[1] + 6.0 * w[2] - 4.0 * w[3] + w[4])
+                    .collect();
+                let m = median(d.clone());
+                1.4826 * median(d.iter().map(|v| (v - m).abs()).collect()) / 70f64.sqrt()
+            })
+            .collect(),
+    )
+}
+
+/// Independent values the mesh's contour error counts for in one contour: the error is one
+/// smooth pattern along the contour (zero under the indenter and on the support, one sign
+/// change between; `docs/calibration.md`, "Contours in the fit"), not an independent error
+/// per profile value.
+pub const MESH_CONTOUR_DOF: f64 = 4.0;
+
+/// The main curve's contours of `experiment` as terms of the fit: every contour after
+/// contact, read as `sampling`, each of its `n` values with the sd
+/// `sqrt(s^2 + e^2 n / MESH_CONTOUR_DOF)`: `s` the pixel noise (`options.contour_noise_um`,
+/// else [`contour_noise_estimate`] of these contours), independent per value, and `e` the
+/// mesh's contour error ([`mesh_contour_error`]) at the curve's depth, one pattern per
+/// contour worth [`MESH_CONTOUR_DOF`] independent values. Returns the terms and `s`.
+pub(super) fn contour_terms(
+    experiment: &Experiment,
+    options: &CalibrationOptions,
+    sampling: ContourSampling,
+) -> Result<(Vec<ContourTerm>, f64)> {
+    let Some(main) = experiment.curves.first() else {
+        return Ok((Vec::new(), 0.0));
+    };
+    let mut profiles = Vec::new();
+    let mut kept = Vec::new();
+    for c in experiment.contours.iter().filter(|c| c.time_s > 0.0) {
+        let p = contour_profile(&c.points, sampling).map_err(|e| {
+            invalid(
+                "contour",
+                c.path.display().to_string(),
+                format!("{e}: the contour must span the top pole to the bottom pole around the cell's centre at the origin"),
+            )
+        })?;
+        profiles.push(p);
+        kept.push(c);
+    }
+    let pixel = options
+        .contour_noise_um
+        .unwrap_or_else(|| contour_noise_estimate(&profiles, sampling));
+    let mesh = mesh_contour_error(options.preset_for(main.indenter), main.protocol.depth_um);
+    let terms = kept
+        .into_iter()
+        .zip(profiles)
+        .map(|(c, observed)| {
+            let n = observed.len() as f64;
+            ContourTerm {
+                name: c.name.clone(),
+                time_s: c.time_s,
+                sigma_um: (pixel * pixel + mesh * mesh * n / MESH_CONTOUR_DOF)
+                    .sqrt()
+                    .max(1e-6),
+                observed,
+            }
+        })
+        .collect();
+    Ok((terms, pixel))
 }
 
 /// Simulated forces of every curve at `params`, at the curves' own sample times, on the
@@ -235,6 +404,8 @@ pub(super) struct Evaluation {
     pub(super) nuisance: Vec<(f64, f64)>,
     /// Per curve: the simulated force before the nuisances, at the curve's sample times.
     pub(super) simulated: Vec<Vec<f64>>,
+    /// The simulated profiles of the problem's contours (of the main curve).
+    pub(super) contours: Vec<Vec<f64>>,
     /// Sum of squared data residuals, and their count.
     pub(super) chi2: f64,
     pub(super) n_data: usize,
@@ -271,6 +442,10 @@ pub(super) struct Problem<'a> {
     pub(super) shape_sd: Vec<f64>,
     /// The fit's coordinates of the free parameters (a point `theta` is in them).
     pub(super) coords: Coordinates,
+    /// The main curve's observed contours in the fit (none: the force alone), and how
+    /// their profiles are read.
+    pub(super) contours: Vec<ContourTerm>,
+    pub(super) contour_sampling: ContourSampling,
 }
 
 impl<'a> Problem<'a> {
@@ -295,13 +470,11 @@ impl<'a> Problem<'a> {
             .map(|c| noise_estimate(&c.force_nn))
             .collect();
         let (prior_mean, prior_whiten) = prior_over(posterior, &free, options.seed);
-        // a mesh's error for a curve, by the curve's preset and tip fraction
+        // a mesh's error for a curve, by the curve's preset, tip fraction and depth
         let mesh_error = |c: &Curve, error: fn(&str, Indenter, Option<f64>) -> f64| {
-            error(
-                options.preset_for(c.indenter),
-                c.indenter,
-                options.tip_fraction_for(c.indenter),
-            )
+            let preset = options.preset_for(c.indenter);
+            error(preset, c.indenter, options.tip_fraction_for(c.indenter))
+                * mesh_depth_factor(preset, c.indenter, c.protocol.depth_um)
         };
         let peak = |c: &Curve| c.force_nn.iter().fold(0.0f64, |a, f| a.max(f.abs()));
         Problem {
@@ -351,6 +524,8 @@ impl<'a> Problem<'a> {
                 })
                 .collect(),
             noise: noise.clone(),
+            contours: Vec::new(),
+            contour_sampling: ContourSampling::Radial,
         }
     }
 }
@@ -459,17 +634,34 @@ impl Problem<'_> {
             .collect();
         // the curves' simulations in parallel (a flat + sharp pair's differ in cost, and a
         // batch of evaluations balances better curve by curve)
-        let sims: Vec<Result<Vec<f64>>> = self
+        let sims: Vec<Result<CurveRun>> = self
             .experiment
             .curves
             .par_iter()
             .enumerate()
             .map(|(i, c)| {
                 let e = shifts[i];
+                let contours = ContourRequest {
+                    terms: if i == 0 { &self.contours } else { &[] },
+                    shift: e,
+                    sampling: self.contour_sampling,
+                };
                 if let Some((at, _)) = reuse.filter(|&(_, j)| j != i) {
-                    Ok(at.simulated[i].clone())
+                    let profiles = if i == 0 {
+                        at.contours.clone()
+                    } else {
+                        Vec::new()
+                    };
+                    Ok((at.simulated[i].clone(), profiles))
                 } else if e == 0.0 {
-                    simulate_in(self.template(i), self.experiment, c, &params, self.options)
+                    simulate_in(
+                        self.template(i),
+                        self.experiment,
+                        c,
+                        &params,
+                        self.options,
+                        &contours,
+                    )
                 } else {
                     // contact earlier by e: times from contact + e, depth + rate e
                     let mut shifted = c.clone();
@@ -483,12 +675,17 @@ impl Problem<'_> {
                         &shifted,
                         &params,
                         self.options,
+                        &contours,
                     )
                 }
             })
             .collect();
+        let mut contours = Vec::new();
         for ((i, c), sim) in self.experiment.curves.iter().enumerate().zip(sims) {
-            let sim = sim?;
+            let (sim, profiles) = sim?;
+            if i == 0 {
+                contours = profiles;
+            }
             let e = shifts[i];
             let w = 1.0 / self.noise[i];
             let phi = if self.shape_sd[i] > 0.0 {
@@ -533,6 +730,15 @@ impl Problem<'_> {
             nuisance.push((a, b));
             simulated.push(sim);
         }
+        // the contours' rows: data, before the prior's
+        for (term, sim) in self.contours.iter().zip(&contours) {
+            for (s, o) in sim.iter().zip(&term.observed) {
+                let v = (s - o) / term.sigma_um;
+                chi2 += v * v;
+                r.push(v);
+            }
+            n_data += term.observed.len();
+        }
         let k = self.k();
         let u = DVector::from_iterator(k, self.to_unit(theta)[..k].iter().copied());
         let z = &self.prior_whiten * (u - &self.prior_mean);
@@ -545,6 +751,7 @@ impl Problem<'_> {
             fitted,
             nuisance,
             simulated,
+            contours,
             chi2,
             n_data,
         })
@@ -819,6 +1026,60 @@ mod tests {
         }
         let (_, _, tight) = nuisances(&sim, &meas, 1.0, 1e3, 1e3, &phi, 1e-6);
         assert!(tight.iter().all(|c| c.abs() < 1e-6), "{tight:?}");
+    }
+
+    /// The radial profile of a cell of radius 75 um pressed flat at z = 60 um (r = 60 / cos
+    /// theta up to the flat's edge, 75 beyond), 64 rays over pi.
+    fn pressed_profile() -> Vec<f64> {
+        (0..64)
+            .map(|i| {
+                let theta = f64::from(i) * std::f64::consts::PI / 63.0;
+                let flat = 60.0 / theta.cos();
+                if theta.cos() > 0.0 && flat < 75.0 {
+                    flat
+                } else {
+                    75.0
+                }
+            })
+            .collect()
+    }
+
+    /// The fourth differences read the white noise of profiles, not their shape: a pressed
+    /// cell without noise reads as nearly none, with 0.3 um of noise as 0.3 um within the
+    /// estimator's spread; an arc-length profile's r and z are read apart.
+    #[test]
+    fn contour_noise_estimate_reads_noise_not_shape() {
+        let clean = vec![pressed_profile(); 6];
+        let s0 = contour_noise_estimate(&clean, ContourSampling::Radial);
+        assert!(s0 < 0.01, "{s0}");
+        let mut rng = Rng::new(3);
+        let noisy: Vec<Vec<f64>> = clean
+            .iter()
+            .map(|p| p.iter().map(|v| v + 0.3 * rng.normal()).collect())
+            .collect();
+        let s = contour_noise_estimate(&noisy, ContourSampling::Radial);
+        assert!((s / 0.3 - 1.0).abs() < 0.2, "{s}");
+        // r, z interleaved: a circle's points with noise
+        let arc: Vec<Vec<f64>> = (0..4)
+            .map(|_| {
+                (0..64)
+                    .flat_map(|i| {
+                        let t = f64::from(i) * std::f64::consts::PI / 63.0;
+                        [
+                            75.0 * t.sin() + 0.2 * rng.normal(),
+                            75.0 * t.cos() + 0.2 * rng.normal(),
+                        ]
+                    })
+                    .collect()
+            })
+            .collect();
+        let s = contour_noise_estimate(&arc, ContourSampling::ArcLength);
+        assert!((s / 0.2 - 1.0).abs() < 0.2, "{s}");
+        // too short to read: none
+        assert_eq!(
+            contour_noise_estimate(&[vec![1.0; 7]], ContourSampling::Radial),
+            0.0
+        );
     }
 
     #[test]

@@ -77,6 +77,22 @@ pub struct FittedCurve {
     pub contact_shift_s: f64,
 }
 
+/// An observed contour in the finite element fit beside the model's (`--contours` with a
+/// refinement).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FittedContour {
+    /// `outer` or `interface`.
+    pub name: String,
+    /// Time since contact, s.
+    pub time_s: f64,
+    /// Standard deviation of each profile value in the fit, um: the pixel noise and the
+    /// mesh's contour error (one pattern per contour worth
+    /// [`MESH_CONTOUR_DOF`](super::MESH_CONTOUR_DOF) independent values).
+    pub sigma_um: f64,
+    /// RMS of (model - observed) over the profile's values at the final estimate, um.
+    pub rms_um: f64,
+}
+
 /// Counters and timings.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Diagnostics {
@@ -142,6 +158,13 @@ pub struct Calibration {
     pub truth: Option<BTreeMap<String, f64>>,
     /// Fitted curves.
     pub curves: Vec<FittedCurve>,
+    /// The contours the refinement fitted with the force (empty: none given, or none fitted).
+    #[serde(default)]
+    pub contours: Vec<FittedContour>,
+    /// Pixel noise of the fitted contours, um (estimated from them, or as given); None
+    /// without contours in the fit.
+    #[serde(default)]
+    pub contour_noise_um: Option<f64>,
     /// What was done to the data, per curve.
     pub preprocessing: Vec<crate::experiment::Preprocessing>,
     /// Counters and timings.
@@ -252,6 +275,20 @@ impl fmt::Display for Calibration {
             d.refinement_seconds,
             d.stop_reason
         )?;
+        if !self.contours.is_empty() {
+            let worst = self
+                .contours
+                .iter()
+                .map(|c| c.rms_um / c.sigma_um)
+                .fold(0.0f64, f64::max);
+            writeln!(
+                f,
+                "contours fitted: {}, each value at {:.3} um (pixel noise {:.3} um, and the mesh's error), RMS over sd at most {worst:.2}",
+                self.contours.len(),
+                self.contours[0].sigma_um,
+                self.contour_noise_um.unwrap_or(0.0),
+            )?;
+        }
         for n in &self.notes {
             writeln!(f, "note: {n}")?;
         }
