@@ -37,11 +37,20 @@ enum Command {
     /// prints JSON with outer_radius_um, inner_radius_um, zona_thickness_um, center_px
     /// ([x, y], x right, y down, pixel centres at integers) and rms_residual_px.
     Measure {
-        /// Grayscale image, 8- or 16-bit PNG or TIFF.
+        /// Grayscale image of the free cell, 8- or 16-bit PNG or TIFF.
         image: PathBuf,
         /// Pixel size, um per pixel.
         #[arg(long, allow_negative_numbers = true)]
         pixel_size_um: f64,
+        /// An image of the same cell pressed, with its time since contact, IMAGE@TIME_S
+        /// (repeat the flag for more): its outer outline is written to
+        /// DIR/contour_outer_t<time>.csv about the free cell's centre, z toward the image's
+        /// top, as `oocyte calibrate --contours DIR` reads it.
+        #[arg(long, value_name = "IMAGE@TIME_S")]
+        deformed: Vec<String>,
+        /// Folder of the contour files (with --deformed).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Simulate an indentation scene (TOML, see docs/scene.md): writes DIR/force.csv
     /// (time_s,depth_um,force_nN), DIR/summary.json, contours and VTK files when asked.
@@ -373,7 +382,9 @@ fn main() -> ExitCode {
         Command::Measure {
             image,
             pixel_size_um,
-        } => measure::run(&image, pixel_size_um),
+            deformed,
+            out,
+        } => measure::run(&image, pixel_size_um, &deformed, out.as_deref()),
         Command::Simulate {
             scene,
             out,

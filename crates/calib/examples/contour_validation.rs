@@ -43,7 +43,9 @@ use std::time::Instant;
 
 use calib::calibrate::{CalibrationOptions, Model, calibrate, load_model};
 use calib::dataset::{apply_space, parse_contour_key};
-use calib::experiment::{Geometry, Indenter, Metadata, contour_file_name, read_contours};
+use calib::experiment::{
+    Geometry, Indenter, Metadata, contour_csv, contour_file_name, read_contours,
+};
 use calib::measurement::write_experiment;
 use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
@@ -91,15 +93,15 @@ fn experiment(
     // the contours in name and time order (not the folder's), so the draws are the same on
     // every machine
     for c in read_contours(dir)? {
-        let mut s = String::from("r_um,z_um\n");
-        for [r, z] in &c.points {
-            s.push_str(&format!(
-                "{},{}\n",
-                r + sigma * rng.normal(),
-                z + sigma * rng.normal()
-            ));
-        }
-        std::fs::write(noisy.join(contour_file_name(&c.name, c.time_s)), s)?;
+        let points: Vec<[f64; 2]> = c
+            .points
+            .iter()
+            .map(|[r, z]| [r + sigma * rng.normal(), z + sigma * rng.normal()])
+            .collect();
+        std::fs::write(
+            noisy.join(contour_file_name(&c.name, c.time_s)),
+            contour_csv(&points),
+        )?;
     }
     let text = std::fs::read_to_string(dir.join("force.csv"))?;
     let (mut t, mut f) = (Vec::new(), Vec::new());

@@ -36,6 +36,22 @@ pub fn contour_file_name(name: &str, time_s: f64) -> String {
     format!("contour_{name}_t{}.csv", file_time(time_s))
 }
 
+/// The text of a contour file: the header `r_um,z_um`, then one `r,z` row per point (um),
+/// as `oocyte simulate` and `oocyte measure --deformed` write them and [`read_contours`]
+/// reads them.
+///
+/// ```
+/// use calib::experiment::contour_csv;
+/// assert_eq!(contour_csv(&[[0.0, 75.0], [75.0, 0.5]]), "r_um,z_um\n0,75\n75,0.5\n");
+/// ```
+pub fn contour_csv(points: &[[f64; 2]]) -> String {
+    let mut s = String::from("r_um,z_um\n");
+    for p in points {
+        s.push_str(&format!("{},{}\n", p[0], p[1]));
+    }
+    s
+}
+
 /// A time in a file name: as Rust prints an f64, with `m` for a minus.
 pub(crate) fn file_time(t: f64) -> String {
     format!("{t}").replace('-', "m")

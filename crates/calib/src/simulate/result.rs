@@ -5,8 +5,8 @@ use std::path::Path;
 
 use super::SimulationResult;
 use crate::error::{Error, Result};
-use crate::experiment::contour_file_name;
 use crate::experiment::contours::file_time;
+use crate::experiment::{contour_csv, contour_file_name};
 
 /// The process's peak resident memory (bytes, `VmHWM` of `/proc/self/status`; Linux only).
 pub(super) fn peak_memory_bytes() -> Option<u64> {
@@ -50,12 +50,8 @@ impl SimulationResult {
         let mut files: Vec<(String, Vec<u8>)> =
             vec![("force.csv".into(), self.force_csv().into_bytes())];
         for c in &self.contours {
-            let mut s = String::from("r_um,z_um\n");
-            for p in &c.points {
-                s.push_str(&format!("{},{}\n", p[0], p[1]));
-            }
             let name = contour_file_name(&c.name, c.time_s);
-            files.push((name, s.into_bytes()));
+            files.push((name, contour_csv(&c.points).into_bytes()));
         }
         if let Some((mesh, u, t)) = &self.fields {
             let disp: Vec<[f64; 2]> = u.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
