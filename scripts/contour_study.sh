@@ -5,11 +5,14 @@
 # both validated surrogate-only on hidden samples simulated on the balanced mesh from the
 # model's own scene file, noise-free and with 1 % force noise plus 0.3 um contour noise.
 #
-# Usage: scripts/contour_study.sh flat40|sphere [WORKDIR]
+# Usage: scripts/contour_study.sh flat40|sphere|twolayer [WORKDIR]
 #   flat40  section 6.3, Fig. 11: the oocyte pressed 40 um by the flat punch
 #           (examples/datasets/oocyte_flat40_contours.toml -> models/oocyte-flat40-contours)
 #   sphere  section 6.1, Fig. 9b: a compressible sphere pressed to the depth R by a sphere
 #           of R/2 (examples/datasets/sphere_contours.toml -> models/sphere-contours)
+#   twolayer section 6.2, Fig. 10b: a two-layer viscoelastic sphere, its shell's and core's
+#           relaxation rates (examples/datasets/two_layer_contours.toml ->
+#           models/two-layer-contours)
 # Environment: THREADS (dataset threads, default 2), HIDDEN (hidden samples, default 48).
 #
 # Then the gain against the contours' pixel noise: for each NOISES level s (um, default
@@ -23,12 +26,13 @@
 set -euo pipefail
 
 root=$(cd "$(dirname "$0")/.." && pwd)
-study=${1:?usage: scripts/contour_study.sh flat40|sphere [WORKDIR]}
+study=${1:?usage: scripts/contour_study.sh flat40|sphere|twolayer [WORKDIR]}
 case $study in
 flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours pca="--pca-components 64" ;;
 sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours pca="" ;;
+twolayer) spec=two_layer_contours.toml pairs=two_layer_pairs_balanced.toml model=two-layer-contours pca="" ;;
 *)
-    echo "unknown study \`$study\`: use flat40 or sphere" >&2
+    echo "unknown study \`$study\`: use flat40, sphere or twolayer" >&2
     exit 2
     ;;
 esac
