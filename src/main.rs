@@ -150,10 +150,10 @@ enum Command {
         /// Skip the finite element refinement.
         #[arg(long)]
         surrogate_only: bool,
-        /// Outer radius, um (default 75, or the sidecar's).
+        /// Outer radius, um (default: the sidecar's, else the model's cell, else 75).
         #[arg(long, allow_negative_numbers = true)]
         radius_um: Option<f64>,
-        /// Zona thickness, um (default 15, or the sidecar's).
+        /// Zona thickness, um (default: the sidecar's, else the model's cell, else 15).
         #[arg(long, allow_negative_numbers = true)]
         zona_thickness_um: Option<f64>,
         /// Indenter of the curve: flat (default) or sharp.

@@ -266,8 +266,8 @@ def calibrate(
     refine:
         Parameters to refine (``--refine``; default: every parameter not fixed).
     radius_um, zona_thickness_um:
-        Cell geometry, um (``--radius-um``, ``--zona-thickness-um``; default 75 and 15, or the
-        sidecar's).
+        Cell geometry, um (``--radius-um``, ``--zona-thickness-um``; default: the sidecar's,
+        else the model's cell, else 75 and 15).
     indenter:
         ``"flat"`` (default) or ``"sharp"``: the indenter of the main curve.
     image, pixel_size_um:

@@ -449,3 +449,54 @@ fn sets_record_their_templates_for_training() {
         .to_string();
     assert!(err.contains("history `flat:fast`"), "{err}");
 }
+
+/// An experiment that gives no geometry is calibrated on the model's cell when the model's
+/// scene holds another cell than the default oocyte (`models/two-layer-contours`: R 50 um,
+/// shell 10 um), and a note says so; one that gives its geometry keeps it, and the
+/// training-range note says it differs from the model's.
+#[test]
+fn an_experiment_without_geometry_takes_the_models_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = Scene::from_file(&repo("examples/datasets/two_layer62.toml")).unwrap();
+    simulate(&scene, &SimulationOptions::default())
+        .unwrap()
+        .write(dir.path())
+        .unwrap();
+    let model = load_model(&repo("models/two-layer-contours")).unwrap();
+    let csv = dir.path().join("force.csv");
+    let meta = Metadata {
+        contours: Some(dir.path().to_path_buf()),
+        ..Metadata::default()
+    };
+    let differs = |notes: &[String]| {
+        notes
+            .iter()
+            .any(|n| n.contains("differs from the model's training oocyte"))
+    };
+    let e = Experiment::from_file(&csv, &meta).unwrap();
+    assert!(!e.geometry_given);
+    assert_eq!(e.geometry.radius_um, 75.0);
+    let cal = calibrate(&e, &model, &surrogate_only()).unwrap();
+    assert!(
+        cal.notes
+            .iter()
+            .any(|n| n
+                .starts_with("no geometry given: the model's cell is used, R = 50 um, zona 10 um")),
+        "{:?}",
+        cal.notes
+    );
+    assert!(!differs(&cal.notes), "{:?}", cal.notes);
+    let given = Metadata {
+        radius_um: Some(75.0),
+        ..meta
+    };
+    let e75 = Experiment::from_file(&csv, &given).unwrap();
+    assert!(e75.geometry_given);
+    let cal = calibrate(&e75, &model, &surrogate_only()).unwrap();
+    assert!(differs(&cal.notes), "{:?}", cal.notes);
+    assert!(
+        !cal.notes.iter().any(|n| n.starts_with("no geometry given")),
+        "{:?}",
+        cal.notes
+    );
+}

@@ -163,7 +163,15 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
     options.check()?;
     let mut scene_notes = Vec::new();
     let templates = curve_templates(model, experiment, &mut scene_notes)?;
+    let adopted = model_cell(experiment, &templates);
+    let experiment = adopted.as_ref().unwrap_or(experiment);
     let mut notes = training_range_notes(experiment, &templates);
+    if adopted.is_some() {
+        notes.push(format!(
+            "no geometry given: the model's cell is used, R = {} um, zona {} um (give --radius-um and --zona-thickness-um, or the sidecar's keys, for another)",
+            experiment.geometry.radius_um, experiment.geometry.zona_thickness_um
+        ));
+    }
     notes.extend(scene_notes);
     let card = model.network().card();
     let space = &card.space;
@@ -492,6 +500,30 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         diagnostics,
         notes,
         final_posterior: Some(final_posterior),
+    })
+}
+
+/// `experiment` with the cell of the model's first `oocyte` scene template when the
+/// experiment gives no geometry and that cell is not the default oocyte; None otherwise.
+fn model_cell(experiment: &Experiment, templates: &[Option<Scene>]) -> Option<Experiment> {
+    if experiment.geometry_given {
+        return None;
+    }
+    let (radius_um, zona_thickness_um) =
+        templates.iter().flatten().find_map(|s| match s.geometry {
+            crate::scene::GeometrySpec::Oocyte {
+                radius_um,
+                zona_thickness_um,
+            } => Some((radius_um, zona_thickness_um)),
+            _ => None,
+        })?;
+    let g = crate::experiment::Geometry {
+        radius_um,
+        zona_thickness_um,
+    };
+    (g != experiment.geometry).then(|| Experiment {
+        geometry: g,
+        ..experiment.clone()
     })
 }
 

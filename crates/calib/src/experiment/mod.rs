@@ -8,7 +8,8 @@
 //! Lines starting with `#` are comments. Metadata (all optional) come from a sidecar TOML
 //! file `<name>.toml` beside the CSV ([`Metadata`]), then from flags or an image
 //! ([`Metadata::merge`], [`Metadata::from_image`]); missing geometry is the default oocyte
-//! (R = 75 um, zona 15 um), a missing indenter is flat.
+//! (R = 75 um, zona 15 um; a calibration with a model trained on another cell takes that
+//! cell's, [`Experiment::geometry_given`]), a missing indenter is flat.
 //!
 //! Processing of each curve ([`process_curve`]):
 //! 1. checks: at least [`MIN_ROWS`] rows, finite values, strictly increasing time, and units
@@ -142,6 +143,11 @@ pub struct Experiment {
     pub name: String,
     /// Cell geometry.
     pub geometry: Geometry,
+    /// Whether the radius or the zona thickness was given (metadata, flags, an image);
+    /// false: both are the default oocyte's, and a calibration with a model trained on
+    /// another cell takes that cell's.
+    #[serde(default = "given")]
+    pub geometry_given: bool,
     /// Curves, at most one per indenter.
     pub curves: Vec<Curve>,
     /// Known parameters (synthetic experiments), from the metadata.
@@ -150,6 +156,10 @@ pub struct Experiment {
     /// without).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub contours: Vec<ObservedContour>,
+}
+
+fn given() -> bool {
+    true
 }
 
 /// Linear interpolation in a table with increasing `x` (clamped at the ends; 0 for an
@@ -186,6 +196,7 @@ impl Experiment {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "experiment".into()),
             geometry,
+            geometry_given: meta.radius_um.is_some() || meta.zona_thickness_um.is_some(),
             curves: vec![curve],
             truth: meta.truth.clone(),
             contours: Vec::new(),
