@@ -226,6 +226,7 @@ fn columns(
                 options.preset_for(curve.indenter),
                 curve.indenter,
                 options.tip_fraction_for(curve.indenter),
+                curve.protocol.depth_um,
             ),
             peak,
         ),
@@ -236,6 +237,7 @@ fn columns(
             options.preset_for(curve.indenter),
             curve.indenter,
             options.tip_fraction_for(curve.indenter),
+            curve.protocol.depth_um,
         ),
     })
 }

@@ -27,12 +27,7 @@ use std::collections::BTreeMap;
 use calib::surrogate::Dataset;
 
 mod common;
-use common::Args;
-
-fn rms(a: &[f64], b: &[f64]) -> f64 {
-    let n = a.len().min(b.len()).max(1);
-    (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / n as f64).sqrt()
-}
+use common::{Args, rms_difference as rms};
 
 /// One sample: its normalised parameters, its force history (the set's first), its peak,
 /// and its contours in key order.

@@ -28,10 +28,22 @@
 mod common;
 
 use calib::surrogate::Dataset;
-use common::Args;
+use common::{Args, rms_difference};
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+}
+
+/// The `fit=reference` pairs of a comma-separated `flag` value.
+fn pairs<'a>(flag: &str, list: &'a str) -> Result<Vec<(&'a str, &'a str)>, String> {
+    list.split(',')
+        .map(str::trim)
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            p.split_once('=')
+                .ok_or_else(|| format!("{flag}: \"{p}\" is not fit=reference"))
+        })
+        .collect()
 }
 
 fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -45,7 +57,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let Some(dir) = args.get(0) else {
         return Err(usage.into());
     };
-    let pairs = args
+    let list = args
         .value("--pairs")
         .unwrap_or_else(|| "flat:fast=flat:reference,sharp_fast_tip02.toml=sharp:reference".into());
     let ramp_s: f64 = args.parse_or("--ramp-s", 10.0)?;
@@ -57,10 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| fit's mesh | reference | oocytes | best scale (median) | ramp RMS % of peak (median) | ramp RMS (largest) | hold RMS (median) |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for pair in pairs.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (fit, reference) = pair
-            .split_once('=')
-            .ok_or_else(|| format!("--pairs: \"{pair}\" is not fit=reference"))?;
+    for (fit, reference) in pairs("--pairs", &list)? {
         let (mut scales, mut ramp, mut hold) = (Vec::new(), Vec::new(), Vec::new());
         for r in &data.records {
             let Some(o) = &r.outputs else { continue };
@@ -124,10 +133,7 @@ fn contours(data: &Dataset, list: &str) -> Result<(), Box<dyn std::error::Error>
         "| fit's mesh | reference | oocytes | contours | RMS um (median) | RMS um (largest) | largest per contour |"
     );
     println!("|---|---|---|---|---|---|---|");
-    for pair in list.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-        let (fit, reference) = pair
-            .split_once('=')
-            .ok_or_else(|| format!("--contours: \"{pair}\" is not fit=reference"))?;
+    for (fit, reference) in pairs("--contours", list)? {
         let mut all = Vec::new();
         let mut by_name: std::collections::BTreeMap<String, f64> = Default::default();
         let mut oocytes = 0;
@@ -142,8 +148,7 @@ fn contours(data: &Dataset, list: &str) -> Result<(), Box<dyn std::error::Error>
                     .contours
                     .get(&format!("{reference}/{rest}"))
                     .ok_or_else(|| format!("sample {}: no {reference}/{rest}", r.id))?;
-                let d: Vec<f64> = f.iter().zip(g).map(|(a, b)| a - b).collect();
-                let e = rms(&d);
+                let e = rms_difference(f, g);
                 all.push(e);
                 let name = rest.split('@').next().unwrap_or(rest).to_string();
                 let m = by_name.entry(name).or_insert(0.0);

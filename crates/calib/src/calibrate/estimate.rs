@@ -5,13 +5,15 @@
 
 use nalgebra::{DMatrix, DVector};
 use surrogate::rng::Rng;
-use surrogate::{ParameterSpace, Posterior, SampleOutputs, TrainedModel};
+use surrogate::{ContourSampling, ParameterSpace, Posterior, SampleOutputs, TrainedModel};
 
 use super::model::{CalibrationModel, history_indenter};
 use super::{CalibrationOptions, ParameterPosterior};
 use crate::dataset::{contour_profile, parse_contour_key};
 use crate::error::{Result, invalid};
-use crate::experiment::{Experiment, contour_file_name, history_from_curve, median};
+use crate::experiment::{
+    Experiment, ObservedContour, contour_file_name, history_from_curve, median,
+};
 use crate::scene::{GeometrySpec, IndenterSpec, Scene};
 
 /// The surrogate's inputs from the experiment: every history the model reads, the curve of
@@ -90,6 +92,12 @@ fn contour_input<M: CalibrationModel + ?Sized>(
             }
         )));
     };
+    observed_profile(c, sampling)
+}
+
+/// The profile of an experiment's contour ([`contour_profile`]); an error naming its file
+/// when it cannot be read so.
+pub(super) fn observed_profile(c: &ObservedContour, sampling: ContourSampling) -> Result<Vec<f64>> {
     contour_profile(&c.points, sampling).map_err(|e| {
         invalid(
             "contour",
@@ -206,6 +214,17 @@ pub(super) fn estimate<M: CalibrationModel + ?Sized>(
     })
 }
 
+/// The radius and zona thickness of a scene's `oocyte` geometry (None for another).
+pub(super) fn oocyte_cell(scene: &Scene) -> Option<(f64, f64)> {
+    match scene.geometry {
+        GeometrySpec::Oocyte {
+            radius_um,
+            zona_thickness_um,
+        } => Some((radius_um, zona_thickness_um)),
+        _ => None,
+    }
+}
+
 /// Notes on an experiment that lies outside what the model was trained on: the scene of
 /// each curve's history (`templates`, per curve; None: the default oocyte), its oocyte's
 /// radius and zona thickness (none for another geometry) and its protocol.
@@ -221,14 +240,7 @@ pub(super) fn training_range_notes(
             .and_then(Option::as_ref)
             .unwrap_or(&default_oocyte)
     };
-    let trained_cell =
-        (0..experiment.curves.len().max(1)).find_map(|i| match trained(i).geometry {
-            GeometrySpec::Oocyte {
-                radius_um,
-                zona_thickness_um,
-            } => Some((radius_um, zona_thickness_um)),
-            _ => None,
-        });
+    let trained_cell = (0..experiment.curves.len().max(1)).find_map(|i| oocyte_cell(trained(i)));
     if let Some((r0, h0)) = trained_cell
         && ((experiment.geometry.radius_um / r0 - 1.0).abs() > 0.02
             || (experiment.geometry.zona_thickness_um / h0 - 1.0).abs() > 0.02)

@@ -88,7 +88,7 @@ pub use ridge::RIDGE_BULK_WEIGHT;
 mod uncertainty;
 
 pub use estimate::{FORCE_RATIO_ERROR, FORCE_RATIO_NOTE, surrogate_inputs};
-use estimate::{check_fixed, estimate, training_range_notes};
+use estimate::{check_fixed, estimate, oocyte_cell, training_range_notes};
 use fit::search;
 pub use model::{CalibrationModel, Model, ModelScenes};
 use problem::{Evaluation, Problem, contour_terms, relative_error, total_relative_error};
@@ -246,18 +246,14 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
             .iter()
             .find_map(|c| crate::dataset::parse_contour_key(&c.name).map(|(_, _, _, s)| s))
             .unwrap_or_default();
-        let (terms, pixel) = contour_terms(experiment, options, sampling)?;
+        let (terms, pixel, mesh) = contour_terms(experiment, options, sampling)?;
         if !terms.is_empty() {
             notes.push(format!(
-                "{} contours fitted with the force, each value at {:.3} um ({} pixel noise {pixel:.3} um; the {} mesh's contour error {:.3} um, one pattern per contour)",
+                "{} contours fitted with the force, each value at {:.3} um ({} pixel noise {pixel:.3} um; the {} mesh's contour error {mesh:.3} um, one pattern per contour)",
                 terms.len(),
                 terms[0].sigma_um,
                 if options.contour_noise_um.is_some() { "given" } else { "estimated" },
                 options.preset_for(experiment.curves[0].indenter),
-                mesh_contour_error(
-                    options.preset_for(experiment.curves[0].indenter),
-                    experiment.curves[0].protocol.depth_um,
-                ),
             ));
             contour_noise_um = Some(pixel);
         }
@@ -449,13 +445,7 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
                 name: t.name.clone(),
                 time_s: t.time_s,
                 sigma_um: t.sigma_um,
-                rms_um: (sim
-                    .iter()
-                    .zip(&t.observed)
-                    .map(|(a, b)| (a - b).powi(2))
-                    .sum::<f64>()
-                    / t.observed.len().max(1) as f64)
-                    .sqrt(),
+                rms_um: t.rms_um(sim),
             })
             .collect(),
         None => Vec::new(),
@@ -509,14 +499,7 @@ fn model_cell(experiment: &Experiment, templates: &[Option<Scene>]) -> Option<Ex
     if experiment.geometry_given {
         return None;
     }
-    let (radius_um, zona_thickness_um) =
-        templates.iter().flatten().find_map(|s| match s.geometry {
-            crate::scene::GeometrySpec::Oocyte {
-                radius_um,
-                zona_thickness_um,
-            } => Some((radius_um, zona_thickness_um)),
-            _ => None,
-        })?;
+    let (radius_um, zona_thickness_um) = templates.iter().flatten().find_map(oocyte_cell)?;
     let g = crate::experiment::Geometry {
         radius_um,
         zona_thickness_um,

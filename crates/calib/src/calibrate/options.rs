@@ -272,8 +272,21 @@ impl CalibrationOptions {
 /// docs/calibration.md, "The sharp curves' mesh"). Flat: fast 1.13 %, balanced 0.57 %.
 /// Sharp, by the contact-zone element size `tip_size_fraction` (None: the preset's own):
 /// 0.15 0.37 %, 0.2 0.38 %, 0.25 0.69 %, 0.3 1.46 %, the unrefined fast mesh 5.35 %. The
-/// reference preset is the reference, taken as 0.1 %. The scale nuisance's prior width.
-pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
+/// reference preset is the reference, taken as 0.1 %. Those are at the default scenes'
+/// depth; a flat curve pressed `depth_um` deeper than 10 um has [`mesh_depth_factor`] times
+/// them. The scale nuisance's prior width.
+pub fn mesh_force_error(
+    preset: &str,
+    indenter: Indenter,
+    tip_size_fraction: Option<f64>,
+    depth_um: f64,
+) -> f64 {
+    force_error_at_10_um(preset, indenter, tip_size_fraction)
+        * mesh_depth_factor(preset, indenter, depth_um)
+}
+
+/// [`mesh_force_error`] at the default scenes' depth.
+fn force_error_at_10_um(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
     let floor = 0.001;
     match (preset, indenter) {
         ("fast", Indenter::Flat) => 0.0113,
@@ -309,16 +322,23 @@ pub fn mesh_force_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
 /// assert!(mesh_depth_factor("fast", Indenter::Flat, 40.0) > 5.0);
 /// ```
 pub fn mesh_depth_factor(preset: &str, indenter: Indenter, depth_um: f64) -> f64 {
-    if indenter == Indenter::Sharp || depth_um <= 10.0 {
+    if indenter == Indenter::Sharp {
         return 1.0;
     }
     // the force error at 40 um over the one at 10 um
-    let growth: f64 = match preset {
+    let growth = match preset {
         "fast" => 0.161 / 0.0113,
         "balanced" => 0.138 / 0.0057,
         _ => 0.059 / 0.001,
     };
-    (depth_um / 10.0).powf(growth.ln() / 4f64.ln())
+    through_10_and_40_um(1.0, growth, depth_um)
+}
+
+/// An error measured at 10 um (`at_10`) and 40 um (`at_40`) at `depth_um`: the power of the
+/// depth through both, and `at_10` shallower than 10 um (not measured below).
+fn through_10_and_40_um(at_10: f64, at_40: f64, depth_um: f64) -> f64 {
+    let p = (at_40 / at_10).ln() / 4f64.ln();
+    at_10 * (depth_um / 10.0).max(1.0).powf(p)
 }
 
 /// Pointwise size of the finite element model's force discrepancy along the ramp that a
@@ -327,8 +347,14 @@ pub fn mesh_depth_factor(preset: &str, indenter: Indenter, depth_um: f64) -> f64
 /// Measured against the reference preset on 12 oocytes from the centre of the default
 /// space (ramp samples every 0.5 s, largest RMS after the best scale): flat on `fast`
 /// 0.33 %, sharp on `fast` refined to 0.2 of the tip 0.16 %. Other meshes in proportion to
-/// their [`mesh_force_error`] (flat 0.29, sharp 0.42 of it); the reference preset none.
-pub fn mesh_shape_error(preset: &str, indenter: Indenter, tip_size_fraction: Option<f64>) -> f64 {
+/// their [`mesh_force_error`] (flat 0.29, sharp 0.42 of it, at the curve's `depth_um`); the
+/// reference preset none.
+pub fn mesh_shape_error(
+    preset: &str,
+    indenter: Indenter,
+    tip_size_fraction: Option<f64>,
+    depth_um: f64,
+) -> f64 {
     if preset == "reference" {
         return 0.0;
     }
@@ -336,7 +362,7 @@ pub fn mesh_shape_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
         Indenter::Flat => 0.0033 / 0.0113,
         Indenter::Sharp => 0.0016 / 0.0038,
     };
-    ratio * mesh_force_error(preset, indenter, tip_size_fraction)
+    ratio * mesh_force_error(preset, indenter, tip_size_fraction, depth_um)
 }
 
 /// The finite element model's contour error on a mesh preset at an indentation depth, um:
@@ -359,15 +385,12 @@ pub fn mesh_shape_error(preset: &str, indenter: Indenter, tip_size_fraction: Opt
 /// assert!(mesh_contour_error("balanced", 20.0) < mesh_contour_error("fast", 20.0));
 /// ```
 pub fn mesh_contour_error(preset: &str, depth_um: f64) -> f64 {
-    // (at 10 um, at 40 um)
-    let (e10, e40): (f64, f64) = match preset {
+    let (at_10, at_40) = match preset {
         "fast" => (0.039, 1.195),
         "balanced" => (0.030, 0.967),
         _ => (0.01, 0.446),
     };
-    // shallower than 10 um: the 10 um error (not measured below)
-    let p = (e40 / e10).ln() / 4f64.ln();
-    e10 * (depth_um / 10.0).max(1.0).powf(p)
+    through_10_and_40_um(at_10, at_40, depth_um)
 }
 
 /// The mesh presets a calibration can simulate on.

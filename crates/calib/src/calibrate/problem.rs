@@ -11,16 +11,16 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use surrogate::{ContourSampling, ParameterPoint, ParameterSpace, Posterior};
 
-use super::estimate::prior_over;
+use super::estimate::{observed_profile, prior_over};
 use super::model::{CalibrationModel, curve_history, scene_indenter};
 use super::ridge::Coordinates;
 use super::{
     CONTACT_SHIFT_PRIOR_S, CalibrationOptions, MAX_CONTACT_SHIFT_S, OFFSET_PRIOR_NO_APPROACH,
-    mesh_contour_error, mesh_depth_factor, mesh_force_error, mesh_shape_error,
+    mesh_contour_error, mesh_force_error, mesh_shape_error,
 };
 use crate::dataset::{apply, apply_space, contour_profile};
 use crate::error::{Result, invalid};
-use crate::experiment::{Curve, Experiment, Indenter, interp, median};
+use crate::experiment::{Curve, Experiment, Indenter, ObservedContour, interp, median};
 use crate::scene::{GeometrySpec, IndenterSpec, OutputSpec, ProtocolSpec, Scene};
 use crate::simulate::{SimulationOptions, simulate};
 
@@ -261,6 +261,18 @@ pub(super) struct ContourTerm {
     pub(super) sigma_um: f64,
 }
 
+impl ContourTerm {
+    /// RMS of `model - observed` over the profile's values, um.
+    pub(super) fn rms_um(&self, model: &[f64]) -> f64 {
+        let sq: f64 = model
+            .iter()
+            .zip(&self.observed)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum();
+        (sq / self.observed.len().max(1) as f64).sqrt()
+    }
+}
+
 /// Noise of contour profiles (um) from their own values: per series (a radial profile; an
 /// arc-length profile's r and z apart), `1.4826 MAD(d4) / sqrt(70)` of the fourth
 /// differences `x[i-2] - 4 x[i-1] + 6 x[i] - 4 x[i+1] + x[i+2]` (white noise of sd s has
@@ -289,8 +301,7 @@ pub fn contour_noise_estimate(profiles: &[Vec<f64>], sampling: ContourSampling) 
                     .windows(5)
                     .map(|w| w[0] - 4.0 * w[1] + 6.0 * w[2] - 4.0 * w[3] + w[4])
                     .collect();
-                let m = median(d.clone());
-                1.4826 * median(d.iter().map(|v| (v - m).abs()).collect()) / 70f64.sqrt()
+                robust_sd(&d) / 70f64.sqrt()
             })
             .collect(),
     )
@@ -307,28 +318,24 @@ pub const MESH_CONTOUR_DOF: f64 = 4.0;
 /// `sqrt(s^2 + e^2 n / MESH_CONTOUR_DOF)`: `s` the pixel noise (`options.contour_noise_um`,
 /// else [`contour_noise_estimate`] of these contours), independent per value, and `e` the
 /// mesh's contour error ([`mesh_contour_error`]) at the curve's depth, one pattern per
-/// contour worth [`MESH_CONTOUR_DOF`] independent values. Returns the terms and `s`.
+/// contour worth [`MESH_CONTOUR_DOF`] independent values. Returns the terms, `s` and `e`.
 pub(super) fn contour_terms(
     experiment: &Experiment,
     options: &CalibrationOptions,
     sampling: ContourSampling,
-) -> Result<(Vec<ContourTerm>, f64)> {
+) -> Result<(Vec<ContourTerm>, f64, f64)> {
     let Some(main) = experiment.curves.first() else {
-        return Ok((Vec::new(), 0.0));
+        return Ok((Vec::new(), 0.0, 0.0));
     };
-    let mut profiles = Vec::new();
-    let mut kept = Vec::new();
-    for c in experiment.contours.iter().filter(|c| c.time_s > 0.0) {
-        let p = contour_profile(&c.points, sampling).map_err(|e| {
-            invalid(
-                "contour",
-                c.path.display().to_string(),
-                format!("{e}: the contour must span the top pole to the bottom pole around the cell's centre at the origin"),
-            )
-        })?;
-        profiles.push(p);
-        kept.push(c);
-    }
+    let kept: Vec<&ObservedContour> = experiment
+        .contours
+        .iter()
+        .filter(|c| c.time_s > 0.0)
+        .collect();
+    let profiles = kept
+        .iter()
+        .map(|c| observed_profile(c, sampling))
+        .collect::<Result<Vec<_>>>()?;
     let pixel = options
         .contour_noise_um
         .unwrap_or_else(|| contour_noise_estimate(&profiles, sampling));
@@ -348,7 +355,7 @@ pub(super) fn contour_terms(
             }
         })
         .collect();
-    Ok((terms, pixel))
+    Ok((terms, pixel, mesh))
 }
 
 /// Simulated forces of every curve at `params`, at the curves' own sample times, on the
@@ -388,9 +395,13 @@ pub fn noise_estimate(force_nn: &[f64]) -> f64 {
         .windows(3)
         .map(|w| w[2] - 2.0 * w[1] + w[0])
         .collect();
-    let m = median(d.clone());
-    let mad = median(d.iter().map(|v| (v - m).abs()).collect());
-    (1.4826 * mad / 6f64.sqrt()).max(1e-4 * rms).max(1e-12)
+    (robust_sd(&d) / 6f64.sqrt()).max(1e-4 * rms).max(1e-12)
+}
+
+/// The standard deviation of normal values read robustly: `1.4826 MAD`.
+fn robust_sd(d: &[f64]) -> f64 {
+    let m = median(d.to_vec());
+    1.4826 * median(d.iter().map(|v| (v - m).abs()).collect())
 }
 
 /// One evaluation of the objective.
@@ -471,10 +482,13 @@ impl<'a> Problem<'a> {
             .collect();
         let (prior_mean, prior_whiten) = prior_over(posterior, &free, options.seed);
         // a mesh's error for a curve, by the curve's preset, tip fraction and depth
-        let mesh_error = |c: &Curve, error: fn(&str, Indenter, Option<f64>) -> f64| {
-            let preset = options.preset_for(c.indenter);
-            error(preset, c.indenter, options.tip_fraction_for(c.indenter))
-                * mesh_depth_factor(preset, c.indenter, c.protocol.depth_um)
+        let mesh_error = |c: &Curve, error: fn(&str, Indenter, Option<f64>, f64) -> f64| {
+            error(
+                options.preset_for(c.indenter),
+                c.indenter,
+                options.tip_fraction_for(c.indenter),
+                c.protocol.depth_um,
+            )
         };
         let peak = |c: &Curve| c.force_nn.iter().fold(0.0f64, |a, f| a.max(f.abs()));
         Problem {
