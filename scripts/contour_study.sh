@@ -13,15 +13,19 @@
 #   twolayer section 6.2, Fig. 10b: a two-layer viscoelastic sphere, its shell's and core's
 #           relaxation rates (examples/datasets/two_layer_contours.toml ->
 #           models/two-layer-contours)
-# Environment: THREADS (dataset threads, default 2), HIDDEN (hidden samples, default 48).
+# Environment: THREADS (dataset threads, default 2), HIDDEN (hidden samples, default 48),
+# NOISES (below), SIZES (training-set sizes below the whole set, default "375 750").
 #
 # Then the gain against the contours' pixel noise: for each NOISES level s (um, default
 # "0 0.1 0.3 1"), a network trained with contour noise s (`--contour-noise-um s`) and
-# validated on the same hidden samples with 1 % force noise and contour noise s.
+# validated on the same hidden samples with 1 % force noise and contour noise s. And the
+# training-set size: for each SIZES N and the whole set, the contour network trained on the
+# first N samples with no measurement effects, R^2 on its own held-out split.
 #
 # Prints the cost of each step (wall s) and the validation tables (markdown, the ones in
-# docs/studies.md); writes the figure docs/figures/<study>_contours.png (noise-free) and
-# docs/figures/<study>_contours_noisy.png. WORKDIR (default: a new temporary directory)
+# docs/studies.md); writes the figures docs/figures/<study>_contours.png (noise-free),
+# docs/figures/<study>_contours_noisy.png and docs/figures/<study>_noise_curve.png (R^2
+# against the contour noise, examples/noise_curve.rs). WORKDIR (default: a new temporary directory)
 # keeps the sets, so a second run resumes them.
 set -euo pipefail
 
@@ -42,10 +46,11 @@ work=$(cd "$work" && pwd)
 threads=${THREADS:-2}
 hidden=${HIDDEN:-48}
 noises=${NOISES:-0 0.1 0.3 1}
+sizes=${SIZES:-375 750}
 
 cd "$root"
 cargo build --release --quiet --bin oocyte
-cargo build --release --quiet -p calib --example contour_validation
+cargo build --release --quiet -p calib --example contour_validation --example noise_curve
 target=${CARGO_TARGET_DIR:-$root/target}/release
 bin=$target/oocyte
 
@@ -80,13 +85,34 @@ step "hidden samples (balanced mesh) and noise-free validation" "$work/clean.md"
 step "validation with noise" "$work/noisy.md" \
     "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
     --out "$work/validation" --noise 0.3 --figure "docs/figures/${study}_contours_noisy.png"
+cp "$work/validation/report.json" "$work/noisy.json"
 
 for s in $noises; do
     step "noise curve: training and validation at $s um" "" bash -c '
         "$1" train "$2/set" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours $6 --contour-noise-um "$3" &&
-        "$4" "$2/noise_$3" --n "$5" --out "$2/validation" --noise "$3" --figure "$2/noise_$3.png" >"$2/noise_$3.md"' \
+        "$4" "$2/noise_$3" --n "$5" --out "$2/validation" --noise "$3" --figure "$2/noise_$3.png" >"$2/noise_$3.md" &&
+        cp "$2/validation/report.json" "$2/noise_$3.json"' \
         _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden" "$pca"
 done
+
+# The training-set size: the contour network trained on the first N samples of the set with
+# no measurement effects at all (clean curves and contours), R^2 on its own held-out split
+# of the fast mesh: what the set can tell at best, before noise and another mesh.
+total=$(wc -l <"$work/set/samples.jsonl")
+for n in $sizes $total; do
+    sub=$work/size_$n
+    rm -rf "$sub" "$sub-model"
+    mkdir -p "$sub"
+    find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$sub/" \;
+    head -n "$n" "$work/set/samples.jsonl" >"$sub/samples.jsonl"
+    step "training-set size: $n samples, no measurement effects" "$sub.txt" \
+        "$bin" train "$sub" --out "$sub-model" --contours $pca --measurement none
+done
+
+curve=()
+for s in $noises; do curve+=("$s=$work/noise_$s.json"); done
+"$target/examples/noise_curve" --out "docs/figures/${study}_noise_curve.png" \
+    --force-only "$work/noisy.json" "${curve[@]}" >"$work/curve.md"
 
 echo "| step | wall s |"
 echo "|---|---|"
@@ -109,4 +135,21 @@ for s in $noises; do
     echo "$s um:"
     echo
     cat "$work/noise_$s.md"
+done
+echo
+echo "R^2 against the contour noise (figure docs/figures/${study}_noise_curve.png; force only:"
+echo "the force-only network on the noisy samples above, 0.3 um):"
+echo
+cat "$work/curve.md"
+echo
+echo "Training-set size: the contour network with no measurement effects (clean curves and"
+echo "contours), R^2 on its own held-out split (15 %, fast mesh):"
+echo
+# the parameter names and R^2 column of \`oocyte train\`'s table
+params() { awk '$1 == "param" { go = 1; next } $1 == "coverage90" { go = 0 } go { printf " %s |", $1 }' "$1"; }
+r2s() { awk '$1 == "param" { go = 1; next } $1 == "coverage90" { go = 0 } go { printf " %s |", $2 }' "$1"; }
+echo "| samples (ok) |$(params "$work/size_$total.txt")"
+echo "|---|$(params "$work/size_$total.txt" | sed 's/[^|]*|/---|/g')"
+for n in $sizes $total; do
+    echo "| $(ok_samples "$work/size_$n") |$(r2s "$work/size_$n.txt")"
 done

@@ -119,7 +119,7 @@ enum Command {
         #[arg(long)]
         contours: bool,
         /// Pixel noise of the contours in the measurement model, um: a standard deviation
-        /// per sample drawn uniform in LOW,HIGH (one value: fixed; default 0.1,0.6).
+        /// per sample drawn uniform in LOW,HIGH (one value: fixed; default 0,0.6).
         #[arg(long)]
         contour_noise_um: Option<String>,
         /// Whiten the standardised inputs by principal components, keeping at most N

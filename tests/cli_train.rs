@@ -217,7 +217,7 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
     assert_eq!(contours[0]["name"], "sphere.toml/outer@10");
     assert_eq!(contours[0]["len"], 64);
     let mm = &card["measurement"]["contour_noise_um"];
-    assert_eq!(mm[0].as_f64(), Some(0.1), "{mm}");
+    assert_eq!(mm[0].as_f64(), Some(0.0), "{mm}");
     assert_eq!(mm[1].as_f64(), Some(0.6), "{mm}");
     // an experiment at G = 2 kPa, kappa = 5 kPa: force and contour as simulate writes them
     std::fs::write(d.join("truth.toml"), scene(2.0, 5.0)).unwrap();
@@ -265,14 +265,15 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
         path(&out),
     ]);
     let cal = calibration(&out);
-    let g = cal["parameters"]["G"].as_f64().unwrap();
-    assert!((g / 2.0 - 1.0).abs() < 0.15, "G = {g} kPa (truth 2): {cal}");
-    let p = &cal["posterior"]["kappa"];
-    let (lo, hi) = (p["q05"].as_f64().unwrap(), p["q95"].as_f64().unwrap());
-    assert!(
-        lo <= 5.0 && 5.0 <= hi,
-        "kappa 90 % interval [{lo}, {hi}] (truth 5): {cal}"
-    );
+    // a network of 32 samples: its intervals hold the truth (the refinement below pins it)
+    for (name, truth) in [("G", 2.0), ("kappa", 5.0)] {
+        let p = &cal["posterior"][name];
+        let (lo, hi) = (p["q05"].as_f64().unwrap(), p["q95"].as_f64().unwrap());
+        assert!(
+            lo <= truth && truth <= hi,
+            "{name} 90 % interval [{lo}, {hi}] (truth {truth}): {cal}"
+        );
+    }
     assert_eq!(cal["contours"].as_array().map(Vec::len), Some(0), "{cal}");
     // the refinement fits the contour with the force: the truth's own mesh, so at the
     // optimum the model's contour lies on the observed one, far inside its sd (nearly all
@@ -287,7 +288,7 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
             "--contours",
             path(&truth),
             "--max-simulations",
-            "16",
+            "32",
             "--out",
             path(out),
         ];
@@ -312,7 +313,11 @@ fn a_model_trained_with_contours_reads_the_contour_files() {
     assert!(cal["contour_noise_um"].as_f64().unwrap() < 0.03, "{cal}");
     for (name, truth) in [("G", 2.0), ("kappa", 5.0)] {
         let v = cal["parameters"][name].as_f64().unwrap();
-        assert!((v / truth - 1.0).abs() < 0.05, "{name} {v} (truth {truth})");
+        assert!(
+            (v / truth - 1.0).abs() < 0.05,
+            "{name} {v} (truth {truth}): {}",
+            cal["diagnostics"]
+        );
     }
     // given to the surrogate only: the refinement fits the force alone
     let cal = refine(&d.join("force"), &["--contours-surrogate-only"]);

@@ -568,7 +568,7 @@ def train(
         (``--contours``).
     contour_noise_um:
         That pixel noise, um: ``(low, high)`` (a standard deviation per sample drawn
-        uniform between them) or one number (default 0.1-0.6; ``--contour-noise-um``).
+        uniform between them) or one number (default 0-0.6; ``--contour-noise-um``).
     pca_components:
         Whiten the inputs to at most this many principal components (``--pca-components``).
     progress:

@@ -24,10 +24,11 @@
 //! the median refinement time.
 //!
 //! Prints one markdown table: per model and parameter, the samples it calibrated (a
-//! calibration that fails is reported on stderr and left out), R^2 of the log parameters
-//! (posterior median against truth) and the coverage of the 90 % intervals; then the wall
+//! calibration that fails is reported on stderr and left out), R^2 of the posterior median
+//! against truth in the space's own coordinates (of the log of a log-scale parameter, of the
+//! value of a linear one) and the coverage of the 90 % intervals; then the wall
 //! time of the hidden simulations. Writes the samples under `OUT/hidden/<k>/` (reused when present),
-//! `OUT/report.json` and the predicted-against-true figure (normalised log coordinates, a
+//! `OUT/report.json` and the predicted-against-true figure (normalised coordinates, a
 //! row per model, a column per parameter) to `--figure PATH` (default
 //! `OUT/predicted_vs_true.png`).
 //!
@@ -50,7 +51,7 @@ use calib::measurement::write_experiment;
 use calib::surrogate::report::render_png;
 use calib::surrogate::rng::Rng;
 use calib::surrogate::sampling::Sampler;
-use calib::surrogate::{ForceHistory, MeasurementModel};
+use calib::surrogate::{ForceHistory, MeasurementModel, Scale};
 use calib::{Experiment, SimulationOptions, simulate};
 use plotters::prelude::*;
 use rayon::prelude::*;
@@ -67,7 +68,9 @@ struct Row {
     model: String,
     contours: usize,
     parameter: String,
-    r2_log: f64,
+    /// R^2 in the space's own coordinates: of the log for a log-scale parameter, of the
+    /// value for a linear one.
+    r2: f64,
     coverage_90: f64,
     n: usize,
 }
@@ -79,9 +82,13 @@ fn experiment(
     (indenter, protocol): (Indenter, calib::scene::ProtocolSpec),
     noise: Option<(f64, u64)>,
 ) -> Result<Experiment, Box<dyn std::error::Error>> {
+    // a sample of a model that records no contour has no contour file
+    let has_contours = std::fs::read_dir(dir)?
+        .filter_map(Result::ok)
+        .any(|e| e.file_name().to_string_lossy().starts_with("contour_"));
     let Some((sigma, seed)) = noise else {
         let meta = Metadata {
-            contours: Some(dir.to_path_buf()),
+            contours: has_contours.then(|| dir.to_path_buf()),
             indenter: Some(indenter),
             ..Metadata::default()
         };
@@ -92,7 +99,12 @@ fn experiment(
     let mut rng = Rng::with_stream(seed, 3);
     // the contours in name and time order (not the folder's), so the draws are the same on
     // every machine
-    for c in read_contours(dir)? {
+    let contours = if has_contours {
+        read_contours(dir)?
+    } else {
+        Vec::new()
+    };
+    for c in contours {
         let points: Vec<[f64; 2]> = c
             .points
             .iter()
@@ -124,7 +136,7 @@ fn experiment(
         Geometry::default(),
     )?;
     let meta = Metadata {
-        contours: Some(noisy.clone()),
+        contours: has_contours.then_some(noisy.clone()),
         ..Metadata::default()
     };
     Ok(Experiment::from_file(&csv, &meta)?)
@@ -221,8 +233,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let names = space.names();
     let mut rows = Vec::new();
     let mut scatter: Vec<Vec<Vec<(f64, f64)>>> = Vec::new();
+    let scale = if space.parameters().iter().all(|p| p.scale == Scale::Log) {
+        "log"
+    } else if space.parameters().iter().all(|p| p.scale == Scale::Linear) {
+        "linear"
+    } else {
+        "own scale"
+    };
     println!(
-        "| model | contours read | parameter | calibrated | R^2 (log) | 90 % coverage |\n|---|---|---|---|---|---|"
+        "| model | contours read | parameter | calibrated | R^2 ({scale}) | 90 % coverage |\n|---|---|---|---|---|---|"
     );
     for (dir, model) in dirs.iter().zip(&models) {
         let mut truth: Vec<Vec<f64>> = vec![Vec::new(); names.len()];
@@ -261,20 +280,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             for (j, name) in names.iter().enumerate() {
                 let post = &cal.posterior[name];
                 let v = values[name];
-                truth[j].push(v.ln());
-                pred[j].push(post.median.ln());
+                let par = &space.parameters()[j];
+                truth[j].push(par.to_unit_unchecked(v));
+                pred[j].push(par.to_unit_unchecked(post.median));
                 covered[j] += usize::from(post.q05 <= v && v <= post.q95);
             }
         }
         scatter.push(
             (0..names.len())
                 .map(|j| {
-                    let par = &space.parameters()[j];
-                    let u = |v: f64| par.to_unit_unchecked(v.exp());
                     truth[j]
                         .iter()
-                        .zip(&pred[j])
-                        .map(|(&t, &p)| (u(t), u(p)))
+                        .copied()
+                        .zip(pred[j].iter().copied())
                         .collect()
                 })
                 .collect(),
@@ -306,7 +324,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 model: label.clone(),
                 contours: model.card().inputs.contours.len(),
                 parameter: name.clone(),
-                r2_log: 1.0 - ss_res / ss_tot.max(1e-300),
+                r2: 1.0 - ss_res / ss_tot.max(1e-300),
                 coverage_90: covered[j] as f64 / truth[j].len() as f64,
                 n: truth[j].len(),
             };
@@ -317,7 +335,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 row.parameter,
                 row.n,
                 ok.len(),
-                row.r2_log,
+                row.r2,
                 100.0 * row.coverage_90
             );
             rows.push(row);
@@ -346,7 +364,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-/// Predicted against true, normalised log coordinates: a row per model, a column per
+/// Predicted against true, normalised coordinates: a row per model, a column per
 /// parameter, the diagonal in grey.
 fn plot(path: &Path, scatter: &[Vec<Vec<(f64, f64)>>]) -> Result<(), Box<dyn std::error::Error>> {
     let s = |e: &dyn std::fmt::Display| e.to_string();

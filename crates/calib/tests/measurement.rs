@@ -383,7 +383,7 @@ fn contour_noise_has_its_spread_and_leaves_the_force_effects_alone() {
         ..MeasurementModel::default()
     };
     let [lo, hi] = with.contour_noise_um;
-    assert!(lo > 0.0 && hi > lo);
+    assert!(lo >= 0.0 && hi > lo);
     let mut sigmas = Vec::new();
     for seed in 0..200 {
         let a = with.draw(&mut Rng::new(seed), 3);

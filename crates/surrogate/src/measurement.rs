@@ -66,8 +66,8 @@ impl Default for MeasurementModel {
     /// 1 % low-frequency noise with 2-20 s correlation, baselines of up to 5 % of the peak
     /// drifting up to 0.05 %/s, half the records with a 3-10 s approach, contact-time error
     /// up to 0.3 s, force scale within 3 %, mesh discrepancy scaled by -0.5 to 2.5, contour
-    /// pixel noise of 0.1-0.6 um (a fraction of a pixel to about two pixels of a 20x
-    /// bright-field image).
+    /// pixel noise of 0-0.6 um (from sharp, simulated contours to about two pixels of a 20x
+    /// bright-field image: a network that has seen sharp contours reads them as such).
     fn default() -> Self {
         MeasurementModel {
             white_noise: [0.002, 0.03],
@@ -80,7 +80,7 @@ impl Default for MeasurementModel {
             contact_time_error_s: 0.3,
             force_scale_error: 0.03,
             mesh_discrepancy_scale: [-0.5, 2.5],
-            contour_noise_um: [0.1, 0.6],
+            contour_noise_um: [0.0, 0.6],
             copies: 8,
         }
     }
