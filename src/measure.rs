@@ -2,10 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use calib::experiment::{contour_csv, contour_file_name};
+use calib::experiment::trace_contours;
 use calib::files::{create_dir, write_atomic};
 use calib::oocyte_geom::GeomError;
-use calib::oocyte_geom::measure::{ContourOptions, ProfileSide, extract_contour, load_gray};
 
 use crate::CliError;
 
@@ -39,11 +38,9 @@ fn deformed_arg(arg: &str) -> Result<(PathBuf, f64), CliError> {
 }
 
 /// Measures `image` (the free cell) and prints the measurement as JSON; with `deformed`,
-/// traces the outer outline of each deformed image about the free cell's centre
-/// (`oocyte_geom::measure::extract_contour`, both halves averaged) and writes it to
-/// `out/contour_outer_t<time>.csv` in the model's frame: r and z in um from the free cell's
-/// centre, z toward the image's top (the indenter's side), from the top pole. Every image
-/// is read before anything is written.
+/// traces the outer outline of each deformed image about the free cell's centre and writes
+/// it to `out/contour_outer_t<time>.csv` ([`calib::experiment::trace_contours`]). Every
+/// image is read before anything is written.
 pub fn run(
     image: &Path,
     pixel_size_um: f64,
@@ -67,24 +64,8 @@ pub fn run(
         .iter()
         .map(|a| deformed_arg(a))
         .collect::<Result<Vec<_>, _>>()?;
-    let m = calib::oocyte_geom::measure_image(image, pixel_size_um).map_err(geom_err(image))?;
-    let options = ContourOptions {
-        side: ProfileSide::Mean,
-        ..ContourOptions::default()
-    };
-    let mut files = Vec::new();
-    for (path, t) in &args {
-        let gray = load_gray(path).map_err(geom_err(path))?;
-        let points = extract_contour(
-            &gray,
-            m.center_px,
-            m.outer_radius_px,
-            pixel_size_um,
-            &options,
-        )
-        .map_err(geom_err(path))?;
-        files.push((contour_file_name("outer", *t), contour_csv(&points)));
-    }
+    let (m, files) =
+        trace_contours(image, pixel_size_um, &args).map_err(|(file, e)| geom_err(&file)(e))?;
     println!("{}", m.to_json_pretty());
     if let Some(dir) = out {
         create_dir(dir)?;

@@ -126,7 +126,13 @@ def simulate(
 # measure
 
 
-def measure(image: Union[PathLike, np.ndarray], *, pixel_size_um: float) -> Dict[str, Any]:
+def measure(
+    image: Union[PathLike, np.ndarray],
+    *,
+    pixel_size_um: float,
+    deformed: Optional[Dict[float, PathLike]] = None,
+    out: Optional[PathLike] = None,
+) -> Dict[str, Any]:
     """Measure a free oocyte in a bright-field image (``oocyte measure IMAGE``).
 
     Parameters
@@ -137,20 +143,53 @@ def measure(image: Union[PathLike, np.ndarray], *, pixel_size_um: float) -> Dict
         as gray levels in [0, 1].
     pixel_size_um:
         Pixel size, um per pixel.
+    deformed:
+        Images of the same cell while indented, by their time since contact (s):
+        ``{10.0: "pressed.png"}`` (``--deformed pressed.png@10``). The outer outline of each
+        is traced about the free cell's centre and written to ``out`` as
+        ``contour_outer_t<time>.csv``, the file ``calibrate(..., contours=out)`` reads. The
+        free cell's ``image`` must then be a file.
+    out:
+        The folder of those contour files (needed with ``deformed``, refused without).
 
     Returns
     -------
     dict
         What ``oocyte measure`` prints: ``outer_radius_um``, ``inner_radius_um``,
         ``zona_thickness_um`` (um), ``center_px`` ([x, y], pixel centres at integers) and
-        ``rms_residual_px``, among others.
+        ``rms_residual_px``, among others; with ``deformed``, also ``contour_files``, the
+        paths written.
 
     Raises
     ------
     ValueError
-        Unreadable image, bad pixel size, or no oocyte found.
+        Unreadable image, bad pixel size, no oocyte found, or ``deformed`` and ``out`` not
+        given together.
+    OSError
+        A contour file cannot be written.
     """
     p = float(pixel_size_um)
+    if (deformed is None) != (out is None):
+        raise ValueError(
+            "deformed and out go together: give the deformed images by time and the folder "
+            "of their contour files"
+        )
+    if deformed is not None:
+        free = _path(image, "image")
+        if free is None:
+            raise ValueError("image: with deformed, give the free cell as an image file")
+        if not isinstance(deformed, dict) or not deformed:
+            raise ValueError("deformed: give a dict {time_s: image file}, e.g. {10.0: 'pressed.png'}")
+        pairs = []
+        for t, img in deformed.items():
+            path = _path(img, "deformed image")
+            if path is None:
+                raise ValueError(f"deformed[{t}]: give an image file")
+            pairs.append((path, float(t)))
+        text, files = _oocyte.trace_contours(free, p, pairs, os.fspath(out))
+        result = json.loads(text)
+        result["contour_files"] = files
+        return result
     path = _path(image, "image")
     if path is not None:
         return json.loads(_oocyte.measure_image(path, None, p))

@@ -163,15 +163,18 @@ def test_ctrl_c_interrupts_a_long_simulation(fast_scene_dict: dict, sigint_raise
 # measure
 
 
-def ring(width=240, height=230, cx=120.3, cy=110.6, ro=90.0, ri=70.0) -> np.ndarray:
-    """The CLI test's blurred-edge ring: background 200, zona 110, cytoplasm 150 (uint8)."""
+def ring(width=240, height=230, cx=120.3, cy=110.6, ro=90.0, ri=70.0, depth=0.0) -> np.ndarray:
+    """The CLI test's blurred-edge ring: background 200, zona 110, cytoplasm 150 (uint8);
+    pressed ``depth`` px by a flat punch from the top (all above the line ``depth`` px below
+    the top pole is background)."""
     sub = (np.arange(4) + 0.5) / 4.0 - 0.5
     y, x = np.mgrid[0:height, 0:width].astype(float)
     acc = np.zeros((height, width))
     for j in sub:
         for i in sub:
             d = np.hypot(x + i - cx, y + j - cy)
-            acc += np.where(d > ro, 200.0, np.where(d > ri, 110.0, 150.0))
+            outside = (d > ro) | (y + j < cy - ro + depth)
+            acc += np.where(outside, 200.0, np.where(d > ri, 110.0, 150.0))
     return np.round(acc / 16.0).astype(np.uint8)
 
 
@@ -207,6 +210,35 @@ def test_measure_equals_cli(tmp_path: Path, cli):
     p = cli("measure", str(png), "--pixel-size-um", "0.5")
     assert p.returncode == 0, p.stderr
     assert oocyte.measure(png, pixel_size_um=0.5) == json.loads(p.stdout)
+
+
+def test_measure_traces_deformed_contours_as_the_cli(tmp_path: Path, cli):
+    free, pressed = tmp_path / "free.png", tmp_path / "pressed.png"
+    write_png(free, ring())
+    write_png(pressed, ring(depth=14.0))
+    m = oocyte.measure(free, pixel_size_um=0.5, deformed={10.0: pressed}, out=tmp_path / "py")
+    (written,) = m.pop("contour_files")
+    assert Path(written) == tmp_path / "py" / "contour_outer_t10.csv"
+    assert m == oocyte.measure(free, pixel_size_um=0.5)
+    rows = np.loadtxt(written, delimiter=",", skiprows=1)
+    # the top pole 14 px = 7 um down from the free one (45 um), flat under the punch
+    assert abs(rows[0, 1] - (45.0 - 7.0)) < 0.5, rows[:3]
+    p = cli("measure", str(free), "--pixel-size-um", "0.5", "--deformed", f"{pressed}@10",
+            "--out", str(tmp_path / "cli"))
+    assert p.returncode == 0, p.stderr
+    assert Path(written).read_text() == (tmp_path / "cli" / "contour_outer_t10.csv").read_text()
+    for bad, text in [
+        (dict(deformed={10.0: pressed}), "go together"),
+        (dict(out=tmp_path / "x"), "go together"),
+        (dict(deformed={-1.0: pressed}, out=tmp_path / "x"), "time since contact"),
+        (dict(deformed={10.0: tmp_path / "none.png"}, out=tmp_path / "x"), "none.png"),
+    ]:
+        one_line_value_error(lambda: oocyte.measure(free, pixel_size_um=0.5, **bad), text)
+    assert not (tmp_path / "x").exists()
+    one_line_value_error(
+        lambda: oocyte.measure(ring(), pixel_size_um=0.5, deformed={1.0: pressed}, out=tmp_path / "x"),
+        "image file",
+    )
 
 
 def test_measure_bad_input(tmp_path: Path):

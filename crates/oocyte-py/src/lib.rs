@@ -313,6 +313,48 @@ fn measure_image(
     Ok(m.to_json_pretty())
 }
 
+/// `trace_contours(path, pixel_size_um, deformed, out)`: `oocyte measure PATH --deformed
+/// IMAGE@TIME_S ... --out OUT`: the free cell's measurement (JSON) and the contour files
+/// written to `out` (`contour_outer_t<time>.csv`), every image read before anything is
+/// written.
+#[pyfunction]
+#[pyo3(signature = (path, pixel_size_um, deformed, out))]
+fn trace_contours(
+    py: Python<'_>,
+    path: PathBuf,
+    pixel_size_um: f64,
+    deformed: Vec<(PathBuf, f64)>,
+    out: PathBuf,
+) -> PyResult<(String, Vec<String>)> {
+    if deformed.is_empty() {
+        return Err(value_err("deformed: give at least one (image, time_s)"));
+    }
+    for (image, t) in &deformed {
+        if !(t.is_finite() && *t >= 0.0) {
+            return Err(value_err(format!(
+                "deformed: {}: the time since contact must be finite and >= 0 s (got {t})",
+                image.display()
+            )));
+        }
+    }
+    let (m, files) = run_detached(py, None, None, move || {
+        calib::experiment::trace_contours(&path, pixel_size_um, &deformed)
+    })?
+    .map_err(|(file, e)| match e {
+        GeomError::Io { .. } => value_err(e),
+        e => value_err(format!("{}: {e}", file.display())),
+    })?;
+    let write = |e: FileError| PyOSError::new_err(one_line(e.to_string()));
+    calib::files::create_dir(&out).map_err(write)?;
+    let mut written = Vec::new();
+    for (name, text) in &files {
+        let p = out.join(name);
+        calib::files::write_atomic(&p, text.as_bytes()).map_err(write)?;
+        written.push(p.display().to_string());
+    }
+    Ok((m.to_json_pretty(), written))
+}
+
 /// One curve: a CSV file, or columns `(time_s, depth_or_position_um, force_nN, position)`.
 type CurveArg = (
     Option<PathBuf>,
@@ -626,6 +668,7 @@ fn train(
 fn _oocyte(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(measure_image, m)?)?;
+    m.add_function(wrap_pyfunction!(trace_contours, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate_experiment, m)?)?;
     m.add_function(wrap_pyfunction!(dataset, m)?)?;
     m.add_function(wrap_pyfunction!(dataset_size, m)?)?;

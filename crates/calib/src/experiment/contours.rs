@@ -160,3 +160,44 @@ pub fn read_contours(dir: &Path) -> Result<Vec<ObservedContour>, ExperimentError
     out.sort_by(|a, b| a.name.cmp(&b.name).then(a.time_s.total_cmp(&b.time_s)));
     Ok(out)
 }
+
+/// What [`trace_contours`] returns: the free cell's measurement and, per deformed image,
+/// a contour file's name and text.
+pub type TracedContours = (oocyte_geom::Measurement, Vec<(String, String)>);
+
+/// Traces the outer outline of each deformed image about the free cell of `free` (measured
+/// with [`oocyte_geom::measure_image`]; the outline by
+/// [`oocyte_geom::measure::extract_contour`], both halves averaged), in the model's frame:
+/// r and z in um from the free cell's centre, z toward the image's top (the indenter's
+/// side), from the top pole. `deformed` gives each image with its time since contact (s).
+/// Returns the free cell's measurement and, per image, the contour file's name
+/// ([`contour_file_name`] of `outer`) and text ([`contour_csv`]), in the order given:
+/// what `oocyte measure --deformed` writes. Every image is read before anything is
+/// returned; an `Err` names the image that failed.
+pub fn trace_contours(
+    free: &Path,
+    pixel_size_um: f64,
+    deformed: &[(PathBuf, f64)],
+) -> Result<TracedContours, (PathBuf, oocyte_geom::GeomError)> {
+    use oocyte_geom::measure::{ContourOptions, ProfileSide, extract_contour, load_gray};
+    let m = oocyte_geom::measure_image(free, pixel_size_um).map_err(|e| (free.to_path_buf(), e))?;
+    let options = ContourOptions {
+        side: ProfileSide::Mean,
+        ..ContourOptions::default()
+    };
+    let mut files = Vec::new();
+    for (path, t) in deformed {
+        let err = |e| (path.clone(), e);
+        let gray = load_gray(path).map_err(err)?;
+        let points = extract_contour(
+            &gray,
+            m.center_px,
+            m.outer_radius_px,
+            pixel_size_um,
+            &options,
+        )
+        .map_err(err)?;
+        files.push((contour_file_name("outer", *t), contour_csv(&points)));
+    }
+    Ok((m, files))
+}

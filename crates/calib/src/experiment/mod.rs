@@ -62,7 +62,8 @@ mod read;
 pub(crate) use clean::median;
 pub use clean::{DRIFT_SIGNIFICANCE, MIN_DRIFT_SAMPLES, Preprocessing, process_curve};
 pub use contours::{
-    ObservedContour, contour_csv, contour_file_key, contour_file_name, read_contours,
+    ObservedContour, TracedContours, contour_csv, contour_file_key, contour_file_name,
+    read_contours, trace_contours,
 };
 pub use metadata::{DepthReference, Geometry, MAX_CELL_RADIUS_UM, Metadata};
 use read::read_text;
