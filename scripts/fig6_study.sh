@@ -40,21 +40,8 @@ cargo build --release --quiet -p calib --example contour_validation
 target=${CARGO_TARGET_DIR:-$root/target}/release
 bin=$target/oocyte
 
-rows=()
-# step LABEL OUT CMD...: runs CMD (its output into OUT, or to stderr when OUT is ""),
-# appends a row of its wall time
-step() {
-    local label=$1 out=$2 start
-    shift 2
-    start=$(date +%s.%N)
-    if [[ -n $out ]]; then
-        "$@" >"$out"
-    else
-        "$@" >&2
-    fi
-    rows+=("| $label | $(awk -v a="$start" -v b="$(date +%s.%N)" 'BEGIN { printf "%.0f", b - a }') |")
-}
-ok_samples() { grep -c '"status":"ok"' "$1/samples.jsonl" || true; }
+# shellcheck source=lib/steps.sh
+source "$root/scripts/lib/steps.sh"
 
 declare -A spec=([linear]=paper_fig6_linear.toml [log]=oocyte_flat_fast.toml)
 declare -A pairs=([linear]=paper_fig6_pairs_balanced.toml [log]=oocyte_pairs_balanced.toml)
