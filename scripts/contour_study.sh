@@ -20,7 +20,9 @@
 # "0 0.1 0.3 1"), a network trained with contour noise s (`--contour-noise-um s`) and
 # validated on the same hidden samples with 1 % force noise and contour noise s. And the
 # training-set size: for each SIZES N and the whole set, the contour network trained on the
-# first N samples with no measurement effects, R^2 on its own held-out split.
+# first N samples with no measurement effects, R^2 on its own held-out split; for flat40
+# also on the set joined with a second design of 1500 (oocyte_flat40_contours_more.toml,
+# about 30 min more on 2 threads).
 #
 # Prints the cost of each step (wall s) and the validation tables (markdown, the ones in
 # docs/studies.md); writes the figures docs/figures/<study>_contours.png (noise-free),
@@ -32,9 +34,9 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 study=${1:?usage: scripts/contour_study.sh flat40|sphere|twolayer [WORKDIR]}
 case $study in
-flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours pca="--pca-components 64" ;;
-sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours pca="" ;;
-twolayer) spec=two_layer_contours.toml pairs=two_layer_pairs_balanced.toml model=two-layer-contours pca="" ;;
+flat40) spec=oocyte_flat40_contours.toml pairs=oocyte_flat40_pairs_balanced.toml model=oocyte-flat40-contours pca="--pca-components 64" more=oocyte_flat40_contours_more.toml ;;
+sphere) spec=sphere_contours.toml pairs=sphere_pairs_balanced.toml model=sphere-contours pca="" more="" ;;
+twolayer) spec=two_layer_contours.toml pairs=two_layer_pairs_balanced.toml model=two-layer-contours pca="" more="" ;;
 *)
     echo "unknown study \`$study\`: use flat40, sphere or twolayer" >&2
     exit 2
@@ -61,11 +63,26 @@ step "training set ($spec, $threads threads)" "" \
     "$bin" dataset "examples/datasets/$spec" --out "$work/set" --threads "$threads" --resume
 step "mesh pairs (first 150 of $pairs)" "" \
     "$bin" dataset "examples/datasets/$pairs" --out "$work/pairs" --samples 150 --threads "$threads" --resume
+# flat40 trains on its set joined with a second design of the same space (the ids of the
+# second renumbered after the first set's)
+train_set=$work/set
+if [[ -n $more ]]; then
+    step "second training set ($more, $threads threads)" "" \
+        "$bin" dataset "examples/datasets/$more" --out "$work/set_more" --threads "$threads" --resume
+    train_set=$work/size_joined
+    rm -rf "$train_set" "$train_set-model"
+    mkdir -p "$train_set"
+    find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$train_set/" \;
+    offset=$(grep -o '^count *= *[0-9]*' "examples/datasets/$spec" | grep -o '[0-9]*$')
+    { cat "$work/set/samples.jsonl"; awk -v off="$offset" 'match($0, /^\{"id":[0-9]+/) {
+        print "{\"id\":" (substr($0, 7, RLENGTH - 6) + off) substr($0, RLENGTH + 1) }' \
+        "$work/set_more/samples.jsonl"; } >"$train_set/samples.jsonl"
+fi
 rm -rf "$work/force-only"
 step "training with contours (models/$model)" "" \
-    "$bin" train "$work/set" --out "models/$model" --mesh-pairs "$work/pairs" --contours $pca
+    "$bin" train "$train_set" --out "models/$model" --mesh-pairs "$work/pairs" --contours $pca
 step "training without contours (force only)" "" \
-    "$bin" train "$work/set" --out "$work/force-only" --mesh-pairs "$work/pairs"
+    "$bin" train "$train_set" --out "$work/force-only" --mesh-pairs "$work/pairs"
 step "hidden samples (balanced mesh) and noise-free validation" "$work/clean.md" \
     "$target/examples/contour_validation" "models/$model" "$work/force-only" --n "$hidden" \
     --out "$work/validation" --figure "docs/figures/${study}_contours.png"
@@ -76,23 +93,32 @@ cp "$work/validation/report.json" "$work/noisy.json"
 
 for s in $noises; do
     step "noise curve: training and validation at $s um" "" bash -c '
-        "$1" train "$2/set" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours $6 --contour-noise-um "$3" &&
+        "$1" train "$7" --out "$2/noise_$3" --mesh-pairs "$2/pairs" --contours $6 --contour-noise-um "$3" &&
         "$4" "$2/noise_$3" --n "$5" --out "$2/validation" --noise "$3" --figure "$2/noise_$3.png" >"$2/noise_$3.md" &&
         cp "$2/validation/report.json" "$2/noise_$3.json"' \
-        _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden" "$pca"
+        _ "$bin" "$work" "$s" "$target/examples/contour_validation" "$hidden" "$pca" "$train_set"
 done
 
 # The training-set size: the contour network trained on the first N samples of the set with
 # no measurement effects at all (clean curves and contours), R^2 on its own held-out split
-# of the fast mesh: what the set can tell at best, before noise and another mesh.
+# of the fast mesh: what the set can tell at best, before noise and another mesh. For
+# flat40, also on the set joined with a second design of the same space (its ids
+# renumbered after the first set's).
 total=$(wc -l <"$work/set/samples.jsonl")
+sets=()
 for n in $sizes $total; do
     sub=$work/size_$n
     rm -rf "$sub" "$sub-model"
     mkdir -p "$sub"
     find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$sub/" \;
     head -n "$n" "$work/set/samples.jsonl" >"$sub/samples.jsonl"
-    step "training-set size: $n samples, no measurement effects" "$sub.txt" \
+    sets+=("$sub")
+done
+if [[ -n $more ]]; then
+    sets+=("$work/size_joined")
+fi
+for sub in "${sets[@]}"; do
+    step "training-set size: $(ok_samples "$sub") samples, no measurement effects" "$sub.txt" \
         "$bin" train "$sub" --out "$sub-model" --contours $pca --measurement none
 done
 
@@ -107,6 +133,10 @@ printf '%s\n' "${rows[@]}"
 echo
 echo "Training set: $(ok_samples "$work/set") samples ok of $(wc -l <"$work/set/samples.jsonl");" \
     "mesh pairs: $(ok_samples "$work/pairs") ok."
+if [[ -n $more ]]; then
+    echo "Second design: $(ok_samples "$work/set_more") ok of $(wc -l <"$work/set_more/samples.jsonl");" \
+        "the networks below are trained on both ($(ok_samples "$train_set") samples)."
+fi
 echo
 echo "Noise-free hidden samples:"
 echo
@@ -137,6 +167,6 @@ params() { awk '$1 == "param" { go = 1; next } $1 == "coverage90" { go = 0 } go 
 r2s() { awk '$1 == "param" { go = 1; next } $1 == "coverage90" { go = 0 } go { printf " %s |", $2 }' "$1"; }
 echo "| samples (ok) |$(params "$work/size_$total.txt")"
 echo "|---|$(params "$work/size_$total.txt" | sed 's/[^|]*|/---|/g')"
-for n in $sizes $total; do
-    echo "| $(ok_samples "$work/size_$n") |$(r2s "$work/size_$n.txt")"
+for sub in "${sets[@]}"; do
+    echo "| $(ok_samples "$sub") |$(r2s "$sub.txt")"
 done
