@@ -63,6 +63,13 @@ step "training set ($spec, $threads threads)" "" \
     "$bin" dataset "examples/datasets/$spec" --out "$work/set" --threads "$threads" --resume
 step "mesh pairs (first 150 of $pairs)" "" \
     "$bin" dataset "examples/datasets/$pairs" --out "$work/pairs" --samples 150 --threads "$threads" --resume
+# new_set DIR: an empty set folder DIR (and no DIR-model) with the first set's spec and
+# scene files, for a samples.jsonl of the caller's
+new_set() {
+    rm -rf "$1" "$1-model"
+    mkdir -p "$1"
+    find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$1/" \;
+}
 # flat40 trains on its set joined with a second design of the same space (the ids of the
 # second renumbered after the first set's)
 train_set=$work/set
@@ -70,9 +77,7 @@ if [[ -n $more ]]; then
     step "second training set ($more, $threads threads)" "" \
         "$bin" dataset "examples/datasets/$more" --out "$work/set_more" --threads "$threads" --resume
     train_set=$work/size_joined
-    rm -rf "$train_set" "$train_set-model"
-    mkdir -p "$train_set"
-    find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$train_set/" \;
+    new_set "$train_set"
     offset=$(grep -o '^count *= *[0-9]*' "examples/datasets/$spec" | grep -o '[0-9]*$')
     { cat "$work/set/samples.jsonl"; awk -v off="$offset" 'match($0, /^\{"id":[0-9]+/) {
         print "{\"id\":" (substr($0, 7, RLENGTH - 6) + off) substr($0, RLENGTH + 1) }' \
@@ -108,9 +113,7 @@ total=$(wc -l <"$work/set/samples.jsonl")
 sets=()
 for n in $sizes $total; do
     sub=$work/size_$n
-    rm -rf "$sub" "$sub-model"
-    mkdir -p "$sub"
-    find "$work/set" -maxdepth 1 -type f ! -name samples.jsonl -exec cp {} "$sub/" \;
+    new_set "$sub"
     head -n "$n" "$work/set/samples.jsonl" >"$sub/samples.jsonl"
     sets+=("$sub")
 done
