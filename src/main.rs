@@ -192,7 +192,7 @@ enum Command {
         /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
         #[arg(long)]
         fix: Option<String>,
-        /// Largest number of simulations of the refinement (default 60; 48 for a flat + sharp
+        /// Largest number of simulations of the refinement (default 92; 48 for a flat + sharp
         /// pair).
         #[arg(long)]
         max_simulations: Option<usize>,

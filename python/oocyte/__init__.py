@@ -315,7 +315,7 @@ def calibrate(
         Mesh presets of flat and sharp curves: ``"fast"``, ``"balanced"``, ``"reference"``
         (sharp curves are refined under the tip to 0.2 of its radius whatever the preset).
     max_simulations:
-        Largest number of simulations of the refinement (default 60 for one curve, 48 for a
+        Largest number of simulations of the refinement (default 92 for one curve, 48 for a
         flat + sharp pair).
     samples:
         Number of posterior draws returned in ``posterior_samples`` (0: none).

@@ -30,7 +30,7 @@
 //!      `N(0, (0.3 s)^2)` prior.
 //! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 for a
 //!    flat + sharp pair) of several starting points (the posterior's median and joint
-//!    samples, simulated in parallel; one simulation budget, 60 for one curve and 48 for a
+//!    samples, simulated in parallel; one simulation budget, 92 for one curve and 48 for a
 //!    pair, counts the starts, the fits and their final Jacobians), a box `u in [0, 1]` and
 //!    a trust region of 0.25 per step. The fit's coordinates are `u` except for the zona's
 //!    shear moduli, which are replaced by their stiffness at the bulk modulus

@@ -24,8 +24,12 @@ pub const SHARP_TIP_SIZE_FRACTION: f64 = 0.2;
 /// peak force (the instrument's baseline is unknown there).
 pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
 
-/// Default simulation budget of the refinement of one curve (every simulation counted).
-pub const MAX_SIMULATIONS_ONE_CURVE: usize = 60;
+/// Default simulation budget of the refinement of one curve (every simulation counted): on
+/// 48 held-out flat curves (balanced mesh, 1 % noise, all six unknown), with 60 the chosen
+/// fit of 31 stopped at its optimum's share of it and 80.9 % of the 90 % intervals covered
+/// the truth; with 76, 16 and 84.7 %; with 92, 9 and 86.1 %, at a median of 8.0, 10.2 and
+/// 11.6 s (`docs/calibration.md`, section 2).
+pub const MAX_SIMULATIONS_ONE_CURVE: usize = 92;
 
 /// Default simulation budget of the refinement of a flat + sharp pair (whose simulations
 /// cost about three and a half times as much as a flat curve's on the fits' meshes).
@@ -236,7 +240,7 @@ impl CalibrationOptions {
     /// ```
     /// use calib::CalibrationOptions;
     /// let mut o = CalibrationOptions::default();
-    /// assert_eq!((o.simulation_budget(1), o.simulation_budget(2)), (60, 48));
+    /// assert_eq!((o.simulation_budget(1), o.simulation_budget(2)), (92, 48));
     /// o.max_simulations = Some(100);
     /// assert_eq!(o.simulation_budget(2), 100);
     /// ```
