@@ -341,6 +341,50 @@ pub(super) fn fit(
     }
 }
 
+/// The cytoplasm's relaxation rate times the fit's sample interval that separates its two
+/// regimes: below, the cytoplasm relaxes over the hold's samples; above, within about one
+/// interval, and acts on the curve as a viscosity during the ramp.
+pub(super) const CYTOPLASM_RATE_SPLIT: f64 = 1.0;
+
+/// Where [`rate_flipped`] puts the cytoplasm's rate (times the sample interval) in the fast
+/// and the slow regime.
+pub(super) const CYTOPLASM_RATE_STARTS: (f64, f64) = (2.5, 0.25);
+
+/// The cytoplasm's rate (1/s) of [`rate_flipped`]'s start for a point at `rate`, with the
+/// fit's samples every `sample_dt_s`: in the fast regime for a slow rate, in the slow one
+/// for a fast rate.
+pub(super) fn other_regime(rate: f64, sample_dt_s: f64) -> f64 {
+    let (fast, slow) = CYTOPLASM_RATE_STARTS;
+    if rate * sample_dt_s < CYTOPLASM_RATE_SPLIT {
+        fast / sample_dt_s
+    } else {
+        slow / sample_dt_s
+    }
+}
+
+/// The point `theta` (fit coordinates) with the cytoplasm's rate `k_c` moved to its other
+/// regime ([`CYTOPLASM_RATE_SPLIT`], [`CYTOPLASM_RATE_STARTS`]), kept in the model's space;
+/// the rest kept. None when `k_c` is not free. Two relaxing networks, the zona's and the
+/// cytoplasm's, can share a flat curve's relaxation in two ways: a slow cytoplasm beside
+/// the zona's network, or a fast one whose relaxation is over within a sample of the hold.
+/// A local fit from the surrogate's starts stays in the regime it starts in (along `k_c`
+/// the objective flattens as the cytoplasm's relaxation leaves the samples), so the second
+/// optimum starts in the other.
+pub(super) fn rate_flipped(problem: &Problem, theta: &[f64]) -> Option<Vec<f64>> {
+    let q = problem
+        .free
+        .iter()
+        .position(|&i| problem.space.parameters()[i].name == "k_c")?;
+    let par = &problem.space.parameters()[problem.free[q]];
+    let dt = problem.options.sample_dt_s;
+    let mut u = problem.to_unit(theta);
+    let target = other_regime(par.from_unit(u[q]), dt);
+    u[q] = par.to_unit_unchecked(target.clamp(par.low, par.high));
+    let mut t = problem.to_fit(&u);
+    t[problem.k()..].copy_from_slice(&theta[problem.k()..]);
+    Some(t)
+}
+
 /// Stage 3: simulates the posterior's median `theta0` and `options.starts` posterior samples
 /// (in parallel), then runs [`fit`] from the best `optima` of them and returns the optima,
 /// the best first, each with its Laplace covariance, the best with its ridge probes
@@ -409,10 +453,24 @@ pub(super) fn search(
     let budget = (left / n_opt).saturating_sub(n_theta).max(n_theta + 2);
     let mut optima: Vec<Optimum> = Vec::new();
     let mut jacobians = Vec::new();
-    for (si, e0) in ranked.into_iter().take(n_opt) {
-        let mut th = starts[si].clone();
-        let mut at = e0;
+    for (m, (si, e0)) in ranked.into_iter().take(n_opt).enumerate() {
+        let (mut th, mut at, mut start) = (starts[si].clone(), e0, si);
         let mut d = Diagnostics::default();
+        // the second optimum: from the first with the cytoplasm's rate in its other regime
+        if m == 1
+            && let Some(flipped) = optima.first().and_then(|o| rate_flipped(problem, &o.theta))
+        {
+            d.simulations += 1;
+            match problem.evaluate(&flipped) {
+                Ok(e) => {
+                    (th, at) = (flipped, e);
+                    start = optima[0].start;
+                }
+                Err(err) => notes.push(format!(
+                    "the start with the cytoplasm's rate in its other regime failed to simulate ({err}); the second optimum starts from start {si}"
+                )),
+            }
+        }
         let (stop, jac, fresh) = fit(problem, &mut th, &mut at, &mut d, budget, notes)?;
         let jac = if fresh {
             jac
@@ -427,7 +485,7 @@ pub(super) fn search(
         let cov = laplace(&jac, &at, problem, &th);
         jacobians.push(jac);
         optima.push(Optimum {
-            start: si,
+            start,
             theta: th,
             eval: at,
             cov,
@@ -447,4 +505,31 @@ pub(super) fn search(
     diagnostics.stop_reason = optima[0].stop.clone();
     diagnostics.error_history = optima[0].error_history.clone();
     Ok(optima)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The start's rate sits in the regime the point is not in, on either side of
+    /// `k dt = 1`, and scales with the sample interval.
+    #[test]
+    fn the_other_regime_is_across_the_split() {
+        assert_eq!(other_regime(0.2, 1.0), 2.5);
+        assert_eq!(other_regime(0.999, 1.0), 2.5);
+        assert_eq!(other_regime(1.0, 1.0), 0.25);
+        assert_eq!(other_regime(3.0, 1.0), 0.25);
+        // samples every 0.5 s: the split at 2 1/s, the starts at 5 and 0.5 1/s
+        assert_eq!(other_regime(1.5, 0.5), 5.0);
+        assert_eq!(other_regime(2.5, 0.5), 0.5);
+        // each start lies in the other regime than the point it flips
+        for k in [0.01, 0.3, 0.9, 1.1, 4.0, 10.0] {
+            let t = other_regime(k, 1.0);
+            assert_ne!(
+                k < CYTOPLASM_RATE_SPLIT,
+                t < CYTOPLASM_RATE_SPLIT,
+                "{k} -> {t}"
+            );
+        }
+    }
 }

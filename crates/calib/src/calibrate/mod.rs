@@ -31,7 +31,12 @@
 //! 3. **Fit**: Levenberg-Marquardt from each of the best `optima` (default 2; 1 for a
 //!    flat + sharp pair) of several starting points (the posterior's median and joint
 //!    samples, simulated in parallel; one simulation budget, 92 for one curve and 48 for a
-//!    pair, counts the starts, the fits and their final Jacobians), a box `u in [0, 1]` and
+//!    pair, counts the starts, the fits and their final Jacobians). The second optimum
+//!    starts from the first with the cytoplasm's rate `k_c` moved to its other regime
+//!    (`k_c dt` 2.5 for a slow one, 0.25 for a fast one, `dt` the fit's sample interval):
+//!    a slow cytoplasm relaxing beside the zona's network and a fast one that acts as a
+//!    viscosity during the ramp can make the same flat curve, and a local fit stays in the
+//!    regime of its start. A box `u in [0, 1]` and
 //!    a trust region of 0.25 per step. The fit's coordinates are `u` except for the zona's
 //!    shear moduli, which are replaced by their stiffness at the bulk modulus
 //!    `f(G) = G / (1 + c G / kappa_z)` (of `g_zs`, and of `g_zs + g_zd` less that; `c`,

@@ -109,7 +109,9 @@ pub struct CalibrationOptions {
     /// Posterior samples the fit may start from, besides the posterior median.
     pub starts: usize,
     /// Local optima searched, each from one of the best starts (the simulation budget is
-    /// shared); the final posterior is the mixture of their Laplace approximations. None:
+    /// shared), the second from the first with the cytoplasm's rate in its other regime
+    /// (when `k_c` is free); the final posterior is the mixture of their Laplace
+    /// approximations. None:
     /// 2 for one curve, 1 for a flat + sharp pair (whose simulations cost about 3.5 times
     /// as much).
     pub optima: Option<usize>,
