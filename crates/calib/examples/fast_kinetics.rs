@@ -14,15 +14,18 @@
 //! `k_c dt` = 0.125); the others use `ramp_rate_step` 100 (uncapped: the ramp's steps follow
 //! the 0.5 s samples, `k_c dt` = 5), 2, 1, 0.5 (the default) and 0.25.
 //!
-//! Prints one markdown table: the cap, steps, wall seconds, the relative force error at the
+//! Each cap is run with both network updates (`[solver] network_update`, `split` and
+//! `exponential`), each against the finely stepped run of the same update.
+//!
+//! Prints one markdown table: the update, the cap, steps, wall seconds, the relative force error at the
 //! end of the ramp (t = 10 s), the largest relative error from t = 1 s on (with its time) and
 //! the error 1 s into the hold, all against the finely stepped run at the same times; then a
-//! line with the finely stepped run's steps and ramp-end force.
+//! line with the finely stepped runs' steps and ramp-end forces.
 
 use std::path::Path;
 
 use calib::dataset::{apply, template};
-use calib::scene::StepSampling;
+use calib::scene::{NetworkUpdateSpec, StepSampling};
 use calib::simulate::{ForceSample, SimulationResult};
 use calib::{Scene, SimulationOptions, simulate};
 use surrogate::space::ParameterSpace;
@@ -62,15 +65,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("{a}: fast_kinetics takes no arguments").into());
     }
     let base = corner_scene()?;
-    let mut fine_scene = base.clone();
-    fine_scene.protocol.sample_dt_s = 0.0125;
-    fine_scene.solver.sampling = Some(StepSampling::Stepped);
-    let fine = run("stepped every 0.0125 s", &fine_scene)?;
-    let ramp_end = at(&fine.force, 10.0)?;
+    let updates = [
+        ("split (default)", NetworkUpdateSpec::Split),
+        ("exponential", NetworkUpdateSpec::Exponential),
+    ];
+    let mut fine = Vec::new();
+    for (name, update) in updates {
+        let mut fine_scene = base.clone();
+        fine_scene.protocol.sample_dt_s = 0.0125;
+        fine_scene.solver.sampling = Some(StepSampling::Stepped);
+        fine_scene.solver.network_update = Some(update);
+        fine.push(run(
+            &format!("{name}, stepped every 0.0125 s"),
+            &fine_scene,
+        )?);
+    }
     println!(
-        "| `ramp_rate_step` | steps | wall s | F(ramp end) error | largest error, t >= 1 s | 1 s into the hold |"
+        "| `network_update` | `ramp_rate_step` | steps | wall s | F(ramp end) error | largest error, t >= 1 s | 1 s into the hold |"
     );
-    println!("|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|");
     let caps: [(&str, f64); 5] = [
         ("uncapped (100: `k_c dt` = 5)", 100.0),
         ("2", 2.0),
@@ -78,44 +91,49 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ("**0.5 (default)**", 0.5),
         ("0.25", 0.25),
     ];
-    for (label, cap) in caps {
-        let mut scene = base.clone();
-        scene.solver.ramp_rate_step = Some(cap);
-        let r = run(label, &scene)?;
-        let rel = |s: &ForceSample| -> Result<f64, String> {
-            let f = at(&fine.force, s.time_s)?;
-            Ok((s.force_nn - f) / f)
-        };
-        let (mut worst, mut worst_t) = (0.0f64, 0.0);
-        let (mut end, mut hold) = (f64::NAN, f64::NAN);
-        for s in &r.force {
-            if s.time_s < 1.0 - 1e-9 {
-                continue;
+    for ((name, update), fine) in updates.iter().zip(&fine) {
+        for (label, cap) in caps {
+            let mut scene = base.clone();
+            scene.solver.ramp_rate_step = Some(cap);
+            scene.solver.network_update = Some(*update);
+            let r = run(&format!("{name}, {label}"), &scene)?;
+            let rel = |s: &ForceSample| -> Result<f64, String> {
+                let f = at(&fine.force, s.time_s)?;
+                Ok((s.force_nn - f) / f)
+            };
+            let (mut worst, mut worst_t) = (0.0f64, 0.0);
+            let (mut end, mut hold) = (f64::NAN, f64::NAN);
+            for s in &r.force {
+                if s.time_s < 1.0 - 1e-9 {
+                    continue;
+                }
+                let e = rel(s)?;
+                if e.abs() > worst.abs() {
+                    (worst, worst_t) = (e, s.time_s);
+                }
+                if (s.time_s - 10.0).abs() < 1e-9 {
+                    end = e;
+                }
+                if (s.time_s - 11.0).abs() < 1e-9 {
+                    hold = e;
+                }
             }
-            let e = rel(s)?;
-            if e.abs() > worst.abs() {
-                (worst, worst_t) = (e, s.time_s);
-            }
-            if (s.time_s - 10.0).abs() < 1e-9 {
-                end = e;
-            }
-            if (s.time_s - 11.0).abs() < 1e-9 {
-                hold = e;
-            }
+            println!(
+                "| {name} | {label} | {} | {:.2} | {:+.2} % | {:+.2} % (t = {worst_t} s) | {:+.2} % |",
+                r.summary.steps,
+                r.summary.wall_seconds,
+                100.0 * end,
+                100.0 * worst,
+                100.0 * hold
+            );
         }
-        println!(
-            "| {label} | {} | {:.2} | {:+.2} % | {:+.2} % (t = {worst_t} s) | {:+.2} % |",
-            r.summary.steps,
-            r.summary.wall_seconds,
-            100.0 * end,
-            100.0 * worst,
-            100.0 * hold
-        );
     }
     println!();
+    let (a, b) = (at(&fine[0].force, 10.0)?, at(&fine[1].force, 10.0)?);
     println!(
-        "Finely stepped run: {} steps, {ramp_end:.3} nN at the end of the ramp.",
-        fine.summary.steps
+        "Finely stepped runs: {} steps, {a:.3} nN (split) and {b:.3} nN (exponential) at the end of the ramp ({:+.3} % apart).",
+        fine[0].summary.steps,
+        100.0 * (b - a) / a
     );
     Ok(())
 }

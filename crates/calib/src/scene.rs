@@ -219,14 +219,16 @@ pub struct SolverSpec {
     /// Largest `k_max dt` while the indenter moves: the time step of the ramp is capped at
     /// `ramp_rate_step / k_max`, with `k_max` (1/s) the fastest force-free detachment rate of
     /// the scene's materials (dimensionless, in (0, 100]; default
-    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP`]). The hold is not capped. The networks'
-    /// update is first order in the step while the deformation changes: measured on the
+    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP`]). The hold is not capped. The split update
+    /// ([`NetworkUpdateSpec::Split`]) loses a network's viscous stress where it relaxes
+    /// within a step: measured on the
     /// corner `g_zs 0.2, g_zd 0.05, k_z 2, kappa_z 200, g_c 1, k_c 10` of the default space
     /// (fast mesh, 10 um at 1 um/s, 1 s hold, samples every 0.5 s) against steps of
     /// 0.0125 s, the force at the ramp end is 15.7 % low uncapped (`k_c dt = 5`; 33 % at
     /// 1.5 um), 2.9 % at 2, 1.1 % at 1, 0.26 % at 0.5 (0.6 % in the hold), for 0.60, 0.72,
-    /// 0.95 and 1.93 s of wall time. Scenes whose `k_max` times the sample interval is at
-    /// most this are run exactly as without the cap (the default oocyte: 1 1/s x 0.5 s).
+    /// 0.95 and 1.93 s of wall time; with [`NetworkUpdateSpec::Exponential`] 0.09 % low
+    /// uncapped. Scenes whose `k_max` times the sample interval is at most this are run
+    /// exactly as without the cap (the default oocyte: 1 1/s x 0.5 s).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ramp_rate_step: Option<f64>,
     /// How the time steps meet the samples (default [`StepSampling::Interpolated`]).
@@ -237,6 +239,35 @@ pub struct SolverSpec {
     /// (0, 0.1]; default [`SolverSpec::DEFAULT_STEP_TOLERANCE`]). Ignored by `stepped`.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub step_tolerance: Option<f64>,
+    /// How the constant-rate dynamic networks are updated over a step (default
+    /// [`NetworkUpdateSpec::Split`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub network_update: Option<NetworkUpdateSpec>,
+}
+
+/// How the constant-rate dynamic networks are updated over a time step
+/// (`solver.network_update`; `tnt_constitutive::NetworkUpdate`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NetworkUpdateSpec {
+    /// Strang splitting of the affine push and the kinetics: a network that relaxes within
+    /// a step carries `h / sinh h` of its viscous stress (`h = k dt / 2`), which is why the
+    /// ramp's step is capped at `ramp_rate_step / k_max`.
+    #[default]
+    Split,
+    /// The pulled-back kinetics solved over the step: exact in the viscous limit, so the
+    /// ramp's cap can be looser at the same accuracy (the `fast_kinetics` example measures
+    /// both).
+    Exponential,
+}
+
+impl From<NetworkUpdateSpec> for tnt_constitutive::NetworkUpdate {
+    fn from(s: NetworkUpdateSpec) -> Self {
+        match s {
+            NetworkUpdateSpec::Split => Self::Split,
+            NetworkUpdateSpec::Exponential => Self::Exponential,
+        }
+    }
 }
 
 /// How the time steps meet the sample times (`solver.sampling`).

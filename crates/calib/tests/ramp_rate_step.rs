@@ -56,6 +56,25 @@ fn the_capped_ramp_matches_a_finely_stepped_reference() {
     assert!(steps_uncapped < 40, "{steps_uncapped}");
 }
 
+/// `network_update = "exponential"` needs no cap there: uncapped (33 steps), the ramp-end
+/// force is within 0.2 % of the reference (37.143 nN, -0.07 %; the split's is 15.7 % low),
+/// and with the default cap within 0.05 %.
+#[test]
+fn the_exponential_update_needs_no_cap_at_the_corner() {
+    const REFERENCE: f64 = 37.169;
+    let err = |f: f64| (f - REFERENCE) / REFERENCE;
+    let (uncapped, steps) =
+        ramp_end_force("network_update = \"exponential\"\nramp_rate_step = 100.0");
+    println!(
+        "uncapped {uncapped:.3} nN ({:.2e}, {steps} steps)",
+        err(uncapped)
+    );
+    assert!(err(uncapped).abs() < 2e-3, "{uncapped}");
+    assert!(steps < 40, "{steps}");
+    let (capped, _) = ramp_end_force("network_update = \"exponential\"");
+    assert!(err(capped).abs() < 5e-4, "{capped}");
+}
+
 #[test]
 fn an_out_of_range_cap_is_refused_by_name() {
     for bad in ["0.0", "-1.0", "1000.0", "nan"] {

@@ -9,7 +9,8 @@ use std::path::{Path, PathBuf};
 
 use axifem::NewtonOptions;
 use calib::scene::{
-    ContactMethod, GeometrySpec, IndenterSpec, SHARP_TIP_RADIUS_UM, Scene, SolverSpec, SupportSpec,
+    ContactMethod, GeometrySpec, IndenterSpec, NetworkUpdateSpec, SHARP_TIP_RADIUS_UM, Scene,
+    SolverSpec, SupportSpec,
 };
 use oocyte_geom::{MeshPreset, MeshSpec};
 
@@ -192,6 +193,11 @@ fn complete_example_is_the_default_oocyte() -> calib::Result<()> {
     assert_eq!(
         c.solver.step_tolerance_in_use(),
         d.solver.step_tolerance_in_use()
+    );
+    assert_eq!(c.solver.network_update, Some(NetworkUpdateSpec::Split));
+    assert_eq!(
+        d.solver.network_update.unwrap_or_default(),
+        NetworkUpdateSpec::Split
     );
     let newton_default = NewtonOptions::default().relative_tolerance;
     assert_eq!(d.solver.newton_tolerance, None);

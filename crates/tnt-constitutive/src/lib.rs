@@ -13,5 +13,5 @@ pub use error::TntError;
 pub use material::{
     Material, PointResponse, STATE_PER_DYNAMIC_NETWORK, STEP_CACHE_PER_DYNAMIC_NETWORK,
 };
-pub use network::{Kinetics, Network};
+pub use network::{Kinetics, Network, NetworkUpdate};
 pub use volumetric::{Volumetric, VolumetricEnergy};

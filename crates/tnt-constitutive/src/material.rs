@@ -4,7 +4,7 @@ use nalgebra::{Matrix3, SMatrix};
 
 use crate::TntError;
 use crate::network::{
-    ALL_COLUMNS, AXISYMMETRIC_COLUMNS, AXISYMMETRIC_ROWS, Kinetics, Network,
+    ALL_COLUMNS, AXISYMMETRIC_COLUMNS, AXISYMMETRIC_ROWS, Kinetics, Network, NetworkUpdate,
     accumulate_neo_hookean, relax, relax_factors, relax_with,
 };
 use crate::tensor::{from_voigt, write_voigt};
@@ -100,6 +100,7 @@ pub struct Material {
     volumetric: Volumetric,
     networks: Vec<Network>,
     n_dynamic: usize,
+    update: NetworkUpdate,
 }
 
 /// `Ok` if `value` is finite and passes `ok`; otherwise the error naming `name`.
@@ -190,7 +191,28 @@ impl Material {
             volumetric,
             networks,
             n_dynamic,
+            update: NetworkUpdate::default(),
         })
+    }
+
+    /// The material with its constant-rate networks updated by `update` (default
+    /// [`NetworkUpdate::Split`]; Bell networks are always split).
+    ///
+    /// ```
+    /// use tnt_constitutive::{Material, NetworkUpdate};
+    /// let m = Material::neo_hookean(1.0, 50.0)?.with_network_update(NetworkUpdate::Exponential);
+    /// assert_eq!(m.network_update(), NetworkUpdate::Exponential);
+    /// # Ok::<(), tnt_constitutive::TntError>(())
+    /// ```
+    #[must_use]
+    pub fn with_network_update(mut self, update: NetworkUpdate) -> Self {
+        self.update = update;
+        self
+    }
+
+    /// How the constant-rate networks are updated over a step.
+    pub fn network_update(&self) -> NetworkUpdate {
+        self.update
     }
 
     /// A compressible neo-Hookean solid (one static network, the paper's quadratic
@@ -422,6 +444,30 @@ impl Material {
             .zip(cache.chunks_exact_mut(STEP_CACHE_PER_DYNAMIC_NETWORK));
         for ((shear_modulus, kinetics), (mu, c)) in dynamic.zip(chunks) {
             let mu_n = from_voigt(mu);
+            if self.update == NetworkUpdate::Exponential && !kinetics.is_force_dependent() {
+                // the exponential update (crate::network, module docs): B = a B_n +
+                // x_n (phi_1 - a) C_n^-1 fixed over the step, det(mu_{n+1}) = J^2 det(B_n)
+                let lambda = kinetics.base_rate() * dt;
+                let a = (-lambda).exp();
+                let phi1 = if lambda > 1e-8 {
+                    -(-lambda).exp_m1() / lambda
+                } else {
+                    1.0 - 0.5 * lambda
+                };
+                let x_n = 3.0 / mu_n.try_inverse().map_or(3.0, |m| m.trace());
+                let b_n = crate::tensor::sym(&(fni * mu_n * fni.transpose()));
+                let c_inv = crate::tensor::sym(&(fni * fni.transpose()));
+                let b_ref = a * b_n + x_n * (phi1 - a) * c_inv;
+                write_voigt(&b_ref, &mut c[..6]);
+                let det_bn = b_n.determinant();
+                c[6] = crate::tensor::inv_cbrt(det_bn) / det_bn.sqrt();
+                c[7] = -1.0;
+                c[8] = shear_modulus;
+                c[9] = det_bn;
+                c[10] = x_n * (1.0 - phi1);
+                c[11] = 0.0;
+                continue;
+            }
             // 1. half relaxation at the rate of the state entering the step
             let (k1, _) = kinetics.rate(&mu_n);
             let m_half = relax(&mu_n, 0.5 * k1 * dt);
@@ -670,6 +716,25 @@ impl Material {
                     };
                     let mu_new = if force_dependent {
                         relax(&m, theta)
+                    } else if theta < 0.0 {
+                        // the exponential update: det(m + y I) = J^2 det(B_n)
+                        let target = j * j * c[9];
+                        let (i1, i2, i3) = crate::tensor::invariants(&m);
+                        let mut yv = c[10];
+                        for _ in 0..60 {
+                            let phi = ((yv + i1) * yv + i2) * yv + i3 - target;
+                            let dphi = (3.0 * yv + 2.0 * i1) * yv + i2;
+                            let step = phi / dphi;
+                            yv -= step;
+                            if step.abs() <= 1e-15 * (yv.abs() + 1.0) || !step.is_finite() {
+                                break;
+                            }
+                        }
+                        let mut r = m;
+                        for d in 0..3 {
+                            r[(d, d)] += yv;
+                        }
+                        r
                     } else if theta > 0.0 {
                         relax_with(&m, [c[9], c[10], c[11]])
                     } else {

@@ -23,8 +23,43 @@
 //! `sigma = G e^{-k dt/2} det(M)^{-5/6} dev(M)`: a neo-Hookean stress of `F_{n+1}` with a fixed
 //! "reference metric" `B = F_n^{-1} M_h F_n^{-T}` (`M = F B F^T`). Its tangent is exact and,
 //! for a constant rate, has the major symmetry of a hyperelastic one.
+//!
+//! # The exponential update ([`NetworkUpdate::Exponential`], constant kinetics)
+//!
+//! The split's kinetic half steps relax what the affine push made all at once in the middle
+//! of the step, so a network that relaxes within a step (`k dt >> 1`) carries too little
+//! stress: at a steady strain rate `D` its viscous stress `2 G D / k` comes out times
+//! `h / sinh h`, `h = k dt / 2` (0.96 at `k dt = 1`, 0.85 at 2, 0.41 at 5), and the step has
+//! to be capped at `k dt ~ 1`. Pulled back, the conformation `B = F^-1 mu F^-T` obeys the
+//! linear `B' = -k (B - x C^-1)` (`C^-1 = F^-1 F^-T`), solved over the step with `C^-1`
+//! linear in time and the natural state's `x = 3 / tr(mu^-1)` at `t_n`:
+//!
+//! `mu_{n+1} = F_{n+1} B F_{n+1}^T + y I`, `B = a B_n + x_n (phi_1 - a) C_n^-1`,
+//!
+//! with `a = e^{-k dt}`, `phi_1 = (1 - a) / (k dt)` (the `C_{n+1}^-1` part of the integral
+//! pushes forward to a multiple of `I`) and `y` the root that keeps `det(mu_{n+1}) = J_{n+1}^2
+//! det(B_n)` (the kinetics keep the determinant, as in the split). The viscous limit is exact
+//! (`phi_1 ~ 1 / (k dt)`), `k = 0` is the pure push, and the stress `G det(mu)^{-5/6}
+//! dev(F B F^T)` is again a neo-Hookean stress of `F_{n+1}` with a reference metric fixed
+//! over the step: the same exact tangent, no more work per evaluation. Its error on a
+//! finite-strain shear ramp (`tests/limits/convergence.rs`) is about a hundredth of the
+//! split's at the same step, converging at an order of 1.8-1.95 (the frozen `x_n`).
 
 use nalgebra::{Matrix3, SMatrix};
+
+/// How a dynamic network with a constant rate is updated over a time step (module docs).
+/// Force-dependent (Bell) networks are always split.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum NetworkUpdate {
+    /// Strang splitting of the affine push and the kinetics: second order in `dt`, its
+    /// viscous stress low by `h / sinh h` (`h = k dt / 2`) where a network relaxes within a
+    /// step.
+    #[default]
+    Split,
+    /// The pulled-back kinetics solved over the step with `C^-1` linear in time: exact in
+    /// the viscous limit.
+    Exponential,
+}
 
 /// Largest exponent allowed in a Bell rate, so that `exp` stays finite (`e^600 ~ 1e260`).
 const BELL_MAX_EXPONENT: f64 = 600.0;

@@ -25,7 +25,9 @@ impl Materials {
         let mut by_region: Vec<(String, Arc<dyn Constitutive>)> = Vec::new();
         let mut fastest_rate = 0.0f64;
         for region in regions {
-            let material = scene.material(region)?;
+            let material = scene
+                .material(region)?
+                .with_network_update(scene.solver.network_update.unwrap_or_default().into());
             for network in material.networks() {
                 if let Network::Dynamic { kinetics, .. } = network {
                     fastest_rate = fastest_rate.max(kinetics.base_rate());

@@ -3,7 +3,7 @@
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
-use tnt_constitutive::{Kinetics, Material, Network, Volumetric, VolumetricEnergy};
+use tnt_constitutive::{Kinetics, Material, Network, NetworkUpdate, Volumetric, VolumetricEnergy};
 
 /// A rotation from an axis-angle vector.
 pub fn rotation(v: [f64; 3]) -> Matrix3<f64> {
@@ -33,7 +33,7 @@ pub fn increment() -> impl Strategy<Value = Matrix3<f64>> {
 }
 
 /// Hybrid materials over wide parameter ranges, compressible (both energies) or not, with
-/// constant or Bell kinetics.
+/// constant or Bell kinetics, either network update.
 pub fn material() -> impl Strategy<Value = Material> {
     (
         0.05..10.0f64,
@@ -42,8 +42,9 @@ pub fn material() -> impl Strategy<Value = Material> {
         prop::option::of(1.0..500.0f64),
         any::<bool>(),
         prop::option::of(0.05..2.0f64),
+        any::<bool>(),
     )
-        .prop_map(|(gs, gd, log_k, bulk, log_barrier, bell)| {
+        .prop_map(|(gs, gd, log_k, bulk, log_barrier, bell, exponential)| {
             let k = 10f64.powf(log_k);
             let volumetric = match bulk {
                 Some(b) => Volumetric::Compressible {
@@ -74,6 +75,11 @@ pub fn material() -> impl Strategy<Value = Material> {
                 ],
             )
             .expect("valid test material")
+            .with_network_update(if exponential {
+                NetworkUpdate::Exponential
+            } else {
+                NetworkUpdate::Split
+            })
         })
 }
 

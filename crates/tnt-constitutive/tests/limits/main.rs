@@ -6,6 +6,7 @@ mod common;
 
 mod convergence;
 mod direct_eq1;
+mod exponential;
 mod kinetics_extremes;
 mod neo_hookean;
 mod sls;
