@@ -19,7 +19,8 @@
 //! `--sharp-mesh PRESET` the sharp curves' (`CalibrationOptions::sharp_mesh_preset`).
 //! `--optima N` and `--max-simulations N` set the fit's local optima and its simulation
 //! budget (`CalibrationOptions::optima`, `max_simulations`); `--ramp-rate-step R` the
-//! largest `k_max dt` of the fits' ramp steps (`CalibrationOptions::ramp_rate_step`).
+//! largest `k_max dt` of the fits' ramp steps (`CalibrationOptions::ramp_rate_step`), and
+//! `--network-update U` their networks' update (`CalibrationOptions::network_update`).
 //! `--skip N` calibrates the `--fe` experiments after the first N (a second group of the
 //! same set, to judge a change on oocytes it was not tuned on).
 //!
@@ -98,7 +99,7 @@ struct Report {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::from_env();
-    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--skip N] [--out DIR] [--seed S] [--mesh PRESET] [--sharp-mesh PRESET] [--optima N] [--max-simulations N] [--ramp-rate-step R]";
+    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--skip N] [--out DIR] [--seed S] [--mesh PRESET] [--sharp-mesh PRESET] [--optima N] [--max-simulations N] [--ramp-rate-step R] [--network-update split|exponential]";
     let (Some(holdout), Some(model_dir)) = (args.get(0), args.get(1)) else {
         return Err(usage.into());
     };
@@ -242,6 +243,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = args.value("--max-simulations") {
         options.max_simulations = Some(v.parse().map_err(|_| "--max-simulations: a count")?);
+    }
+    if let Some(v) = args.value("--network-update") {
+        options.network_update = match v.as_str() {
+            "split" => calib::scene::NetworkUpdateSpec::Split,
+            "exponential" => calib::scene::NetworkUpdateSpec::Exponential,
+            _ => return Err("--network-update: split or exponential".into()),
+        };
     }
     if let Some(v) = args.value("--ramp-rate-step") {
         options.ramp_rate_step = v.parse().map_err(|_| "--ramp-rate-step: a number")?;

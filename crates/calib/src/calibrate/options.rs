@@ -101,6 +101,10 @@ pub struct CalibrationOptions {
     /// (0, 100]; default [`FIT_RAMP_RATE_STEP`].
     #[serde(default = "default_ramp_rate_step")]
     pub ramp_rate_step: f64,
+    /// How the fits' scenes update their constant-rate networks (the scene key `[solver]
+    /// network_update`, set in every curve's scene; default split).
+    #[serde(default)]
+    pub network_update: crate::scene::NetworkUpdateSpec,
     /// Newton's relative tolerance in the fits' scenes (the scene key `[solver]
     /// newton_tolerance`, set in every curve's scene), in (0, 1e-3]; default
     /// [`FIT_NEWTON_TOLERANCE`].
@@ -153,6 +157,7 @@ impl Default for CalibrationOptions {
             fd_step: 0.01,
             sample_dt_s: 1.0,
             ramp_rate_step: FIT_RAMP_RATE_STEP,
+            network_update: crate::scene::NetworkUpdateSpec::Split,
             newton_tolerance: FIT_NEWTON_TOLERANCE,
             starts: 3,
             force_scale_error: 0.0,

@@ -128,6 +128,7 @@ fn set_curve_settings(scene: &mut Scene, curve: &Curve, options: &CalibrationOpt
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
     scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
     scene.solver.ramp_rate_step = Some(options.ramp_rate_step);
+    scene.solver.network_update = Some(options.network_update);
     scene.solver.newton_tolerance = Some(options.newton_tolerance);
     let p = curve.protocol;
     let ramp = p.ramp_s();
