@@ -6,7 +6,9 @@
 //! softest `g_c`, and at `k_c` 1 1/s; `[solver] ramp_rate_step` and `newton_tolerance` at
 //! the scenes' defaults (0.5, 1e-8), at the calibration's
 //! ([`calib::calibrate::FIT_RAMP_RATE_STEP`], [`calib::calibrate::FIT_NEWTON_TOLERANCE`]),
-//! both caps with a Newton tolerance of 1e-6, and a cap of 2, against a cap of 0.125.
+//! both caps with a Newton tolerance of 1e-6, a cap of 2, and with the exponential network
+//! update (`[solver] network_update`) caps of 1, 4 and none, against a cap of 0.125 with the
+//! split update.
 //!
 //! ```text
 //! cargo run --release -p calib --example fit_ramp_step
@@ -21,7 +23,7 @@ use std::collections::BTreeMap;
 
 use calib::calibrate::{FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP, SHARP_TIP_SIZE_FRACTION};
 use calib::dataset::apply;
-use calib::scene::IndenterSpec;
+use calib::scene::{IndenterSpec, NetworkUpdateSpec};
 use calib::simulate::SimulationResult;
 use calib::{Scene, SimulationOptions, simulate};
 use surrogate::space::ParameterPoint;
@@ -35,7 +37,13 @@ const SCENE_TOLERANCE: f64 = 1e-8;
 /// A looser Newton tolerance.
 const LOOSE_TOLERANCE: f64 = 1e-6;
 
-fn fit_scene(sharp: bool, g_c: f64, k_c: f64, cap: f64, tol: f64) -> Result<Scene, String> {
+fn fit_scene(
+    sharp: bool,
+    (g_c, k_c): (f64, f64),
+    cap: f64,
+    tol: f64,
+    update: NetworkUpdateSpec,
+) -> Result<Scene, String> {
     let indenter = if sharp {
         IndenterSpec::Sphere { radius_um: 5.0 }
     } else {
@@ -48,6 +56,7 @@ fn fit_scene(sharp: bool, g_c: f64, k_c: f64, cap: f64, tol: f64) -> Result<Scen
     scene.protocol.hold_s = 50.0;
     scene.solver.ramp_rate_step = Some(cap);
     scene.solver.newton_tolerance = Some(tol);
+    scene.solver.network_update = Some(update);
     scene.output = Default::default();
     let values = BTreeMap::from([
         ("g_zs".to_string(), 1.3),
@@ -71,32 +80,43 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err(format!("{a}: fit_ramp_step takes no arguments").into());
     }
     println!(
-        "| curve | g_c kPa | k_c 1/s | `ramp_rate_step` | `newton_tolerance` | steps | Newton its | wall s | largest error / peak | RMS error / peak |"
+        "| curve | g_c kPa | k_c 1/s | `network_update` | `ramp_rate_step` | `newton_tolerance` | steps | Newton its | wall s | largest error / peak | RMS error / peak |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
+    let (split, exponential) = (NetworkUpdateSpec::Split, NetworkUpdateSpec::Exponential);
     let variants = [
-        (0.5, SCENE_TOLERANCE, " (scenes' default)"),
+        (0.5, SCENE_TOLERANCE, split, " (scenes' default)"),
         (
             FIT_RAMP_RATE_STEP,
             FIT_NEWTON_TOLERANCE,
+            split,
             " (**calibration**)",
         ),
-        (0.5, LOOSE_TOLERANCE, ""),
-        (FIT_RAMP_RATE_STEP, LOOSE_TOLERANCE, ""),
-        (2.0, FIT_NEWTON_TOLERANCE, ""),
+        (0.5, LOOSE_TOLERANCE, split, ""),
+        (FIT_RAMP_RATE_STEP, LOOSE_TOLERANCE, split, ""),
+        (2.0, FIT_NEWTON_TOLERANCE, split, ""),
+        (FIT_RAMP_RATE_STEP, FIT_NEWTON_TOLERANCE, exponential, ""),
+        (4.0, FIT_NEWTON_TOLERANCE, exponential, ""),
+        (100.0, FIT_NEWTON_TOLERANCE, exponential, " (uncapped)"),
     ];
     let cytoplasms = [(0.3, 3.0), (0.1, 3.0), (0.02, 3.0), (0.3, 1.0)];
     for sharp in [false, true] {
         let curve = if sharp { "sharp" } else { "flat" };
         for (g_c, k_c) in cytoplasms {
             eprintln!("fit_ramp_step: {curve}, g_c {g_c}, k_c {k_c}");
-            let reference = run(&fit_scene(sharp, g_c, k_c, REFERENCE_CAP, SCENE_TOLERANCE)?)?;
+            let reference = run(&fit_scene(
+                sharp,
+                (g_c, k_c),
+                REFERENCE_CAP,
+                SCENE_TOLERANCE,
+                split,
+            )?)?;
             let peak = reference
                 .force
                 .iter()
                 .fold(0.0f64, |m, s| m.max(s.force_nn.abs()));
-            for (cap, tol, label) in variants {
-                let r = run(&fit_scene(sharp, g_c, k_c, cap, tol)?)?;
+            for (cap, tol, update, label) in variants {
+                let r = run(&fit_scene(sharp, (g_c, k_c), cap, tol, update)?)?;
                 if r.force.len() != reference.force.len() {
                     return Err(format!(
                         "{curve} at cap {cap}: {} samples against the reference's {}",
@@ -114,7 +134,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let largest = errors.iter().fold(0.0f64, |m, &e| m.max(e));
                 let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
                 println!(
-                    "| {curve} | {g_c} | {k_c} | {cap}{label} | {tol:.0e} | {} | {} | {:.2} | {:.3} % | {:.3} % |",
+                    "| {curve} | {g_c} | {k_c} | {} | {cap}{label} | {tol:.0e} | {} | {} | {:.2} | {:.3} % | {:.3} % |",
+                    match update {
+                        NetworkUpdateSpec::Split => "split",
+                        NetworkUpdateSpec::Exponential => "exponential",
+                    },
                     r.summary.steps,
                     r.summary.newton_iterations,
                     r.summary.wall_seconds,
