@@ -5,8 +5,9 @@ use crate::common::*;
 use nalgebra::Matrix3;
 use tnt_constitutive::{Kinetics, Material, Network, Volumetric};
 
-/// Max error of sigma_12 at the 0.5 s samples against a 1/512-finer run.
-fn errors(material: &Material) -> Vec<f64> {
+/// Max error of sigma_12 at the 0.5 s samples against a run stepped at 1/2048 of a sample,
+/// at steps of 1, 1/2, 1/4 and 1/8 of a sample.
+pub(crate) fn errors(material: &Material) -> Vec<f64> {
     let (rate, t_end, t_total, sample) = (0.1, 5.0, 10.0, 0.5);
     let path = |h: f64| -> Vec<Matrix3<f64>> {
         let n = (t_total / h).round() as usize;

@@ -3,6 +3,7 @@
 //! a finite-strain shear ramp, the determinant it keeps, and `k = 0`.
 
 use crate::common::*;
+use crate::convergence::errors;
 use nalgebra::Matrix3;
 use tnt_constitutive::{Kinetics, Material, NetworkUpdate, Volumetric};
 
@@ -43,36 +44,6 @@ fn a_network_that_relaxes_within_a_step_keeps_its_viscous_stress() {
     );
 }
 
-/// Max error of sigma_12 at the samples of a shear ramp to 0.5 and a hold (k 1/s), against
-/// a 1/2048-finer run of the same update.
-fn ramp_errors(material: &Material) -> Vec<f64> {
-    let (rate, t_end, t_total, sample) = (0.1, 5.0, 10.0, 0.5);
-    let stress = |h: f64| -> Vec<f64> {
-        let n = (t_total / h).round() as usize;
-        let path: Vec<Matrix3<f64>> = (1..=n)
-            .map(|i| shear(rate * (i as f64 * h).min(t_end)))
-            .collect();
-        let (s, _) = run_path(material, &path, h);
-        let every = (sample / h).round() as usize;
-        s.iter()
-            .skip(every - 1)
-            .step_by(every)
-            .map(|m| m[(0, 1)])
-            .collect()
-    };
-    let reference = stress(sample / 2048.0);
-    [1.0, 2.0, 4.0, 8.0]
-        .iter()
-        .map(|d| {
-            stress(sample / d)
-                .iter()
-                .zip(&reference)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-        })
-        .collect()
-}
-
 /// On the finite-strain ramp of `convergence.rs`, the exponential update errs by under a
 /// fiftieth of the split's at every step size, converging at an order between 1.7 and 2.1,
 /// and both converge to the same stresses (to 1e-6 kPa at the finest steps).
@@ -82,7 +53,7 @@ fn on_a_shear_ramp_it_errs_a_fiftieth_of_the_split() {
     let exp = split
         .clone()
         .with_network_update(NetworkUpdate::Exponential);
-    let (es, ee) = (ramp_errors(&split), ramp_errors(&exp));
+    let (es, ee) = (errors(&split), errors(&exp));
     for (a, b) in es.iter().zip(&ee) {
         assert!(*b < a / 50.0, "split {es:?} exponential {ee:?}");
     }
