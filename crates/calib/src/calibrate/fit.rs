@@ -386,9 +386,11 @@ pub(super) fn rate_flipped(problem: &Problem, theta: &[f64]) -> Option<Vec<f64>>
 }
 
 /// Stage 3: simulates the posterior's median `theta0` and `options.starts` posterior samples
-/// (in parallel), then runs [`fit`] from the best `optima` of them and returns the optima,
-/// the best first, each with its Laplace covariance, the best with its ridge probes
-/// ([`ridge_probes`]). The simulation budget
+/// (in parallel), then runs [`fit`] from the best of them, the second optimum (of `optima`)
+/// from the first with the cytoplasm's rate in its other regime ([`rate_flipped`]; from the
+/// second-best start when `k_c` is not free), any further one from the next-best start, and
+/// returns the optima, the best first, each with its Laplace covariance, the best with its
+/// ridge probes ([`ridge_probes`]). The simulation budget
 /// ([`super::CalibrationOptions::simulation_budget`]) is shared by all of it: the starts,
 /// the fits, their final Jacobians and the probes.
 pub(super) fn search(
