@@ -5,7 +5,7 @@ use nalgebra::{Matrix3, SMatrix};
 use crate::TntError;
 use crate::network::{
     ALL_COLUMNS, AXISYMMETRIC_COLUMNS, AXISYMMETRIC_ROWS, Kinetics, Network, NetworkUpdate,
-    accumulate_neo_hookean, relax, relax_factors, relax_with,
+    accumulate_neo_hookean, cubic_root, relax, relax_factors, relax_with,
 };
 use crate::tensor::{from_voigt, write_voigt};
 use crate::volumetric::Volumetric;
@@ -400,7 +400,10 @@ impl Material {
     /// Everything of an update over `dt` (s) that depends only on the state entering the step:
     /// for each dynamic network the reference metric `B = F_n^{-1} relax(mu_n, k dt/2)
     /// F_n^{-T}` (Voigt), `det(B)^{-5/6}`, and for a constant rate the second half relaxation
-    /// `k dt/2` and `G e^{-k dt/2}` (kPa). `cache` has [`step_cache_len`](Self::step_cache_len)
+    /// `k dt/2` and `G e^{-k dt/2}` (kPa); with [`NetworkUpdate::Exponential`] (constant
+    /// rate) the reference metric `a B_n + x_n (phi_1 - a) C_n^-1`, `det(B_n)^{-5/6}`, 0, `G`,
+    /// `det(B_n)` and the estimate `x_n (1 - phi_1)` of the isotropic shift (module docs of
+    /// `network`). `cache` has [`step_cache_len`](Self::step_cache_len)
     /// values; [`update_prepared`](Self::update_prepared) then evaluates any `F_{n+1}` of the
     /// step with the same result as [`update`](Self::update) (to round-off).
     ///
@@ -461,7 +464,7 @@ impl Material {
                 write_voigt(&b_ref, &mut c[..6]);
                 let det_bn = b_n.determinant();
                 c[6] = crate::tensor::inv_cbrt(det_bn) / det_bn.sqrt();
-                c[7] = -1.0;
+                c[7] = 0.0;
                 c[8] = shear_modulus;
                 c[9] = det_bn;
                 c[10] = x_n * (1.0 - phi1);
@@ -716,25 +719,11 @@ impl Material {
                     };
                     let mu_new = if force_dependent {
                         relax(&m, theta)
-                    } else if theta < 0.0 {
-                        // the exponential update: det(m + y I) = J^2 det(B_n)
-                        let target = j * j * c[9];
+                    } else if self.update == NetworkUpdate::Exponential {
+                        // det(m + y I) = J^2 det(B_n), from the step's estimate of y
                         let (i1, i2, i3) = crate::tensor::invariants(&m);
-                        let mut yv = c[10];
-                        for _ in 0..60 {
-                            let phi = ((yv + i1) * yv + i2) * yv + i3 - target;
-                            let dphi = (3.0 * yv + 2.0 * i1) * yv + i2;
-                            let step = phi / dphi;
-                            yv -= step;
-                            if step.abs() <= 1e-15 * (yv.abs() + 1.0) || !step.is_finite() {
-                                break;
-                            }
-                        }
-                        let mut r = m;
-                        for d in 0..3 {
-                            r[(d, d)] += yv;
-                        }
-                        r
+                        let y = cubic_root(i1, i2, j * j * c[9] - i3, c[10]);
+                        m + Matrix3::identity() * y
                     } else if theta > 0.0 {
                         relax_with(&m, [c[9], c[10], c[11]])
                     } else {

@@ -215,22 +215,31 @@ pub(crate) fn relax_with(m: &Matrix3<f64>, factors: [f64; 3]) -> Matrix3<f64> {
         if x.is_nan() || x.is_infinite() || x <= 0.0 {
             x = c.cbrt();
         }
-        for _ in 0..60 {
-            let phi = ((x + b1) * x + b2) * x - c;
-            let dphi = (3.0 * x + 2.0 * b1) * x + b2;
-            let step = phi / dphi;
-            x -= step;
-            if step.abs() <= 1e-15 * x.abs() || !(step.is_finite()) {
-                break;
-            }
-        }
-        x.max(0.0)
+        cubic_root(b1, b2, c, x).max(0.0)
     };
     let mut r = a * m;
     for i in 0..3 {
         r[(i, i)] += x;
     }
     r
+}
+
+/// The root of `x^3 + b1 x^2 + b2 x - c` that Newton's method reaches from `x` (at most 60
+/// steps, until a step is below 1e-15 of `x`): the isotropic shift `x I` that gives a
+/// conformation the determinant `c` asks ([`relax_with`], and the exponential update's
+/// `y`, with `b1`, `b2` the first two invariants of the matrix shifted).
+#[inline]
+pub(crate) fn cubic_root(b1: f64, b2: f64, c: f64, mut x: f64) -> f64 {
+    for _ in 0..60 {
+        let phi = ((x + b1) * x + b2) * x - c;
+        let dphi = (3.0 * x + 2.0 * b1) * x + b2;
+        let step = phi / dphi;
+        x -= step;
+        if step.abs() <= 1e-15 * x.abs() || !(step.is_finite()) {
+            break;
+        }
+    }
+    x
 }
 
 /// Accumulates into `stress` and `tangent` the stress of a network whose (pre-relaxation)
