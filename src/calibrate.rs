@@ -13,31 +13,87 @@ use oocyte::calib::calibrate::{
 };
 use oocyte::calib::experiment::{Experiment, Indenter, Metadata};
 use oocyte::calib::files::check_writable;
+use oocyte::calib::scene::NetworkUpdateSpec;
 
 use crate::CliError;
 
 /// Flags of `oocyte calibrate`.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, clap::Args)]
 pub struct Flags {
+    /// Trained model directory (e.g. models/oocyte-flat).
+    #[arg(long)]
     pub model: PathBuf,
+    /// Output directory.
+    #[arg(long)]
     pub out: PathBuf,
+    /// Bright-field image of the oocyte: radius and zona thickness measured from it.
+    #[arg(long)]
     pub image: Option<PathBuf>,
+    /// Pixel size of --image, um per pixel.
+    #[arg(long, allow_negative_numbers = true)]
     pub pixel_size_um: Option<f64>,
+    /// Skip the finite element refinement.
+    #[arg(long)]
     pub surrogate_only: bool,
+    /// Outer radius, um (default: the sidecar's, else the model's cell, else 75).
+    #[arg(long, allow_negative_numbers = true)]
     pub radius_um: Option<f64>,
+    /// Zona thickness, um (default: the sidecar's, else the model's cell, else 15).
+    #[arg(long, allow_negative_numbers = true)]
     pub zona_thickness_um: Option<f64>,
+    /// Indenter of the curve: flat (default) or sharp.
+    #[arg(long)]
     pub indenter: Option<String>,
+    /// A sharp-indenter curve of the same oocyte, fitted jointly.
+    #[arg(long)]
     pub sharp: Option<PathBuf>,
+    /// Folder of deformed contours of the curve, contour_<outer|interface>_t<time>.csv
+    /// (r_um,z_um, the cell's centre at the origin, time since contact), as `oocyte
+    /// simulate` writes them: read by a model trained with `oocyte train --contours`,
+    /// and fitted with the force by the finite element refinement.
+    #[arg(long)]
     pub contours: Option<PathBuf>,
+    /// Pixel noise of the contours in the refinement, um (default: estimated from the
+    /// contours themselves); the mesh's contour error is added to it.
+    #[arg(long, allow_negative_numbers = true)]
     pub contour_noise_um: Option<f64>,
+    /// Give the contours to the surrogate only: the refinement fits the force alone.
+    #[arg(long)]
     pub contours_surrogate_only: bool,
+    /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
+    #[arg(long, default_value = "fast")]
     pub mesh: String,
+    /// Mesh preset of the finite element model of sharp curves (refined under the tip,
+    /// see --sharp-tip-fraction).
+    #[arg(long, default_value = "fast")]
     pub sharp_mesh: String,
+    /// Element size under the sharp curves' sphere indenter, as a fraction of its radius
+    /// (default 0.2).
+    #[arg(long, allow_negative_numbers = true)]
     pub sharp_tip_fraction: Option<f64>,
+    /// Parameters to refine, comma separated, or "all" (default: every parameter not fixed).
+    #[arg(long)]
     pub refine: Option<String>,
+    /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
+    #[arg(long)]
     pub fix: Option<String>,
+    /// Largest number of simulations of the refinement (default 92; 48 for a flat + sharp
+    /// pair).
+    #[arg(long)]
     pub max_simulations: Option<usize>,
+    /// Time step of the finite element model, s (default 1; the ramp's step is also
+    /// capped against the fastest network's rate).
+    #[arg(long, allow_negative_numbers = true)]
     pub fe_dt_s: Option<f64>,
+    /// How the finite element model updates its networks over a step: exponential
+    /// (default; exact in the viscous limit) or split (Strang splitting, the scenes'
+    /// default).
+    #[arg(long)]
+    pub fe_network_update: Option<NetworkUpdateSpec>,
+    /// Largest k_max dt of the finite element model's ramp steps, k_max the fastest
+    /// network's rate (default 4 with the exponential update, 1 with the split one;
+    /// smaller is more accurate and slower).
+    #[arg(long, allow_negative_numbers = true)]
     pub fe_ramp_rate_step: Option<f64>,
 }
 
@@ -92,7 +148,8 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         refine: flags.refine.as_deref().and_then(parse_names),
         max_simulations: flags.max_simulations,
         sample_dt_s: flags.fe_dt_s.unwrap_or(defaults.sample_dt_s),
-        ramp_rate_step: flags.fe_ramp_rate_step.unwrap_or(defaults.ramp_rate_step),
+        network_update: flags.fe_network_update.unwrap_or(defaults.network_update),
+        ramp_rate_step: flags.fe_ramp_rate_step,
         fit_contours: !flags.contours_surrogate_only,
         contour_noise_um: flags.contour_noise_um,
         ..defaults

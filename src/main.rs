@@ -135,75 +135,8 @@ enum Command {
     Calibrate {
         /// Experiment CSV file, or a folder of them.
         experiment: PathBuf,
-        /// Trained model directory (e.g. models/oocyte-flat).
-        #[arg(long)]
-        model: PathBuf,
-        /// Output directory.
-        #[arg(long)]
-        out: PathBuf,
-        /// Bright-field image of the oocyte: radius and zona thickness measured from it.
-        #[arg(long)]
-        image: Option<PathBuf>,
-        /// Pixel size of --image, um per pixel.
-        #[arg(long, allow_negative_numbers = true)]
-        pixel_size_um: Option<f64>,
-        /// Skip the finite element refinement.
-        #[arg(long)]
-        surrogate_only: bool,
-        /// Outer radius, um (default: the sidecar's, else the model's cell, else 75).
-        #[arg(long, allow_negative_numbers = true)]
-        radius_um: Option<f64>,
-        /// Zona thickness, um (default: the sidecar's, else the model's cell, else 15).
-        #[arg(long, allow_negative_numbers = true)]
-        zona_thickness_um: Option<f64>,
-        /// Indenter of the curve: flat (default) or sharp.
-        #[arg(long)]
-        indenter: Option<String>,
-        /// A sharp-indenter curve of the same oocyte, fitted jointly.
-        #[arg(long)]
-        sharp: Option<PathBuf>,
-        /// Folder of deformed contours of the curve, contour_<outer|interface>_t<time>.csv
-        /// (r_um,z_um, the cell's centre at the origin, time since contact), as `oocyte
-        /// simulate` writes them: read by a model trained with `oocyte train --contours`,
-        /// and fitted with the force by the finite element refinement.
-        #[arg(long)]
-        contours: Option<PathBuf>,
-        /// Pixel noise of the contours in the refinement, um (default: estimated from the
-        /// contours themselves); the mesh's contour error is added to it.
-        #[arg(long, allow_negative_numbers = true)]
-        contour_noise_um: Option<f64>,
-        /// Give the contours to the surrogate only: the refinement fits the force alone.
-        #[arg(long)]
-        contours_surrogate_only: bool,
-        /// Mesh preset of the finite element model of flat curves: fast, balanced or reference.
-        #[arg(long, default_value = "fast")]
-        mesh: String,
-        /// Mesh preset of the finite element model of sharp curves (refined under the tip,
-        /// see --sharp-tip-fraction).
-        #[arg(long, default_value = "fast")]
-        sharp_mesh: String,
-        /// Element size under the sharp curves' sphere indenter, as a fraction of its radius
-        /// (default 0.2).
-        #[arg(long, allow_negative_numbers = true)]
-        sharp_tip_fraction: Option<f64>,
-        /// Parameters to refine, comma separated, or "all" (default: every parameter not fixed).
-        #[arg(long)]
-        refine: Option<String>,
-        /// Parameters known beforehand, e.g. kappa_z=50,g_c=0.1,k_c=1 (never refined).
-        #[arg(long)]
-        fix: Option<String>,
-        /// Largest number of simulations of the refinement (default 92; 48 for a flat + sharp
-        /// pair).
-        #[arg(long)]
-        max_simulations: Option<usize>,
-        /// Time step of the finite element model, s (default 1; the ramp's step is also
-        /// capped against the fastest network's rate).
-        #[arg(long, allow_negative_numbers = true)]
-        fe_dt_s: Option<f64>,
-        /// Largest k_max dt of the finite element model's ramp steps, k_max the fastest
-        /// network's rate (default 1; smaller is more accurate and slower).
-        #[arg(long, allow_negative_numbers = true)]
-        fe_ramp_rate_step: Option<f64>,
+        #[command(flatten)]
+        flags: calibrate::Flags,
     },
     /// Calibrate the synthetic experiments embedded in the repository (examples/experiments)
     /// with the shipped models, all parameters unknown; prints truth, estimate, 90 %
@@ -423,53 +356,7 @@ fn main() -> ExitCode {
                 pca_components,
             ),
         ),
-        Command::Calibrate {
-            experiment,
-            model,
-            out,
-            image,
-            pixel_size_um,
-            surrogate_only,
-            radius_um,
-            zona_thickness_um,
-            indenter,
-            sharp,
-            contours,
-            contour_noise_um,
-            contours_surrogate_only,
-            mesh,
-            sharp_mesh,
-            sharp_tip_fraction,
-            refine,
-            fix,
-            max_simulations,
-            fe_dt_s,
-            fe_ramp_rate_step,
-        } => calibrate::run(
-            &experiment,
-            &calibrate::Flags {
-                model,
-                out,
-                image,
-                pixel_size_um,
-                surrogate_only,
-                radius_um,
-                zona_thickness_um,
-                indenter,
-                sharp,
-                contours,
-                contour_noise_um,
-                contours_surrogate_only,
-                mesh,
-                sharp_mesh,
-                sharp_tip_fraction,
-                refine,
-                fix,
-                max_simulations,
-                fe_dt_s,
-                fe_ramp_rate_step,
-            },
-        ),
+        Command::Calibrate { experiment, flags } => calibrate::run(&experiment, &flags),
         Command::Demo {
             out,
             model,

@@ -4,10 +4,12 @@
 //! hold, a sample every 1 s as `CalibrationOptions::sample_dt_s`) at the paper's Table 2
 //! zona with the centre of the space's fastest cytoplasm (`k_c` 3 1/s) and stiffest to
 //! softest `g_c`, and at `k_c` 1 1/s; `[solver] ramp_rate_step` and `newton_tolerance` at
-//! the scenes' defaults (0.5, 1e-8), at the calibration's
-//! ([`calib::calibrate::FIT_RAMP_RATE_STEP`], [`calib::calibrate::FIT_NEWTON_TOLERANCE`]),
-//! both caps with a Newton tolerance of 1e-6, a cap of 2, and with the exponential network
-//! update (`[solver] network_update`) caps of 1, 4 and none, against a cap of 0.125 with the
+//! the scenes' defaults (0.5, 1e-8, the split network update), with the split update at
+//! its calibration cap ([`calib::calibrate::FIT_RAMP_RATE_STEP_SPLIT`]), both split caps
+//! with a Newton tolerance of 1e-6, a split cap of 2, and with the exponential network update
+//! (`[solver] network_update`) caps of 1, 4 (the calibration's:
+//! [`calib::calibrate::FIT_NETWORK_UPDATE`], [`calib::calibrate::FIT_RAMP_RATE_STEP`],
+//! [`calib::calibrate::FIT_NEWTON_TOLERANCE`]) and none, against a cap of 0.125 with the
 //! split update.
 //!
 //! ```text
@@ -21,7 +23,10 @@
 
 use std::collections::BTreeMap;
 
-use calib::calibrate::{FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP, SHARP_TIP_SIZE_FRACTION};
+use calib::calibrate::{
+    FIT_NETWORK_UPDATE, FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP, FIT_RAMP_RATE_STEP_SPLIT,
+    SHARP_TIP_SIZE_FRACTION,
+};
 use calib::dataset::apply;
 use calib::scene::{IndenterSpec, NetworkUpdateSpec};
 use calib::simulate::SimulationResult;
@@ -86,17 +91,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (split, exponential) = (NetworkUpdateSpec::Split, NetworkUpdateSpec::Exponential);
     let variants = [
         (0.5, SCENE_TOLERANCE, split, " (scenes' default)"),
+        (FIT_RAMP_RATE_STEP_SPLIT, FIT_NEWTON_TOLERANCE, split, ""),
+        (0.5, LOOSE_TOLERANCE, split, ""),
+        (FIT_RAMP_RATE_STEP_SPLIT, LOOSE_TOLERANCE, split, ""),
+        (2.0, FIT_NEWTON_TOLERANCE, split, ""),
+        (1.0, FIT_NEWTON_TOLERANCE, exponential, ""),
         (
             FIT_RAMP_RATE_STEP,
             FIT_NEWTON_TOLERANCE,
-            split,
+            FIT_NETWORK_UPDATE,
             " (**calibration**)",
         ),
-        (0.5, LOOSE_TOLERANCE, split, ""),
-        (FIT_RAMP_RATE_STEP, LOOSE_TOLERANCE, split, ""),
-        (2.0, FIT_NEWTON_TOLERANCE, split, ""),
-        (FIT_RAMP_RATE_STEP, FIT_NEWTON_TOLERANCE, exponential, ""),
-        (4.0, FIT_NEWTON_TOLERANCE, exponential, ""),
         (100.0, FIT_NEWTON_TOLERANCE, exponential, " (uncapped)"),
     ];
     let cytoplasms = [(0.3, 3.0), (0.1, 3.0), (0.02, 3.0), (0.3, 1.0)];

@@ -245,14 +245,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         options.max_simulations = Some(v.parse().map_err(|_| "--max-simulations: a count")?);
     }
     if let Some(v) = args.value("--network-update") {
-        options.network_update = match v.as_str() {
-            "split" => calib::scene::NetworkUpdateSpec::Split,
-            "exponential" => calib::scene::NetworkUpdateSpec::Exponential,
-            _ => return Err("--network-update: split or exponential".into()),
-        };
+        options.network_update = v.parse().map_err(|e| format!("--network-update {e}"))?;
     }
     if let Some(v) = args.value("--ramp-rate-step") {
-        options.ramp_rate_step = v.parse().map_err(|_| "--ramp-rate-step: a number")?;
+        options.ramp_rate_step = Some(v.parse().map_err(|_| "--ramp-rate-step: a number")?);
     }
     options.check()?;
     let skip: usize = args.parse_or("--skip", 0)?;

@@ -261,6 +261,18 @@ pub enum NetworkUpdateSpec {
     Exponential,
 }
 
+impl std::str::FromStr for NetworkUpdateSpec {
+    type Err = String;
+    /// `"split"` or `"exponential"`, the scene file's spelling.
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "split" => Ok(Self::Split),
+            "exponential" => Ok(Self::Exponential),
+            other => Err(format!("`{other}`: use \"split\" or \"exponential\"")),
+        }
+    }
+}
+
 impl From<NetworkUpdateSpec> for tnt_constitutive::NetworkUpdate {
     fn from(s: NetworkUpdateSpec) -> Self {
         match s {

@@ -115,7 +115,7 @@ fn demo_curve_scenes_are_the_same_with_and_without_the_model_scene_files() {
         sharp_mesh_preset: "reference".into(),
         sharp_tip_size_fraction: 0.3,
         sample_dt_s: 0.5,
-        ramp_rate_step: 0.25,
+        ramp_rate_step: Some(0.25),
         newton_tolerance: 1e-9,
         ..CalibrationOptions::default()
     };
@@ -153,7 +153,11 @@ fn demo_curve_scenes_are_the_same_with_and_without_the_model_scene_files() {
                 for opts in [&CalibrationOptions::default(), &finer] {
                     let from_file = model_curve_scene(&with, &e, c, params, opts).unwrap();
                     let default = curve_scene(&e, c, params, opts).unwrap();
-                    assert_eq!(default.solver.ramp_rate_step, Some(opts.ramp_rate_step));
+                    assert_eq!(
+                        default.solver.ramp_rate_step,
+                        Some(opts.ramp_rate_step_in_use())
+                    );
+                    assert_eq!(default.solver.network_update, Some(opts.network_update));
                     assert_eq!(default.solver.newton_tolerance, Some(opts.newton_tolerance));
                     assert_eq!(from_file, default, "oocyte{i} {}", c.indenter.name());
                     assert_eq!(from_file.to_toml().unwrap(), default.to_toml().unwrap());
@@ -338,6 +342,10 @@ sets = [{ region = "body", key = "bulk_kpa" }]
     assert_eq!(
         s.solver.ramp_rate_step,
         Some(calib::calibrate::FIT_RAMP_RATE_STEP)
+    );
+    assert_eq!(
+        s.solver.network_update,
+        Some(calib::calibrate::FIT_NETWORK_UPDATE)
     );
     let oocyte = curve_scene(&e, c, e.truth.as_ref().unwrap(), &opts).unwrap();
     assert_eq!(s.protocol, oocyte.protocol);

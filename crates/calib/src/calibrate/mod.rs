@@ -105,10 +105,11 @@ pub use problem::{
 use uncertainty::mixture;
 
 pub use options::{
-    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP,
-    MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE, MAX_SIMULATIONS_PAIR, MESH_PRESETS,
-    OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION, mesh_contour_error, mesh_depth_factor,
-    mesh_force_error, mesh_shape_error, parse_assignments, parse_names,
+    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, FIT_NETWORK_UPDATE, FIT_NEWTON_TOLERANCE,
+    FIT_RAMP_RATE_STEP, FIT_RAMP_RATE_STEP_SPLIT, MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE,
+    MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION,
+    mesh_contour_error, mesh_depth_factor, mesh_force_error, mesh_shape_error, parse_assignments,
+    parse_names,
 };
 pub use result::{
     Calibration, Diagnostics, FittedContour, FittedCurve, ParameterPosterior, Uncertainty,

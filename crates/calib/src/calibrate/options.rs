@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::experiment::Indenter;
+use crate::scene::NetworkUpdateSpec;
 
 /// Largest contact-time correction of [`CalibrationOptions::fit_contact`], s.
 pub const MAX_CONTACT_SHIFT_S: f64 = 0.5;
@@ -35,15 +36,30 @@ pub const MAX_SIMULATIONS_ONE_CURVE: usize = 92;
 /// cost about three and a half times as much as a flat curve's on the fits' meshes).
 pub const MAX_SIMULATIONS_PAIR: usize = 48;
 
-/// Default [`CalibrationOptions::ramp_rate_step`]: the fits' ramp steps keep `k_max dt <= 1`
-/// (and at most the 1 s sample interval). The networks' update errs by about `k dt^2` along
-/// the ramp, so the worst case is where the cap meets the samples: on the centre of the
-/// space's stiffest cytoplasm (`g_c` 0.3 kPa) at `k_c` 1 1/s, the default zona, the fits'
-/// meshes, the force moves by at most 0.53 % of the peak flat and 0.37 % sharp (0.16 and
-/// 0.11 % RMS) against a 0.125 cap; at `k_c` 3 1/s by 0.19 and 0.13 %, with two thirds of
-/// the steps of the scenes' default cap (0.5). The `fit_ramp_step` example measures it; the noise is
-/// 1 % of the peak, the fast mesh's own error larger ([`mesh_force_error`]).
-pub const FIT_RAMP_RATE_STEP: f64 = 1.0;
+/// Default [`CalibrationOptions::network_update`]: the exponential update, exact in the
+/// viscous limit, so the fits' ramp can take the samples' own steps over the whole space.
+/// On the `fit_ramp_step` example's scenes (the centre of the space's fastest cytoplasm,
+/// `k_c` 3 1/s) it moves the force by at most 0.088 % of the peak flat and 0.053 % sharp
+/// against a split run with a 0.125 cap, in 32-36 steps, where the split update with its
+/// cap of [`FIT_RAMP_RATE_STEP_SPLIT`] takes 49-53 steps for 0.023-0.19 %.
+pub const FIT_NETWORK_UPDATE: NetworkUpdateSpec = NetworkUpdateSpec::Exponential;
+
+/// Default [`CalibrationOptions::ramp_rate_step`] with the exponential update: 4, so that
+/// in the default space (`k_c` at most 3 1/s) the ramp steps onto its 1 s samples
+/// uncapped, and a faster network than the space holds still gets a few steps per
+/// relaxation time.
+pub const FIT_RAMP_RATE_STEP: f64 = 4.0;
+
+/// Default [`CalibrationOptions::ramp_rate_step`] with the split update: its steps keep
+/// `k_max dt <= 1` (and at most the 1 s sample interval). The split update errs by about
+/// `k dt^2` along the ramp, so the worst case is where the cap meets the samples: on the
+/// centre of the space's stiffest cytoplasm (`g_c` 0.3 kPa) at `k_c` 1 1/s, the default
+/// zona, the fits' meshes, the force moves by at most 0.53 % of the peak flat and 0.37 %
+/// sharp (0.16 and 0.11 % RMS) against a 0.125 cap; at `k_c` 3 1/s by 0.19 and 0.13 %,
+/// with two thirds of the steps of the scenes' default cap (0.5). The `fit_ramp_step`
+/// example measures it; the noise is 1 % of the peak, the fast mesh's own error larger
+/// ([`mesh_force_error`]).
+pub const FIT_RAMP_RATE_STEP_SPLIT: f64 = 1.0;
 
 /// Default [`CalibrationOptions::newton_tolerance`]: the scenes' own (`axifem::NewtonOptions`).
 /// 1e-6 saves 8-22 % of the Newton iterations in the fits' scenes with forces within 5e-7
@@ -98,13 +114,15 @@ pub struct CalibrationOptions {
     pub sample_dt_s: f64,
     /// Largest `k_max dt` of the ramp's steps in the fits' scenes (the scene key `[solver]
     /// ramp_rate_step`, set in every curve's scene, a model's template's too), in
-    /// (0, 100]; default [`FIT_RAMP_RATE_STEP`].
-    #[serde(default = "default_ramp_rate_step")]
-    pub ramp_rate_step: f64,
-    /// How the fits' scenes update their constant-rate networks (the scene key `[solver]
-    /// network_update`, set in every curve's scene; default split).
+    /// (0, 100]. None: the default of the update in use, [`FIT_RAMP_RATE_STEP`] for the
+    /// exponential one, [`FIT_RAMP_RATE_STEP_SPLIT`] for the split one
+    /// ([`CalibrationOptions::ramp_rate_step_in_use`]).
     #[serde(default)]
-    pub network_update: crate::scene::NetworkUpdateSpec,
+    pub ramp_rate_step: Option<f64>,
+    /// How the fits' scenes update their constant-rate networks (the scene key `[solver]
+    /// network_update`, set in every curve's scene; default [`FIT_NETWORK_UPDATE`]).
+    #[serde(default = "default_network_update")]
+    pub network_update: NetworkUpdateSpec,
     /// Newton's relative tolerance in the fits' scenes (the scene key `[solver]
     /// newton_tolerance`, set in every curve's scene), in (0, 1e-3]; default
     /// [`FIT_NEWTON_TOLERANCE`].
@@ -156,8 +174,8 @@ impl Default for CalibrationOptions {
             fit_contact: true,
             fd_step: 0.01,
             sample_dt_s: 1.0,
-            ramp_rate_step: FIT_RAMP_RATE_STEP,
-            network_update: crate::scene::NetworkUpdateSpec::Split,
+            ramp_rate_step: None,
+            network_update: FIT_NETWORK_UPDATE,
             newton_tolerance: FIT_NEWTON_TOLERANCE,
             starts: 3,
             force_scale_error: 0.0,
@@ -168,8 +186,8 @@ impl Default for CalibrationOptions {
     }
 }
 
-fn default_ramp_rate_step() -> f64 {
-    FIT_RAMP_RATE_STEP
+fn default_network_update() -> NetworkUpdateSpec {
+    FIT_NETWORK_UPDATE
 }
 
 fn default_newton_tolerance() -> f64 {
@@ -208,7 +226,7 @@ impl CalibrationOptions {
         if !(dt.is_finite() && dt > 0.0 && dt <= 10.0) {
             return Err(option("--fe-dt-s", dt, "use a time step in (0, 10] s"));
         }
-        let r = self.ramp_rate_step;
+        let r = self.ramp_rate_step_in_use();
         if !(r.is_finite() && r > 0.0 && r <= 100.0) {
             return Err(option(
                 "--fe-ramp-rate-step",
@@ -239,6 +257,26 @@ impl CalibrationOptions {
             }
         }
         Ok(())
+    }
+
+    /// The ramp's step cap in use: [`CalibrationOptions::ramp_rate_step`], or the default
+    /// of [`CalibrationOptions::network_update`].
+    ///
+    /// ```
+    /// use calib::CalibrationOptions;
+    /// use calib::scene::NetworkUpdateSpec;
+    /// let mut o = CalibrationOptions::default();
+    /// assert_eq!(o.ramp_rate_step_in_use(), 4.0);
+    /// o.network_update = NetworkUpdateSpec::Split;
+    /// assert_eq!(o.ramp_rate_step_in_use(), 1.0);
+    /// o.ramp_rate_step = Some(0.5);
+    /// assert_eq!(o.ramp_rate_step_in_use(), 0.5);
+    /// ```
+    pub fn ramp_rate_step_in_use(&self) -> f64 {
+        self.ramp_rate_step.unwrap_or(match self.network_update {
+            NetworkUpdateSpec::Exponential => FIT_RAMP_RATE_STEP,
+            NetworkUpdateSpec::Split => FIT_RAMP_RATE_STEP_SPLIT,
+        })
     }
 
     /// The refinement's simulation budget for an experiment of `curves` curves: the one set
