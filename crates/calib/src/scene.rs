@@ -125,7 +125,7 @@ pub enum SupportSpec {
     Symmetry,
 }
 
-/// What [`SupportSpec`] is read from, as [`IndenterKeys`].
+/// What [`SupportSpec`] is read from, as `protocol::IndenterKeys` is for the indenter.
 #[derive(Deserialize)]
 #[serde(
     rename = "SupportSpec",
