@@ -722,7 +722,7 @@ impl Material {
                     } else if self.update == NetworkUpdate::Exponential {
                         // det(m + y I) = J^2 det(B_n), from the step's estimate of y
                         let (i1, i2, i3) = crate::tensor::invariants(&m);
-                        let y = cubic_root(i1, i2, j * j * c[9] - i3, c[10]);
+                        let y = cubic_root(i1, i2, j * j * c[9] - i3, c[10], 1.0);
                         m + Matrix3::identity() * y
                     } else if theta > 0.0 {
                         relax_with(&m, [c[9], c[10], c[11]])

@@ -215,7 +215,7 @@ pub(crate) fn relax_with(m: &Matrix3<f64>, factors: [f64; 3]) -> Matrix3<f64> {
         if x.is_nan() || x.is_infinite() || x <= 0.0 {
             x = c.cbrt();
         }
-        cubic_root(b1, b2, c, x).max(0.0)
+        cubic_root(b1, b2, c, x, 0.0).max(0.0)
     };
     let mut r = a * m;
     for i in 0..3 {
@@ -225,17 +225,18 @@ pub(crate) fn relax_with(m: &Matrix3<f64>, factors: [f64; 3]) -> Matrix3<f64> {
 }
 
 /// The root of `x^3 + b1 x^2 + b2 x - c` that Newton's method reaches from `x` (at most 60
-/// steps, until a step is below 1e-15 of `x`): the isotropic shift `x I` that gives a
-/// conformation the determinant `c` asks ([`relax_with`], and the exponential update's
-/// `y`, with `b1`, `b2` the first two invariants of the matrix shifted).
+/// steps, until a step is below 1e-15 of `|x| + scale`): the isotropic shift `x I` that
+/// gives a conformation the determinant `c` asks ([`relax_with`], whose `x` is positive,
+/// with `scale` 0; and the exponential update's `y`, which vanishes at `k = 0`, with
+/// `scale` 1, and `b1`, `b2` the first two invariants of the matrix shifted).
 #[inline]
-pub(crate) fn cubic_root(b1: f64, b2: f64, c: f64, mut x: f64) -> f64 {
+pub(crate) fn cubic_root(b1: f64, b2: f64, c: f64, mut x: f64, scale: f64) -> f64 {
     for _ in 0..60 {
         let phi = ((x + b1) * x + b2) * x - c;
         let dphi = (3.0 * x + 2.0 * b1) * x + b2;
         let step = phi / dphi;
         x -= step;
-        if step.abs() <= 1e-15 * x.abs() || !(step.is_finite()) {
+        if step.abs() <= 1e-15 * (x.abs() + scale) || !(step.is_finite()) {
             break;
         }
     }

@@ -121,9 +121,10 @@ pub fn model_curve_scene<M: CalibrationModel + ?Sized>(
 }
 
 /// What the options and the curve set in every curve's scene: the mesh preset and tip
-/// fraction of its indenter, the ramp's step cap and Newton's tolerance
-/// (`options.ramp_rate_step_in_use()`, `options.newton_tolerance`), and its protocol sampled every
-/// `options.sample_dt_s` (rounded so that the end of the ramp is a sample).
+/// fraction of its indenter, the networks' update, the ramp's step cap and Newton's
+/// tolerance (`options.network_update`, `options.ramp_rate_step_in_use()`,
+/// `options.newton_tolerance`), and its protocol sampled every `options.sample_dt_s`
+/// (rounded so that the end of the ramp is a sample).
 fn set_curve_settings(scene: &mut Scene, curve: &Curve, options: &CalibrationOptions) {
     scene.mesh.preset = Some(options.preset_for(curve.indenter).to_string());
     scene.mesh.tip_size_fraction = options.tip_fraction_for(curve.indenter);
