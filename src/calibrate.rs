@@ -95,6 +95,11 @@ pub struct Flags {
     /// smaller is more accurate and slower).
     #[arg(long, allow_negative_numbers = true)]
     pub fe_ramp_rate_step: Option<f64>,
+    /// Standard deviation of the instrument's baseline drift, as a fraction of each
+    /// curve's peak force per second: the prior of the drift that the fit carries per curve
+    /// (default 0.00029; a drift measured before contact narrows it; 0: no drift in the fit).
+    #[arg(long, allow_negative_numbers = true)]
+    pub drift_prior: Option<f64>,
 }
 
 fn calib_err(file: &Path) -> impl Fn(oocyte::calib::Error) -> CliError + '_ {
@@ -152,6 +157,7 @@ pub fn options(flags: &Flags) -> Result<CalibrationOptions, CliError> {
         ramp_rate_step: flags.fe_ramp_rate_step,
         fit_contours: !flags.contours_surrogate_only,
         contour_noise_um: flags.contour_noise_um,
+        drift_prior_per_s: flags.drift_prior.unwrap_or(defaults.drift_prior_per_s),
         ..defaults
     };
     opts.check().map_err(CliError::Calib)?;

@@ -181,6 +181,11 @@ fn bad_experiments_exit_1_on_one_line_and_write_nothing() {
             "0",
             "--max-simulations 0: use at least 1",
         ),
+        (
+            "--drift-prior",
+            "-0.001",
+            "--drift-prior -0.001: use a drift's sd in [0, 0.1]",
+        ),
     ] {
         let o = oocyte(&[
             "calibrate",

@@ -20,7 +20,9 @@
 //! `--optima N` and `--max-simulations N` set the fit's local optima and its simulation
 //! budget (`CalibrationOptions::optima`, `max_simulations`); `--ramp-rate-step R` the
 //! largest `k_max dt` of the fits' ramp steps (`CalibrationOptions::ramp_rate_step`), and
-//! `--network-update U` their networks' update (`CalibrationOptions::network_update`).
+//! `--network-update U` their networks' update (`CalibrationOptions::network_update`),
+//! `--drift-prior D` the drift nuisance's prior (`CalibrationOptions::drift_prior_per_s`;
+//! 0: none).
 //! `--skip N` calibrates the `--fe` experiments after the first N (a second group of the
 //! same set, to judge a change on oocytes it was not tuned on).
 //!
@@ -99,7 +101,7 @@ struct Report {
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args = Args::from_env();
-    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--skip N] [--out DIR] [--seed S] [--mesh PRESET] [--sharp-mesh PRESET] [--optima N] [--max-simulations N] [--ramp-rate-step R] [--network-update split|exponential]";
+    let usage = "usage: inverse_validation HOLDOUT_DIR MODEL_DIR [--fe N] [--skip N] [--out DIR] [--seed S] [--mesh PRESET] [--sharp-mesh PRESET] [--optima N] [--max-simulations N] [--ramp-rate-step R] [--network-update split|exponential] [--drift-prior D]";
     let (Some(holdout), Some(model_dir)) = (args.get(0), args.get(1)) else {
         return Err(usage.into());
     };
@@ -249,6 +251,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     if let Some(v) = args.value("--ramp-rate-step") {
         options.ramp_rate_step = Some(v.parse().map_err(|_| "--ramp-rate-step: a number")?);
+    }
+    if let Some(v) = args.value("--drift-prior") {
+        options.drift_prior_per_s = v.parse().map_err(|_| "--drift-prior: a number")?;
     }
     options.check()?;
     let skip: usize = args.parse_or("--skip", 0)?;

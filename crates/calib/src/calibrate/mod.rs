@@ -19,7 +19,10 @@
 //!      scale `1 + a` with `a ~ N(0, eps^2)` (`eps`, the mesh's force error,
 //!      [`mesh_force_error`], and the sensor's scale error), a residual baseline offset
 //!      `b ~ N(0, sd_b^2)` (`sd_b` from the baseline fit, or 5 % of the peak without an
-//!      approach), and the mesh's discrepancy along the ramp: hats in depth every 1 um,
+//!      approach), a residual baseline drift `d t ~ N(0, sd_d^2)` per second from contact
+//!      ([`drift_prior_sd`]: an instrument's drift, [`DRIFT_PRIOR_PER_S`] of the peak per
+//!      second, narrowed by a drift measured before contact), and the mesh's discrepancy
+//!      along the ramp: hats in depth every 1 um,
 //!      zero on the hold, each with a coefficient `~ N(0, (e peak)^2 3 / 2)` so that the
 //!      pointwise size is `e peak`, `e` the mesh's shape error [`mesh_shape_error`] (a
 //!      coarse mesh's force wiggles along the ramp as the contact's edge crosses element
@@ -98,18 +101,18 @@ use fit::search;
 pub use model::{CalibrationModel, Model, ModelScenes};
 use problem::{Evaluation, Problem, contour_terms, relative_error, total_relative_error};
 pub use problem::{
-    MESH_CONTOUR_DOF, SHAPE_KNOT_SPACING_UM, contour_noise_estimate, curve_scene,
+    MESH_CONTOUR_DOF, SHAPE_KNOT_SPACING_UM, contour_noise_estimate, curve_scene, drift_prior_sd,
     model_curve_scene, noise_estimate, shape_coefficient_sd, shape_functions, simulate_curve,
     simulate_curves, template_curve_scene,
 };
 use uncertainty::mixture;
 
 pub use options::{
-    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, FIT_NETWORK_UPDATE, FIT_NEWTON_TOLERANCE,
-    FIT_RAMP_RATE_STEP, FIT_RAMP_RATE_STEP_SPLIT, MAX_CONTACT_SHIFT_S, MAX_SIMULATIONS_ONE_CURVE,
-    MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH, SHARP_TIP_SIZE_FRACTION,
-    mesh_contour_error, mesh_depth_factor, mesh_force_error, mesh_shape_error, parse_assignments,
-    parse_names,
+    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, DRIFT_PRIOR_PER_S, FIT_NETWORK_UPDATE,
+    FIT_NEWTON_TOLERANCE, FIT_RAMP_RATE_STEP, FIT_RAMP_RATE_STEP_SPLIT, MAX_CONTACT_SHIFT_S,
+    MAX_SIMULATIONS_ONE_CURVE, MAX_SIMULATIONS_PAIR, MESH_PRESETS, OFFSET_PRIOR_NO_APPROACH,
+    SHARP_TIP_SIZE_FRACTION, mesh_contour_error, mesh_depth_factor, mesh_force_error,
+    mesh_shape_error, parse_assignments, parse_names,
 };
 pub use result::{
     Calibration, Diagnostics, FittedContour, FittedCurve, ParameterPosterior, Uncertainty,
@@ -394,9 +397,11 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
         .iter()
         .enumerate()
         .map(|(i, c)| {
-            let (fitted, (a, b)) = final_eval.as_ref().map_or((Vec::new(), (0.0, 0.0)), |e| {
-                (e.fitted[i].clone(), e.nuisance[i])
-            });
+            let (fitted, (a, b, d)) = final_eval
+                .as_ref()
+                .map_or((Vec::new(), (0.0, 0.0, 0.0)), |e| {
+                    (e.fitted[i].clone(), e.nuisance[i])
+                });
             let rms_over_noise = if fitted.is_empty() {
                 f64::NAN
             } else {
@@ -423,6 +428,7 @@ pub fn calibrate<M: CalibrationModel + ?Sized>(
                 rms_over_noise,
                 force_scale: a,
                 offset_nn: b,
+                drift_nn_per_s: d,
                 contact_shift_s: if do_fit {
                     problem.shift(&theta, i)
                 } else {

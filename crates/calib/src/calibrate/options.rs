@@ -25,6 +25,11 @@ pub const SHARP_TIP_SIZE_FRACTION: f64 = 0.2;
 /// peak force (the instrument's baseline is unknown there).
 pub const OFFSET_PRIOR_NO_APPROACH: f64 = 0.05;
 
+/// Default [`CalibrationOptions::drift_prior_per_s`]: the sd of a baseline drift uniform
+/// within +-0.05 % of the peak per second (`0.0005 / sqrt(3)`), the range the shipped
+/// networks are trained with (`surrogate::MeasurementModel::default`).
+pub const DRIFT_PRIOR_PER_S: f64 = 2.9e-4;
+
 /// Default simulation budget of the refinement of one curve (every simulation counted): on
 /// 48 held-out flat curves (balanced mesh, 1 % noise, all six unknown), with 60 the chosen
 /// fit of 31 stopped at its optimum's share of it and 80.9 % of the 90 % intervals covered
@@ -140,6 +145,12 @@ pub struct CalibrationOptions {
     /// Relative standard deviation of the force sensor's calibration (a force-scale error
     /// shared by nothing else; added in quadrature to the mesh's force error). Default 0.
     pub force_scale_error: f64,
+    /// Standard deviation of an instrument's baseline drift, as a fraction of each curve's
+    /// peak force per second: the prior of the drift nuisance that the fit carries per curve
+    /// (`calibrate::drift_prior_sd`, which also weighs a drift measured before contact). 0
+    /// removes the nuisance. Default [`DRIFT_PRIOR_PER_S`].
+    #[serde(default = "default_drift_prior_per_s")]
+    pub drift_prior_per_s: f64,
     /// Seed of the posterior samples.
     pub seed: u64,
     /// Fit the experiment's contours ([`Experiment::contours`](crate::Experiment::contours))
@@ -179,11 +190,16 @@ impl Default for CalibrationOptions {
             newton_tolerance: FIT_NEWTON_TOLERANCE,
             starts: 3,
             force_scale_error: 0.0,
+            drift_prior_per_s: DRIFT_PRIOR_PER_S,
             seed: 0,
             fit_contours: true,
             contour_noise_um: None,
         }
     }
+}
+
+fn default_drift_prior_per_s() -> f64 {
+    DRIFT_PRIOR_PER_S
 }
 
 fn default_network_update() -> NetworkUpdateSpec {
@@ -240,6 +256,14 @@ impl CalibrationOptions {
                 "newton_tolerance",
                 t,
                 "use a relative tolerance in (0, 1e-3]",
+            ));
+        }
+        let d = self.drift_prior_per_s;
+        if !(d.is_finite() && (0.0..=0.1).contains(&d)) {
+            return Err(option(
+                "--drift-prior",
+                d,
+                "use a drift's sd in [0, 0.1] of the peak per second (0: no drift nuisance)",
             ));
         }
         if let Some(s) = self.contour_noise_um

@@ -413,8 +413,8 @@ pub(super) struct Evaluation {
     pub(super) r: Vec<f64>,
     /// Per curve: the model force with the nuisances applied.
     pub(super) fitted: Vec<Vec<f64>>,
-    /// Per curve: (scale a, offset b).
-    pub(super) nuisance: Vec<(f64, f64)>,
+    /// Per curve: (scale a, offset b, drift d in nN/s).
+    pub(super) nuisance: Vec<(f64, f64, f64)>,
     /// Per curve: the simulated force before the nuisances, at the curve's sample times.
     pub(super) simulated: Vec<Vec<f64>>,
     /// The simulated profiles of the problem's contours (of the main curve).
@@ -451,6 +451,9 @@ pub(super) struct Problem<'a> {
     pub(super) noise: Vec<f64>,
     pub(super) scale_sd: Vec<f64>,
     pub(super) offset_sd: Vec<f64>,
+    /// Per curve: prior sd of the drift left in the cleaned curve, nN/s (0: none;
+    /// [`drift_prior_sd`]).
+    pub(super) drift_sd: Vec<f64>,
     /// Per curve: prior sd of each shape function's coefficient, nN (0: none).
     pub(super) shape_sd: Vec<f64>,
     /// The fit's coordinates of the free parameters (a point `theta` is in them).
@@ -465,6 +468,7 @@ impl<'a> Problem<'a> {
     /// The problem of `experiment`: each curve's noise (from its own second differences),
     /// the scale nuisance's prior (the mesh's force error and the sensor's), the offset's
     /// (the baseline fit's standard error, or a fraction of the peak without an approach),
+    /// the drift's ([`drift_prior_sd`]),
     /// the contact shifts of curves whose contact came from the force signal, and the
     /// surrogate `posterior` over the `free` parameters as the prior. `templates`: per
     /// curve, the model's scene it is simulated from (None: the default oocyte).
@@ -538,6 +542,11 @@ impl<'a> Problem<'a> {
                         OFFSET_PRIOR_NO_APPROACH * peak(c)
                     }
                 })
+                .collect(),
+            drift_sd: experiment
+                .curves
+                .iter()
+                .map(|c| drift_prior_sd(&c.preprocessing, options.drift_prior_per_s * peak(c)))
                 .collect(),
             noise: noise.clone(),
             contours: Vec::new(),
@@ -709,20 +718,24 @@ impl Problem<'_> {
             } else {
                 Vec::new()
             };
-            let (a, b, cs) = nuisances(
-                &sim,
-                &c.force_nn,
-                w,
-                self.scale_sd[i],
-                self.offset_sd[i],
-                &phi,
-                self.shape_sd[i],
-            );
+            let n = Nuisances {
+                time_s: &c.time_s,
+                scale_sd: self.scale_sd[i],
+                offset_sd: self.offset_sd[i],
+                drift_sd: self.drift_sd[i],
+                shape: &phi,
+                shape_sd: self.shape_sd[i],
+            };
+            let (a, b, d, cs) = n.fit(&sim, &c.force_nn, w);
             let f: Vec<f64> = sim
                 .iter()
+                .zip(&c.time_s)
                 .enumerate()
-                .map(|(q, s)| {
-                    s * (1.0 + a) + b + phi.iter().zip(&cs).map(|(p, c)| p[q] * c).sum::<f64>()
+                .map(|(q, (s, t))| {
+                    s * (1.0 + a)
+                        + b
+                        + d * t
+                        + phi.iter().zip(&cs).map(|(p, c)| p[q] * c).sum::<f64>()
                 })
                 .collect();
             for (fi, mi) in f.iter().zip(&c.force_nn) {
@@ -741,9 +754,14 @@ impl Problem<'_> {
             } else {
                 0.0
             });
+            r.push(if self.drift_sd[i] > 0.0 {
+                d / self.drift_sd[i]
+            } else {
+                0.0
+            });
             r.extend(cs.iter().map(|c| c / self.shape_sd[i]));
             fitted.push(f);
-            nuisance.push((a, b));
+            nuisance.push((a, b, d));
             simulated.push(sim);
         }
         // the contours' rows: data, before the prior's
@@ -822,10 +840,101 @@ impl Problem<'_> {
     }
 }
 
-/// The nuisances (scale a, offset b, shape coefficients c) of a curve: with the model
-/// `G = F (1 + a) + b + sum_m c_m phi_m` (simulated `F`, shape functions `phi`), they
-/// minimise `sum w^2 (G - M)^2 + a^2 / sa^2 + b^2 / sb^2 + sum_m c_m^2 / sc^2` over the
-/// samples (measured `M`); a prior sd of 0 removes that nuisance (its value 0).
+/// Prior sd of the baseline drift left in a cleaned curve, nN/s, from its preprocessing
+/// and `instrument`, the sd of an instrument's drift (nN/s; 0 removes the nuisance): a
+/// drift measured before contact and subtracted leaves its standard error; one measured but
+/// not significant (so not subtracted, [`crate::experiment`]) is still in the curve, and
+/// the instrument's prior and the measurement together give it `(1 / instrument^2 + 1 /
+/// se^2)^(-1/2)`; without enough samples before contact (no drift fitted) the instrument's
+/// prior alone. Read as material, a drift of a few tenths of a percent of the peak over the
+/// hold moves the relaxation rates by more than their Laplace intervals claim.
+pub fn drift_prior_sd(p: &crate::experiment::Preprocessing, instrument: f64) -> f64 {
+    let se = p.drift_se_nn_per_s;
+    if instrument.is_nan() || instrument <= 0.0 {
+        0.0
+    } else if se.is_nan() || se <= 0.0 {
+        instrument
+    } else if p.drift_significant {
+        se
+    } else {
+        (instrument.powi(-2) + se.powi(-2)).powf(-0.5)
+    }
+}
+
+/// The nuisances of one curve and their Gaussian priors (an sd of 0 removes a nuisance):
+/// the model is `G = F (1 + a) + b + d t + sum_m c_m phi_m` (simulated `F` at the sample
+/// times `t`, shape functions `phi`).
+pub(super) struct Nuisances<'a> {
+    pub(super) time_s: &'a [f64],
+    pub(super) scale_sd: f64,
+    pub(super) offset_sd: f64,
+    pub(super) drift_sd: f64,
+    pub(super) shape: &'a [Vec<f64>],
+    pub(super) shape_sd: f64,
+}
+
+impl Nuisances<'_> {
+    /// The scale `a`, offset `b`, drift `d` and shape coefficients `c` that minimise `sum
+    /// w^2 (G - M)^2 + a^2 / sa^2 + b^2 / sb^2 + d^2 / sd^2 + sum_m c_m^2 / sc^2` over the
+    /// samples (measured `M`), in closed form.
+    pub(super) fn fit(&self, sim: &[f64], meas: &[f64], w: f64) -> (f64, f64, f64, Vec<f64>) {
+        // columns, each with its Gaussian prior, the ones without one left out
+        let n = sim.len();
+        let ones = vec![1.0; n];
+        let mut cols: Vec<(&[f64], f64, usize)> = Vec::new();
+        if self.scale_sd > 0.0 {
+            cols.push((sim, self.scale_sd, 0));
+        }
+        if self.offset_sd > 0.0 {
+            cols.push((&ones, self.offset_sd, 1));
+        }
+        if self.drift_sd > 0.0 {
+            cols.push((self.time_s, self.drift_sd, 2));
+        }
+        if self.shape_sd > 0.0 {
+            for (m, phi) in self.shape.iter().enumerate() {
+                cols.push((phi, self.shape_sd, 3 + m));
+            }
+        }
+        let mut out = (0.0, 0.0, 0.0, vec![0.0; self.shape.len()]);
+        let q = cols.len();
+        if q == 0 {
+            return out;
+        }
+        let w2 = w * w;
+        let mut a = DMatrix::<f64>::zeros(q, q);
+        let mut g = DVector::<f64>::zeros(q);
+        for (i, (ci, si, _)) in cols.iter().enumerate() {
+            g[i] = -w2
+                * ci.iter()
+                    .zip(sim.iter().zip(meas))
+                    .map(|(c, (f, m))| c * (f - m))
+                    .sum::<f64>();
+            for (j, (cj, _, _)) in cols.iter().enumerate().take(i + 1) {
+                let v = w2 * ci.iter().zip(cj.iter()).map(|(x, y)| x * y).sum::<f64>();
+                a[(i, j)] = v;
+                a[(j, i)] = v;
+            }
+            a[(i, i)] += 1.0 / (si * si);
+        }
+        let Some(x) = a.cholesky().map(|c| c.solve(&g)) else {
+            return out;
+        };
+        for (i, (_, _, slot)) in cols.iter().enumerate() {
+            match slot {
+                0 => out.0 = x[i],
+                1 => out.1 = x[i],
+                2 => out.2 = x[i],
+                m => out.3[m - 3] = x[i],
+            }
+        }
+        out
+    }
+}
+
+/// The scale, offset and shape coefficients of a curve without a drift nuisance
+/// ([`Nuisances::fit`] with `drift_sd` 0), for the tests.
+#[cfg(test)]
 pub(super) fn nuisances(
     sim: &[f64],
     meas: &[f64],
@@ -835,54 +944,16 @@ pub(super) fn nuisances(
     shape: &[Vec<f64>],
     sc: f64,
 ) -> (f64, f64, Vec<f64>) {
-    // columns: the scale (the simulated force), the offset, the shape functions; each with
-    // its Gaussian prior, the ones without one left out
-    let n = sim.len();
-    let ones = vec![1.0; n];
-    let mut cols: Vec<(&[f64], f64, usize)> = Vec::new();
-    if sa > 0.0 {
-        cols.push((sim, sa, 0));
-    }
-    if sb > 0.0 {
-        cols.push((&ones, sb, 1));
-    }
-    if sc > 0.0 {
-        for (m, phi) in shape.iter().enumerate() {
-            cols.push((phi, sc, 2 + m));
-        }
-    }
-    let mut out = (0.0, 0.0, vec![0.0; shape.len()]);
-    let q = cols.len();
-    if q == 0 {
-        return out;
-    }
-    let w2 = w * w;
-    let mut a = DMatrix::<f64>::zeros(q, q);
-    let mut g = DVector::<f64>::zeros(q);
-    for (i, (ci, si, _)) in cols.iter().enumerate() {
-        g[i] = -w2
-            * ci.iter()
-                .zip(sim.iter().zip(meas))
-                .map(|(c, (f, m))| c * (f - m))
-                .sum::<f64>();
-        for (j, (cj, _, _)) in cols.iter().enumerate().take(i + 1) {
-            let v = w2 * ci.iter().zip(cj.iter()).map(|(x, y)| x * y).sum::<f64>();
-            a[(i, j)] = v;
-            a[(j, i)] = v;
-        }
-        a[(i, i)] += 1.0 / (si * si);
-    }
-    let Some(x) = a.cholesky().map(|c| c.solve(&g)) else {
-        return out;
+    let n = Nuisances {
+        time_s: &[],
+        scale_sd: sa,
+        offset_sd: sb,
+        drift_sd: 0.0,
+        shape,
+        shape_sd: sc,
     };
-    for (i, (_, _, slot)) in cols.iter().enumerate() {
-        match slot {
-            0 => out.0 = x[i],
-            1 => out.1 = x[i],
-            m => out.2[m - 2] = x[i],
-        }
-    }
-    out
+    let (a, b, _, c) = n.fit(sim, meas, w);
+    (a, b, c)
 }
 
 /// Prior sd of each shape function's coefficient for a pointwise discrepancy of `e` times
@@ -963,6 +1034,81 @@ mod tests {
         // a tight scale prior shrinks a towards 0
         let (a, _, _) = nuisances(&sim, &meas, 1.0, 1e-6, 1e3, &[], 0.0);
         assert!(a.abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_drift_nuisance_recovers_a_linear_baseline() {
+        let t: Vec<f64> = (0..60).map(|i| f64::from(i) * 0.5).collect();
+        let sim: Vec<f64> = t.iter().map(|t| 100.0 * (1.0 - (-t / 3.0).exp())).collect();
+        let meas: Vec<f64> = sim
+            .iter()
+            .zip(&t)
+            .map(|(f, t)| f * 1.01 + 0.4 - 0.05 * t)
+            .collect();
+        let n = Nuisances {
+            time_s: &t,
+            scale_sd: 1e3,
+            offset_sd: 1e3,
+            drift_sd: 1e3,
+            shape: &[],
+            shape_sd: 0.0,
+        };
+        let (a, b, d, _) = n.fit(&sim, &meas, 1.0);
+        approx::assert_relative_eq!(a, 0.01, epsilon = 1e-6);
+        approx::assert_relative_eq!(b, 0.4, epsilon = 1e-5);
+        approx::assert_relative_eq!(d, -0.05, epsilon = 1e-7);
+        // a tight drift prior holds it at 0 and leaves the others to absorb what they can
+        let (_, _, d0, _) = Nuisances {
+            drift_sd: 1e-9,
+            ..n
+        }
+        .fit(&sim, &meas, 1.0);
+        assert!(d0.abs() < 1e-6, "{d0}");
+        // a lone drift column whose data information (sum t^2 = 16) equals its prior's
+        // (1 / 0.25^2) is shrunk to half the data's drift (1 nN/s)
+        let tt: Vec<f64> = vec![2.0; 4]; // sum t^2 = 16
+        let zero = vec![0.0; 4];
+        let obs = vec![2.0; 4]; // a drift of 1 nN/s
+        let (_, _, dh, _) = Nuisances {
+            time_s: &tt,
+            scale_sd: 0.0,
+            offset_sd: 0.0,
+            drift_sd: 0.25,
+            shape: &[],
+            shape_sd: 0.0,
+        }
+        .fit(&zero, &obs, 1.0);
+        approx::assert_relative_eq!(dh, 0.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn the_drift_prior_weighs_what_the_approach_measured() {
+        let mut p = crate::experiment::Preprocessing {
+            rows: 100,
+            pre_contact_samples: 0,
+            contact_time_s: 0.0,
+            contact_position_um: 0.0,
+            contact_method: "first row".into(),
+            baseline_offset_nn: 0.0,
+            drift_nn_per_s: 0.0,
+            noise_nn: 0.0,
+            offset_se_nn: 0.0,
+            drift_se_nn_per_s: 0.0,
+            drift_significant: false,
+            notes: Vec::new(),
+        };
+        // nothing measured: the instrument's
+        assert_eq!(drift_prior_sd(&p, 0.06), 0.06);
+        assert_eq!(drift_prior_sd(&p, 0.0), 0.0);
+        // measured, not significant, still in the curve: the two combined
+        p.pre_contact_samples = 12;
+        p.drift_se_nn_per_s = 0.08;
+        approx::assert_relative_eq!(drift_prior_sd(&p, 0.06), 0.048, epsilon = 1e-12);
+        // measured and subtracted: its standard error
+        p.drift_significant = true;
+        assert_eq!(drift_prior_sd(&p, 0.06), 0.08);
+        // no instrument prior: no nuisance at all
+        assert_eq!(drift_prior_sd(&p, 0.0), 0.0);
     }
 
     /// A ramp to `depth_um` at `rate` and `n` samples every 0.5 s from contact.

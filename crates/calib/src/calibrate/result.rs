@@ -55,8 +55,8 @@ pub struct FittedCurve {
     pub time_s: Vec<f64>,
     /// Measured force (baseline removed), nN.
     pub measured_nn: Vec<f64>,
-    /// Simulated force at the fitted parameters, nN, with the fitted scale and offset
-    /// nuisances applied (empty if not simulated).
+    /// Simulated force at the fitted parameters, nN, with the fitted scale, offset, drift
+    /// and shape nuisances applied (empty if not simulated).
     pub fitted_nn: Vec<f64>,
     /// Relative RMS error of this curve (|fitted - measured| / |measured|, RMS).
     pub relative_error: f64,
@@ -72,6 +72,10 @@ pub struct FittedCurve {
     /// Fitted residual baseline offset, nN.
     #[serde(default)]
     pub offset_nn: f64,
+    /// Fitted residual baseline drift, nN/s (the fitted force carries `drift t`, `t` the
+    /// time from contact).
+    #[serde(default)]
+    pub drift_nn_per_s: f64,
     /// Fitted contact-time correction, s (positive: contact earlier than cleaning found).
     #[serde(default)]
     pub contact_shift_s: f64,
