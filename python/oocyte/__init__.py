@@ -261,6 +261,7 @@ def calibrate(
     mesh: str = "fast",
     sharp_mesh: str = "fast",
     max_simulations: Optional[int] = None,
+    drift_prior: Optional[float] = None,
     samples: int = 2000,
     seed: int = 0,
 ) -> Dict[str, Any]:
@@ -317,6 +318,11 @@ def calibrate(
     max_simulations:
         Largest number of simulations of the refinement (default 92 for one curve, 48 for a
         flat + sharp pair).
+    drift_prior:
+        Standard deviation of the instrument's baseline drift, as a fraction of each curve's
+        peak force per second: the prior of the drift nuisance the refinement carries per
+        curve (``--drift-prior``; default 0.00029; a drift measured before contact narrows
+        it; 0: no drift in the fit).
     samples:
         Number of posterior draws returned in ``posterior_samples`` (0: none).
     seed:
@@ -405,6 +411,7 @@ def calibrate(
         mesh,
         sharp_mesh,
         max_simulations,
+        None if drift_prior is None else float(drift_prior),
         None if contour_noise_um is None else float(contour_noise_um),
         bool(contours_surrogate_only),
         samples,

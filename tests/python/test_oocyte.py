@@ -357,6 +357,9 @@ def test_calibrate_bad_input(tmp_path: Path):
     one_line_value_error(
         lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, contour_noise_um=-0.3), "--contour-noise-um", "[0, 10] um",
     )
+    one_line_value_error(
+        lambda: oocyte.calibrate(EXPERIMENT, model=MODEL, drift_prior=-0.001), "--drift-prior", "[0, 0.1]",
+    )
     one_line_value_error(lambda: oocyte.calibrate({"time_s": [0, 1]}, model=MODEL), "depth_um")
     d = experiment_dict(EXPERIMENT)
     d["time_s"] = d["time_s"].copy()
@@ -447,12 +450,12 @@ def test_example_runs_end_to_end(tmp_path: Path):
 
 
 def test_calibrate_refined_equals_cli(tmp_path: Path, cli):
-    """A short finite element refinement (one parameter, a small budget): the same
-    calibration.json as the CLI's, timings aside."""
-    cal = oocyte.calibrate(EXPERIMENT, model=MODEL, refine=["g_zs"], max_simulations=8)
+    """A short finite element refinement (one parameter, a small budget, a wider drift
+    prior than the default): the same calibration.json as the CLI's, timings aside."""
+    cal = oocyte.calibrate(EXPERIMENT, model=MODEL, refine=["g_zs"], max_simulations=8, drift_prior=0.001)
     p = cli(
         "calibrate", str(EXPERIMENT), "--model", str(MODEL), "--out", str(tmp_path / "c"),
-        "--refine", "g_zs", "--max-simulations", "8",
+        "--refine", "g_zs", "--max-simulations", "8", "--drift-prior", "0.001",
     )
     assert p.returncode == 0, p.stderr
     ref = json.loads((tmp_path / "c/calibration.json").read_text())

@@ -395,7 +395,8 @@ fn metadata_from(dict: Option<&Bound<'_, PyAny>>, origin: &str) -> PyResult<Meta
 #[pyfunction]
 #[pyo3(signature = (experiment, meta, name, sharp, contours, model, fix, refine,
     surrogate_only, radius_um, zona_thickness_um, indenter, image, pixel_size_um, mesh,
-    sharp_mesh, max_simulations, contour_noise_um, contours_surrogate_only, samples, seed))]
+    sharp_mesh, max_simulations, drift_prior, contour_noise_um, contours_surrogate_only, samples,
+    seed))]
 #[allow(clippy::too_many_arguments)]
 fn calibrate_experiment(
     py: Python<'_>,
@@ -416,6 +417,7 @@ fn calibrate_experiment(
     mesh: String,
     sharp_mesh: String,
     max_simulations: Option<usize>,
+    drift_prior: Option<f64>,
     contour_noise_um: Option<f64>,
     contours_surrogate_only: bool,
     samples: usize,
@@ -443,6 +445,7 @@ fn calibrate_experiment(
         surrogate_only,
         refine,
         max_simulations,
+        drift_prior_per_s: drift_prior.unwrap_or(calib::calibrate::DRIFT_PRIOR_PER_S),
         fit_contours: !contours_surrogate_only,
         contour_noise_um,
         ..CalibrationOptions::default()
