@@ -86,8 +86,8 @@ pub struct Flags {
     #[arg(long, allow_negative_numbers = true)]
     pub fe_dt_s: Option<f64>,
     /// How the finite element model updates its networks over a step: exponential
-    /// (default; exact in the viscous limit) or split (Strang splitting, the scenes'
-    /// default).
+    /// (default, as in the scenes; exact in the viscous limit) or split (Strang
+    /// splitting).
     #[arg(long)]
     pub fe_network_update: Option<NetworkUpdateSpec>,
     /// Largest k_max dt of the finite element model's ramp steps, k_max the fastest

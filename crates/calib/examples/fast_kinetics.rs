@@ -12,10 +12,11 @@
 //! that corner, held 1 s, through `calib::simulate`, one run after the other on one thread.
 //! The finely stepped run steps onto a sample every 0.0125 s (`sampling = "stepped"`,
 //! `k_c dt` = 0.125); the others use `ramp_rate_step` 100 (uncapped: the ramp's steps follow
-//! the 0.5 s samples, `k_c dt` = 5), 2, 1, 0.5 (the default) and 0.25.
+//! the 0.5 s samples, `k_c dt` = 5), 4 (the exponential update's default), 2, 1, 0.5 (the
+//! split update's default) and 0.25.
 //!
 //! Each cap is run with both network updates (`[solver] network_update`, `split` and
-//! `exponential`), each against the finely stepped run of the same update.
+//! `exponential`, the default), each against the finely stepped run of the same update.
 //!
 //! Prints one markdown table: the update, the cap, steps, wall seconds, the relative force error at the
 //! end of the ramp (t = 10 s), the largest relative error from t = 1 s on (with its time) and
@@ -25,7 +26,7 @@
 use std::path::Path;
 
 use calib::dataset::{apply, template};
-use calib::scene::{NetworkUpdateSpec, StepSampling};
+use calib::scene::{NetworkUpdateSpec, SolverSpec, StepSampling};
 use calib::simulate::{ForceSample, SimulationResult};
 use calib::{Scene, SimulationOptions, simulate};
 use surrogate::space::ParameterSpace;
@@ -66,8 +67,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let base = corner_scene()?;
     let updates = [
-        ("split (default)", NetworkUpdateSpec::Split),
-        ("exponential", NetworkUpdateSpec::Exponential),
+        ("split", NetworkUpdateSpec::Split),
+        ("exponential (default)", NetworkUpdateSpec::Exponential),
     ];
     let mut fine = Vec::new();
     for (name, update) in updates {
@@ -84,15 +85,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "| `network_update` | `ramp_rate_step` | steps | wall s | F(ramp end) error | largest error, t >= 1 s | 1 s into the hold |"
     );
     println!("|---|---|---|---|---|---|---|");
-    let caps: [(&str, f64); 5] = [
-        ("uncapped (100: `k_c dt` = 5)", 100.0),
-        ("2", 2.0),
-        ("1", 1.0),
-        ("**0.5 (default)**", 0.5),
-        ("0.25", 0.25),
-    ];
+    let caps = [100.0, 4.0, 2.0, 1.0, 0.5, 0.25];
     for ((name, update), fine) in updates.iter().zip(&fine) {
-        for (label, cap) in caps {
+        let default_cap = SolverSpec {
+            network_update: Some(*update),
+            ramp_rate_step: None,
+            ..base.solver
+        }
+        .ramp_rate_step_in_use();
+        for cap in caps {
+            let label = if cap == 100.0 {
+                "uncapped (100: `k_c dt` = 5)".to_string()
+            } else if cap == default_cap {
+                format!("**{cap} (default)**")
+            } else {
+                format!("{cap}")
+            };
             let mut scene = base.clone();
             scene.solver.ramp_rate_step = Some(cap);
             scene.solver.network_update = Some(*update);

@@ -219,7 +219,9 @@ pub struct SolverSpec {
     /// Largest `k_max dt` while the indenter moves: the time step of the ramp is capped at
     /// `ramp_rate_step / k_max`, with `k_max` (1/s) the fastest force-free detachment rate of
     /// the scene's materials (dimensionless, in (0, 100]; default
-    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP`]). The hold is not capped. The split update
+    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP`] with the exponential update,
+    /// [`SolverSpec::DEFAULT_RAMP_RATE_STEP_SPLIT`] with the split one). The hold is not
+    /// capped. The split update
     /// ([`NetworkUpdateSpec::Split`]) loses a network's viscous stress where it relaxes
     /// within a step: measured on the
     /// corner `g_zs 0.2, g_zd 0.05, k_z 2, kappa_z 200, g_c 1, k_c 10` of the default space
@@ -240,7 +242,7 @@ pub struct SolverSpec {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub step_tolerance: Option<f64>,
     /// How the constant-rate dynamic networks are updated over a step (default
-    /// [`NetworkUpdateSpec::Split`]).
+    /// [`NetworkUpdateSpec::Exponential`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub network_update: Option<NetworkUpdateSpec>,
 }
@@ -253,11 +255,14 @@ pub enum NetworkUpdateSpec {
     /// Strang splitting of the affine push and the kinetics: a network that relaxes within
     /// a step carries `h / sinh h` of its viscous stress (`h = k dt / 2`), which is why the
     /// ramp's step is capped at `ramp_rate_step / k_max`.
-    #[default]
     Split,
     /// The pulled-back kinetics solved over the step: exact in the viscous limit, so the
     /// ramp's cap can be looser at the same accuracy (the `fast_kinetics` example measures
-    /// both).
+    /// both). The default: on 48 oocytes of the training space (`k_c` up to 8.6 1/s), flat
+    /// and sharp, its ramp uncapped to `k_max dt = 4` is within 0.20 % of the peak of a
+    /// finely stepped run where the split update at its cap of 0.5 is within 0.28 %, in
+    /// 0.70 of the time.
+    #[default]
     Exponential,
 }
 
@@ -304,9 +309,14 @@ impl SolverSpec {
     pub const DEFAULT_AUGMENTED_FACTOR: f64 = 1e2;
     /// Default `contact_tolerance_um` of the `augmented` method, um.
     pub const DEFAULT_CONTACT_TOLERANCE_UM: f64 = 1e-9;
-    /// Default `ramp_rate_step`: the default oocyte (`k_c` = 1 1/s, samples every 0.5 s) is
-    /// not capped.
-    pub const DEFAULT_RAMP_RATE_STEP: f64 = 0.5;
+    /// Default `ramp_rate_step` of the exponential update (the default): a network faster
+    /// than the samples still gets a step per quarter of its relaxation time, and the
+    /// default oocyte (`k_c` = 1 1/s, samples every 0.5 s) is not capped.
+    pub const DEFAULT_RAMP_RATE_STEP: f64 = 4.0;
+
+    /// Default `ramp_rate_step` of the split update: its viscous stress is `h / sinh h` of
+    /// the exact one (`h = k dt / 2`), 1 % low at 0.5.
+    pub const DEFAULT_RAMP_RATE_STEP_SPLIT: f64 = 0.5;
 
     /// Default `step_tolerance`.
     pub const DEFAULT_STEP_TOLERANCE: f64 = 5e-3;
@@ -316,9 +326,13 @@ impl SolverSpec {
         self.step_tolerance.unwrap_or(Self::DEFAULT_STEP_TOLERANCE)
     }
 
-    /// The `ramp_rate_step` in use.
+    /// The `ramp_rate_step` in use: the scene's, or the default of its network update.
     pub fn ramp_rate_step_in_use(&self) -> f64 {
-        self.ramp_rate_step.unwrap_or(Self::DEFAULT_RAMP_RATE_STEP)
+        self.ramp_rate_step
+            .unwrap_or(match self.network_update.unwrap_or_default() {
+                NetworkUpdateSpec::Exponential => Self::DEFAULT_RAMP_RATE_STEP,
+                NetworkUpdateSpec::Split => Self::DEFAULT_RAMP_RATE_STEP_SPLIT,
+            })
     }
 
     /// The penalty factor in use for the contact method (None for `lagrange`).

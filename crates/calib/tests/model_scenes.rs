@@ -3,7 +3,7 @@
 //! on the default oocyte without one.
 //!
 //! * the shipped models' scene files are the templates of the dataset specs they were
-//!   trained on, and for the five demo experiments every curve's scene is the same with and
+//!   trained on (with the split network update their sets were simulated with), and for the five demo experiments every curve's scene is the same with and
 //!   without them (the scene files change nothing for the shipped models);
 //! * a setting of a model's scene that is not a parameter (the pipette's inner radius)
 //!   reaches the curve's scene and the simulated force, and a sphere template keeps its own
@@ -93,12 +93,22 @@ fn shipped_scene_files_are_the_templates_of_the_models_specs() {
             .iter()
             .map(|s| repo(&format!("examples/datasets/{s}")))
             .collect();
+        // the shipped sets were simulated with the split update at its cap (the scene
+        // files say so); the specs' templates default to the exponential one
+        let as_trained = |mut scene: calib::Scene| {
+            scene.solver.network_update = Some(calib::scene::NetworkUpdateSpec::Split);
+            scene.solver.ramp_rate_step =
+                Some(calib::scene::SolverSpec::DEFAULT_RAMP_RATE_STEP_SPLIT);
+            scene
+        };
         let expected = spec_model_scenes(&specs, m.card()).unwrap();
-        assert_eq!(m.scenes, expected, "{model}");
+        assert_eq!(m.scenes.histories().count(), expected.histories().count());
         for h in histories {
+            let e = expected.get(h).cloned().map(as_trained);
+            assert_eq!(m.scenes.get(h), e.as_ref(), "{model}: {h}");
             // the datasets' templates themselves
             let t = template(h, &repo("examples/datasets")).unwrap();
-            assert_eq!(m.scenes.get(h), Some(&t.scene), "{model}: {h}");
+            assert_eq!(m.scenes.get(h), Some(&as_trained(t.scene)), "{model}: {h}");
         }
     }
 }

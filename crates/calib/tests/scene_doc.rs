@@ -194,10 +194,17 @@ fn complete_example_is_the_default_oocyte() -> calib::Result<()> {
         c.solver.step_tolerance_in_use(),
         d.solver.step_tolerance_in_use()
     );
-    assert_eq!(c.solver.network_update, Some(NetworkUpdateSpec::Split));
+    assert_eq!(
+        c.solver.network_update,
+        Some(NetworkUpdateSpec::Exponential)
+    );
     assert_eq!(
         d.solver.network_update.unwrap_or_default(),
-        NetworkUpdateSpec::Split
+        NetworkUpdateSpec::Exponential
+    );
+    assert_eq!(
+        c.solver.ramp_rate_step,
+        Some(SolverSpec::DEFAULT_RAMP_RATE_STEP)
     );
     let newton_default = NewtonOptions::default().relative_tolerance;
     assert_eq!(d.solver.newton_tolerance, None);
