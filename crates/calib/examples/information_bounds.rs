@@ -17,8 +17,8 @@
 //!
 //! Designs, from one set of simulations: flat only, without and with the box prior below;
 //! flat + sharp; flat + sharp with a linear
-//! baseline drift as a further nuisance per curve (prior sd 2e-4 x peak per s, the
-//! validation's range); flat + sharp with the cytoplasm (`g_c`, `k_c`) known; with `kappa_z`
+//! baseline drift as a further nuisance per curve (the fit's prior without an approach,
+//! `calibrate::DRIFT_PRIOR_PER_S` x peak per s); flat + sharp with the cytoplasm (`g_c`, `k_c`) known; with `kappa_z`
 //! known; with both known; with the force scale known exactly; with noise 0.3 % of the peak;
 //! flat + sharp with the model's box as a prior (each normalised parameter with the sd of a
 //! uniform on [0, 1]); and, last, with the ramp's shape nuisance that the fit carries too
@@ -41,8 +41,9 @@
 use std::collections::BTreeMap;
 
 use calib::calibrate::{
-    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, OFFSET_PRIOR_NO_APPROACH, load_model,
-    mesh_force_error, mesh_shape_error, shape_coefficient_sd, shape_functions, simulate_curve,
+    CONTACT_SHIFT_PRIOR_S, CalibrationOptions, DRIFT_PRIOR_PER_S, OFFSET_PRIOR_NO_APPROACH,
+    load_model, mesh_force_error, mesh_shape_error, shape_coefficient_sd, shape_functions,
+    simulate_curve,
 };
 use calib::experiment::{Curve, Geometry, Indenter, Metadata};
 use calib::measurement::write_experiment;
@@ -59,8 +60,6 @@ use rayon::prelude::*;
 
 /// Step of the central differences in the contact time, s.
 const H_SHIFT_S: f64 = 0.05;
-/// Prior sd of a linear baseline drift, per s, as a fraction of the peak.
-const DRIFT_PRIOR_PER_S: f64 = 2e-4;
 /// The acceptance targets: parameter and relative tolerance.
 const TARGETS: [(&str, f64); 3] = [("g_zs", 0.05), ("g_zd", 0.05), ("k_z", 0.10)];
 
