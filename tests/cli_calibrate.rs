@@ -263,10 +263,14 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     assert!(out.join("fit.png").metadata().unwrap().len() > 1000);
 }
 
+/// The note of a refinement that the budget stopped while it was still improving.
+const BUDGET_NOTE: &str = "the refinement stopped at its simulation budget while it was still improving (its last step still lowered chi^2 by ";
+
 /// A full refinement of a demo experiment under `--max-simulations 30`: every simulation
 /// (the starts, the fit, the Laplace Jacobian) counts against the budget, so
 /// `diagnostics.simulations` stays within it, and the fit still lowers the misfit below the
-/// surrogate estimate's.
+/// surrogate estimate's. The budget stops it while its steps still lower chi^2 by more
+/// than a converged fit's 0.5, and the notes say so.
 #[test]
 fn the_simulation_budget_counts_every_simulation() {
     if !model().join("model.json").exists() {
@@ -286,6 +290,46 @@ fn the_simulation_budget_counts_every_simulation() {
     let start_err = d["surrogate_relative_error"].as_f64().unwrap();
     let end_err = v["relative_error"].as_f64().unwrap();
     assert!(end_err < start_err, "{end_err} vs {start_err}");
+    let stop = d["stop_reason"].as_str().unwrap();
+    assert!(stop.starts_with("simulation budget"), "{stop}");
+    let notes: Vec<&str> = v["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|n| n.as_str())
+        .collect();
+    let gain: f64 = notes
+        .iter()
+        .find_map(|n| n.strip_prefix(BUDGET_NOTE))
+        .and_then(|rest| rest.split(';').next())
+        .and_then(|g| g.parse().ok())
+        .unwrap_or_else(|| panic!("no budget note in {notes:?}"));
+    assert!(gain >= 0.5, "{gain}");
+}
+
+/// A refinement that converges within its budget (oocyte1 with the zona's compressibility
+/// and the cytoplasm given) stops in the noise band and carries no budget note.
+#[test]
+fn a_converged_refinement_has_no_budget_note() {
+    if !model().join("model.json").exists() {
+        eprintln!("skipped: no models/oocyte-flat");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let v = calibrate_demo(
+        "oocyte1.csv",
+        &["--fix", "kappa_z=50,g_c=0.1,k_c=1"],
+        &dir.path().join("out"),
+    );
+    let stop = v["diagnostics"]["stop_reason"].as_str().unwrap();
+    assert!(stop.contains("within the noise band"), "{stop}");
+    let notes = v["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .all(|n| !n.as_str().unwrap().starts_with("the refinement stopped")),
+        "{notes:?}"
+    );
 }
 
 /// Batch mode over a folder with one good and one bad experiment: exit 1, the good one is

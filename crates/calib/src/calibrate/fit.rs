@@ -105,9 +105,28 @@ pub(super) struct Optimum {
     /// Laplace covariance of theta (None: singular Hessian).
     pub(super) cov: Option<DMatrix<f64>>,
     pub(super) stop: String,
+    /// Stopped by the simulation budget: its last step's gain ([`FitEnd::budget_gain`]).
+    pub(super) budget_gain: Option<f64>,
     pub(super) error_history: Vec<f64>,
     /// Points along the ridge from this optimum ([`ridge_probes`]; the best optimum's only).
     pub(super) ridge: Vec<RidgePoint>,
+}
+
+/// A local fit's last accepted step lowers the objective (chi^2) by less than this when the
+/// fit has converged within the noise band.
+pub(super) const CONVERGED_GAIN: f64 = 0.5;
+
+/// How a local fit ([`fit`]) ended.
+pub(super) struct FitEnd {
+    /// Why it stopped, in words.
+    pub(super) stop: String,
+    /// The column Jacobian at the final point.
+    pub(super) jac: Vec<Vec<f64>>,
+    /// Whether `jac` is a finite-difference one (not Broyden-updated).
+    pub(super) fresh: bool,
+    /// Stopped by the simulation budget: what its last accepted step lowered the objective
+    /// by (infinite if it accepted none).
+    pub(super) budget_gain: Option<f64>,
 }
 
 /// The ridge probes of the optimum `best` (see [`RIDGE_PROBES`]): `kappa_z` set to each
@@ -188,7 +207,7 @@ pub(super) fn fit(
     diagnostics: &mut Diagnostics,
     budget: usize,
     notes: &mut Vec<String>,
-) -> Result<(String, Vec<Vec<f64>>, bool)> {
+) -> Result<FitEnd> {
     let options = problem.options;
     let n_theta = theta.len();
     let k = problem.k();
@@ -200,17 +219,23 @@ pub(super) fn fit(
     diagnostics.jacobians += 1;
     let mut fresh = true;
     let mut lambda = 1e-3;
+    let mut last_gain = f64::INFINITY;
+    let end = |stop: String, jac: Vec<Vec<f64>>, fresh: bool| FitEnd {
+        stop,
+        jac,
+        fresh,
+        budget_gain: None,
+    };
     let noise_band = |e: &Evaluation| {
         let n = e.n_data.max(1) as f64;
         e.chi2 / n <= 1.0 + 3.0 * (2.0 / n).sqrt()
     };
     loop {
         if diagnostics.simulations + 2 > budget {
-            return Ok((
-                format!("simulation budget ({}) reached", budget),
-                jac,
-                fresh,
-            ));
+            return Ok(FitEnd {
+                budget_gain: Some(last_gain),
+                ..end(format!("simulation budget ({budget}) reached"), jac, fresh)
+            });
         }
         diagnostics.iterations += 1;
         let mut trials = Vec::new();
@@ -223,7 +248,7 @@ pub(super) fn fit(
             }
         }
         if trials.is_empty() {
-            return Ok(("singular normal equations".into(), jac, fresh));
+            return Ok(end("singular normal equations".into(), jac, fresh));
         }
         let pts: Vec<Vec<f64>> = trials.iter().map(|(_, t)| t.clone()).collect();
         let predicted: Vec<f64> = pts
@@ -264,6 +289,7 @@ pub(super) fn fit(
                     .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
                 let quality = (cost - e.cost()) / (cost - predicted[i]).max(1e-300);
                 *theta = pts[i].clone();
+                last_gain = cost - e.cost();
                 *at = e;
                 fresh = false;
                 lambda = (trials[i].0 / 3.0).max(1e-7);
@@ -272,14 +298,14 @@ pub(super) fn fit(
                 // Gauss-Newton model sees little left to gain either: a slow step along a
                 // ridge (the moduli against the force-scale nuisance) is not the optimum.
                 if noise_band(at)
-                    && cost - at.cost() < 0.5
-                    && predicted_gain(problem, &jac, theta, &at.r) < 0.5
+                    && last_gain < CONVERGED_GAIN
+                    && predicted_gain(problem, &jac, theta, &at.r) < CONVERGED_GAIN
                 {
-                    return Ok((
+                    return Ok(end(
                         format!(
-                            "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< 0.5, and less predicted)",
+                            "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< {CONVERGED_GAIN}, and less predicted)",
                             at.chi2 / at.n_data.max(1) as f64,
-                            cost - at.cost()
+                            last_gain
                         ),
                         jac,
                         fresh,
@@ -294,7 +320,7 @@ pub(super) fn fit(
                         || predicted_gain(problem, &jac, theta, &at.r)
                             < options.tolerance * at.cost())
                 {
-                    return Ok((
+                    return Ok(end(
                         format!(
                             "objective improved by {gain_rel:.2e} < tolerance {:.1e}",
                             options.tolerance
@@ -304,7 +330,7 @@ pub(super) fn fit(
                     ));
                 }
                 if moved < 1e-5 {
-                    return Ok(("step below 1e-5 in u".into(), jac, fresh));
+                    return Ok(end("step below 1e-5 in u".into(), jac, fresh));
                 }
                 if quality < 0.25 && diagnostics.simulations + n_theta + 2 <= budget {
                     jac = problem.jacobian(theta, at)?;
@@ -317,7 +343,7 @@ pub(super) fn fit(
                 if fresh {
                     lambda *= 30.0;
                     if lambda > 1e6 {
-                        return Ok((
+                        return Ok(end(
                             "no decrease along the gradient: at a minimum".into(),
                             jac,
                             fresh,
@@ -325,11 +351,10 @@ pub(super) fn fit(
                     }
                 } else {
                     if diagnostics.simulations + n_theta + 2 > budget {
-                        return Ok((
-                            format!("simulation budget ({}) reached", budget),
-                            jac,
-                            fresh,
-                        ));
+                        return Ok(FitEnd {
+                            budget_gain: Some(last_gain),
+                            ..end(format!("simulation budget ({budget}) reached"), jac, fresh)
+                        });
                     }
                     jac = problem.jacobian(theta, at)?;
                     diagnostics.simulations += n_theta;
@@ -473,7 +498,12 @@ pub(super) fn search(
                 )),
             }
         }
-        let (stop, jac, fresh) = fit(problem, &mut th, &mut at, &mut d, budget, notes)?;
+        let FitEnd {
+            stop,
+            jac,
+            fresh,
+            budget_gain,
+        } = fit(problem, &mut th, &mut at, &mut d, budget, notes)?;
         let jac = if fresh {
             jac
         } else {
@@ -492,6 +522,7 @@ pub(super) fn search(
             eval: at,
             cov,
             stop,
+            budget_gain,
             error_history: d.error_history,
             ridge: Vec::new(),
         });
@@ -503,15 +534,41 @@ pub(super) fn search(
     let mut best = optima.swap_remove(best_m);
     best.ridge = ridge_probes(problem, &best, &jacobians[best_m], diagnostics, notes);
     optima.insert(0, best);
+    if let Some(gain) = optima[0].budget_gain.filter(|&g| g >= CONVERGED_GAIN) {
+        notes.push(budget_note(gain));
+    }
     diagnostics.chosen_start = optima[0].start;
     diagnostics.stop_reason = optima[0].stop.clone();
     diagnostics.error_history = optima[0].error_history.clone();
     Ok(optima)
 }
 
+/// The note of a chosen fit that the simulation budget stopped while its last step, with
+/// `gain` (chi^2), still lowered the objective by at least [`CONVERGED_GAIN`].
+fn budget_note(gain: f64) -> String {
+    let last = if gain.is_finite() {
+        format!("its last step still lowered chi^2 by {gain:.1}")
+    } else {
+        "no step was accepted".to_string()
+    };
+    format!(
+        "the refinement stopped at its simulation budget while it was still improving ({last}; a converged fit's last step gains under {CONVERGED_GAIN}): the estimate may lie short of the optimum and its intervals are those of that point; a larger budget (`--max-simulations`) lets it finish"
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The budget note names the last step's gain, or that none was accepted.
+    #[test]
+    fn the_budget_note_names_the_last_gain() {
+        let n = budget_note(12.63);
+        assert!(n.contains("lowered chi^2 by 12.6;"), "{n}");
+        assert!(n.contains("--max-simulations"), "{n}");
+        let n = budget_note(f64::INFINITY);
+        assert!(n.contains("(no step was accepted;"), "{n}");
+    }
 
     /// The start's rate sits in the regime the point is not in, on either side of
     /// `k dt = 1`, and scales with the sample interval.
