@@ -263,6 +263,21 @@ fn surrogate_only_writes_calibration_json_and_plot() {
     assert!(out.join("fit.png").metadata().unwrap().len() > 1000);
 }
 
+/// The full refinement of the demo's oocyte1 with the shipped flat model and `extra` flags
+/// (None, skipped, without the model).
+fn calibrate_oocyte1(extra: &[&str]) -> Option<serde_json::Value> {
+    if !model().join("model.json").exists() {
+        eprintln!("skipped: no models/oocyte-flat");
+        return None;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    Some(calibrate_demo(
+        "oocyte1.csv",
+        extra,
+        &dir.path().join("out"),
+    ))
+}
+
 /// The note of a refinement that the budget stopped while it was still improving.
 const BUDGET_NOTE: &str = "the refinement stopped at its simulation budget while it was still improving (its last step still lowered chi^2 by ";
 
@@ -273,16 +288,9 @@ const BUDGET_NOTE: &str = "the refinement stopped at its simulation budget while
 /// than a converged fit's 0.5, and the notes say so.
 #[test]
 fn the_simulation_budget_counts_every_simulation() {
-    if !model().join("model.json").exists() {
-        eprintln!("skipped: no models/oocyte-flat");
+    let Some(v) = calibrate_oocyte1(&["--max-simulations", "30"]) else {
         return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let v = calibrate_demo(
-        "oocyte1.csv",
-        &["--max-simulations", "30"],
-        &dir.path().join("out"),
-    );
+    };
     let d = &v["diagnostics"];
     let sims = d["simulations"].as_u64().unwrap();
     let starts = d["starts"].as_u64().unwrap();
@@ -311,16 +319,9 @@ fn the_simulation_budget_counts_every_simulation() {
 /// and the cytoplasm given) stops in the noise band and carries no budget note.
 #[test]
 fn a_converged_refinement_has_no_budget_note() {
-    if !model().join("model.json").exists() {
-        eprintln!("skipped: no models/oocyte-flat");
+    let Some(v) = calibrate_oocyte1(&["--fix", "kappa_z=50,g_c=0.1,k_c=1"]) else {
         return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let v = calibrate_demo(
-        "oocyte1.csv",
-        &["--fix", "kappa_z=50,g_c=0.1,k_c=1"],
-        &dir.path().join("out"),
-    );
+    };
     let stop = v["diagnostics"]["stop_reason"].as_str().unwrap();
     assert!(stop.contains("within the noise band"), "{stop}");
     let notes = v["notes"].as_array().unwrap();
