@@ -3,8 +3,9 @@
 //! on the default oocyte without one.
 //!
 //! * the shipped models' scene files are the templates of the dataset specs they were
-//!   trained on (with the split network update their sets were simulated with), and for the five demo experiments every curve's scene is the same with and
-//!   without them (the scene files change nothing for the shipped models);
+//!   trained on (with the split network update their sets were simulated with), and for
+//!   the five demo experiments every curve's scene is the same with and without them (the
+//!   scene files change nothing for the shipped models);
 //! * a setting of a model's scene that is not a parameter (the pipette's inner radius)
 //!   reaches the curve's scene and the simulated force, and a sphere template keeps its own
 //!   geometry with the parameters written by the model's space;

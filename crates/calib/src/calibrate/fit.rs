@@ -129,6 +129,19 @@ pub(super) struct FitEnd {
     pub(super) budget_gain: Option<f64>,
 }
 
+impl FitEnd {
+    /// The end at the simulation budget `budget`, the last accepted step having lowered the
+    /// objective by `last_gain`.
+    fn at_budget(budget: usize, last_gain: f64, jac: Vec<Vec<f64>>, fresh: bool) -> Self {
+        FitEnd {
+            stop: format!("simulation budget ({budget}) reached"),
+            jac,
+            fresh,
+            budget_gain: Some(last_gain),
+        }
+    }
+}
+
 /// The ridge probes of the optimum `best` (see [`RIDGE_PROBES`]): `kappa_z` set to each
 /// probe's value farther than `max(2 sd, 0.1)` from the optimum's (`sd` its Laplace
 /// standard deviation; nearer, the optimum's Gaussian stands for that part of the ridge),
@@ -232,10 +245,7 @@ pub(super) fn fit(
     };
     loop {
         if diagnostics.simulations + 2 > budget {
-            return Ok(FitEnd {
-                budget_gain: Some(last_gain),
-                ..end(format!("simulation budget ({budget}) reached"), jac, fresh)
-            });
+            return Ok(FitEnd::at_budget(budget, last_gain, jac, fresh));
         }
         diagnostics.iterations += 1;
         let mut trials = Vec::new();
@@ -351,10 +361,7 @@ pub(super) fn fit(
                     }
                 } else {
                     if diagnostics.simulations + n_theta + 2 > budget {
-                        return Ok(FitEnd {
-                            budget_gain: Some(last_gain),
-                            ..end(format!("simulation budget ({budget}) reached"), jac, fresh)
-                        });
+                        return Ok(FitEnd::at_budget(budget, last_gain, jac, fresh));
                     }
                     jac = problem.jacobian(theta, at)?;
                     diagnostics.simulations += n_theta;
