@@ -408,10 +408,11 @@ pub fn evaluate(
     // a prepared update that does not read F_n (the TNT law: its cache has all it needs)
     let skip_step_start = input.step_cache.is_some() && !input.material.prepared_reads_step_start();
     let geometry = input.geometry;
-    out.residual.fill(0.0);
-    out.external.fill(0.0);
+    // (through the slices: a memset, where nalgebra's `fill` walks the entries one by one)
+    out.residual.as_mut_slice().fill(0.0);
+    out.external.as_mut_slice().fill(0.0);
     if input.tangent {
-        out.matrix.fill(0.0);
+        out.matrix.as_mut_slice().fill(0.0);
     }
     out.mean_stress = [0.0; 3];
     out.dilatation = [0.0; 3];
@@ -582,14 +583,18 @@ pub fn evaluate(
                 }
             }
             if symmetric {
-                // K_ji = K_ij: the upper triangle, column by column (contiguous in memory)
+                // K_ji = K_ij: the upper triangle, column by column (contiguous in memory:
+                // the matrix is column-major, and zipped slices let the loops vectorize)
+                let m = out.matrix.as_mut_slice();
                 for (a, c) in cols.iter().enumerate() {
                     let (r0, r1) = (2 * a, 2 * a + 1);
-                    for j in 0..=r0 {
-                        out.matrix[(j, r0)] += c[0] * ab[0][j] + c[1] * ab[1][j] + c[2] * ab[4][j];
+                    let col = &mut m[r0 * NDOF..=r0 * NDOF + r0];
+                    for (((x, a0), a1), a4) in col.iter_mut().zip(&ab[0]).zip(&ab[1]).zip(&ab[4]) {
+                        *x += c[0] * a0 + c[1] * a1 + c[2] * a4;
                     }
-                    for j in 0..=r1 {
-                        out.matrix[(j, r1)] += c[0] * ab[2][j] + c[1] * ab[3][j];
+                    let col = &mut m[r1 * NDOF..=r1 * NDOF + r1];
+                    for ((x, a2), a3) in col.iter_mut().zip(&ab[2]).zip(&ab[3]) {
+                        *x += c[0] * a2 + c[1] * a3;
                     }
                 }
             } else {
@@ -604,11 +609,7 @@ pub fn evaluate(
         }
     }
     if symmetric {
-        for i in 0..NDOF {
-            for j in 0..i {
-                out.matrix[(i, j)] = out.matrix[(j, i)];
-            }
-        }
+        out.matrix.fill_lower_triangle_with_upper_triangle();
     }
     if mixed && input.tangent {
         out.matrix += gmat.transpose() * vol_block * gmat;
