@@ -89,6 +89,8 @@ fn bench(c: &mut Criterion) {
             });
             g.finish();
             if par == Parallelism::Serial {
+                // the tangent to factorize (also when a filter skipped the assembly above)
+                sim.assemble_tangent(0.5, 0.5).expect("assembly");
                 let mut g = c.benchmark_group(format!("factorization/{preset:?}"));
                 g.bench_function("cholesky numeric", |b| {
                     b.iter(|| sim.factorize_tangent().expect("factorization"))

@@ -32,12 +32,31 @@ pub struct SolverStats {
     pub line_search_backtracks: usize,
     /// Assemblies (residual + tangent).
     pub assemblies: usize,
+    /// Assemblies that also built the tangent (the rest built the residual alone).
+    #[serde(default)]
+    pub tangent_assemblies: usize,
+    /// Why Newton assembled a new tangent instead of reusing the last factorization
+    /// (modified Newton): there was none yet, or the constrained dofs or their frames had
+    /// changed (contact, a frame that followed its node on a curved indenter).
+    #[serde(default)]
+    pub new_tangents_constraints: usize,
+    /// ... constrained dofs still had motion pending (a prescribed increment, a contact
+    /// target that moved), which a residual-only pass leaves out of the free right-hand side.
+    #[serde(default)]
+    pub new_tangents_motion: usize,
+    /// ... the last iteration contracted the residual by less than
+    /// [`crate::NewtonOptions::tangent_reuse_ratio`], or its line search backtracked.
+    #[serde(default)]
+    pub new_tangents_contraction: usize,
     /// Symbolic analyses.
     pub symbolic_factorizations: usize,
     /// Numeric factorizations.
     pub factorizations: usize,
     /// Time in assembly (element loop + scatter), s.
     pub assembly_seconds: f64,
+    /// The part of `assembly_seconds` in assemblies with a tangent, s.
+    #[serde(default)]
+    pub tangent_assembly_seconds: f64,
     /// Time in numeric (and symbolic) factorization, s.
     pub factorization_seconds: f64,
     /// Time in triangular solves, s.

@@ -9,6 +9,7 @@
 //!   round, so a machine's drift reaches them alike, and the medians are printed.
 //! - `--sampling`: `[solver] sampling` values to compare (default the scene's, interpolated).
 //! - `--threads`: element-loop threads to compare (default 1).
+//! - `--table breakdown`: instead of the cost table, where each variant's time goes (see 3).
 //! - `--save DIR`: writes each variant's force history (last run) to
 //!   `DIR/<scene>-<preset>[-o1][-stepped][-tN].csv`, `time_s,depth_um,force_nN`.
 //!
@@ -25,6 +26,13 @@
 //!    the presets, the largest relative force error against the `reference` run (order 2, the
 //!    first sampling and thread count) of the same scene over the samples whose reference
 //!    force exceeds 1 % of its peak. The last line gives the load average before and after.
+//!    With `--table breakdown`, a row per variant gives the residual-only and the tangent
+//!    assemblies and the factorizations, each with its mean milliseconds (of the last run),
+//!    why Newton built each new tangent instead of reusing its factorization (none usable:
+//!    the first solve, or the constrained set or frames changed; constrained motion pending;
+//!    a slow contraction), the triangular solves (one per Newton iteration) and the share of
+//!    the wall time outside these four (the per-step material passes, the contact checks,
+//!    the set-up and the output).
 
 use std::path::Path;
 
@@ -109,6 +117,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.parse::<usize>().ok().filter(|&t| t > 0)
         })?,
     };
+    let breakdown = match args.value("--table").as_deref() {
+        None | Some("costs") => false,
+        Some("breakdown") => true,
+        Some(t) => return Err(format!("--table {t}: use costs or breakdown").into()),
+    };
     let save = args.value("--save").map(std::path::PathBuf::from);
     if let Some(dir) = &save {
         std::fs::create_dir_all(dir)?;
@@ -148,9 +161,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if show_threads {
         header.push_str(" threads |");
     }
-    header.push_str(
-        " dofs | steps | Newton its | Uzawa updates | assemblies | factorizations | wall s | CPU s | assembly | material | factorization | max force error vs reference |",
-    );
+    header.push_str(if breakdown {
+        " steps | Newton its (solves) | ms each | residual assemblies | ms each | tangent assemblies | ms each | factorizations | ms each | new tangents: constraints, motion, contraction | rest of wall |"
+    } else {
+        " dofs | steps | Newton its | Uzawa updates | assemblies | factorizations | wall s | CPU s | assembly | material | factorization | max force error vs reference |"
+    });
     println!("{header}");
     println!("{}", "|---".repeat(header.matches('|').count() - 1) + "|");
     for name in ["flat", "sharp"] {
@@ -234,6 +249,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if show_threads {
                 row.push_str(&format!(" {} |", v.threads));
             }
+            if breakdown {
+                let residual = s.assemblies - s.tangent_assemblies;
+                let each = |seconds: f64, n: usize| {
+                    if n == 0 {
+                        "-".to_string()
+                    } else {
+                        format!("{:.2}", 1e3 * seconds / n as f64)
+                    }
+                };
+                let rest =
+                    s.wall_seconds - s.assembly_seconds - s.factorization_seconds - s.solve_seconds;
+                println!(
+                    "{row} {} | {} | {} | {residual} | {} | {} | {} | {} | {} | {}, {}, {} | {} |",
+                    s.steps,
+                    s.newton_iterations,
+                    each(s.solve_seconds, s.newton_iterations),
+                    each(s.assembly_seconds - s.tangent_assembly_seconds, residual),
+                    s.tangent_assemblies,
+                    each(s.tangent_assembly_seconds, s.tangent_assemblies),
+                    s.factorizations,
+                    each(s.factorization_seconds, s.factorizations),
+                    s.new_tangents_constraints,
+                    s.new_tangents_motion,
+                    s.new_tangents_contraction,
+                    share(rest),
+                );
+                continue;
+            }
             println!(
                 "{row} {} | {} | {} | {} | {} | {} | {:.2} | {cpu} | {} | {} | {} | {error} |",
                 s.dofs,
@@ -251,7 +294,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     println!();
     println!(
-        "{runs} run(s) of each variant, alternating; medians. Load average before: {load_before}; after: {}.",
+        "{runs} run(s) of each variant, alternating; {}. Load average before: {load_before}; after: {}.",
+        if breakdown {
+            "the counts and times of each variant's last run"
+        } else {
+            "medians"
+        },
         load_average()
     );
     Ok(())

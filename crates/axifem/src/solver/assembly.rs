@@ -137,7 +137,12 @@ impl Simulation {
         if !rmax.is_finite() || !fscale.is_finite() {
             return Err(Error::NonFinite { what: "residual" });
         }
-        self.stats.assembly_seconds += clock.elapsed().as_secs_f64();
+        let seconds = clock.elapsed().as_secs_f64();
+        self.stats.assembly_seconds += seconds;
+        if tangent {
+            self.stats.tangent_assemblies += 1;
+            self.stats.tangent_assembly_seconds += seconds;
+        }
         // one element in MATERIAL_TIMING_STRIDE was timed
         let timed = n_el.div_ceil(element::MATERIAL_TIMING_STRIDE).max(1);
         self.stats.material_seconds += material_seconds * n_el as f64 / timed as f64;

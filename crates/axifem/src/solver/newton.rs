@@ -74,6 +74,9 @@ impl Simulation {
             (0..self.model.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
         let pend_tol = PENDING_REUSE_TOLERANCE * self.model.length;
         let mut fresh = !self.work.factor_valid || pending_max > pend_tol;
+        if fresh {
+            self.count_new_tangent(pending_max > pend_tol, false);
+        }
         let (mut rmax, mut fscale, mut pmax) = if residual_current && !fresh {
             self.residual_norms()?
         } else {
@@ -82,6 +85,7 @@ impl Simulation {
         // a constraint that followed its node (curved contact) invalidates the factorization
         if !self.work.factor_valid && !fresh {
             fresh = true;
+            self.count_new_tangent(false, false);
             (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
         }
         trace.clear();
@@ -136,11 +140,10 @@ impl Simulation {
             self.stats.line_search_backtracks += backtracks;
             trace.push(rmax);
             // the next iteration (if any) with the tangent here unless this one contracted well
-            fresh = backtracks > 0
-                || pmax > pend_tol
-                || !self.work.factor_valid
-                || !(rmax <= o.tangent_reuse_ratio * r0);
+            let slow = backtracks > 0 || !(rmax <= o.tangent_reuse_ratio * r0);
+            fresh = slow || pmax > pend_tol || !self.work.factor_valid;
             if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {
+                self.count_new_tangent(pmax > pend_tol, slow);
                 (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
             }
             // round-off floor: the increment no longer moves anything
@@ -160,6 +163,19 @@ impl Simulation {
             iterations: o.max_iterations,
             residual: rmax,
         })
+    }
+
+    /// Counts a new tangent by its reason, the first that holds: no usable factorization
+    /// (constraints), pending constrained `motion`, a `slow` contraction.
+    fn count_new_tangent(&mut self, motion: bool, slow: bool) {
+        let st = &mut self.stats;
+        if !self.work.factor_valid {
+            st.new_tangents_constraints += 1;
+        } else if motion {
+            st.new_tangents_motion += 1;
+        } else if slow {
+            st.new_tangents_contraction += 1;
+        }
     }
 
     /// Numeric factorization of the assembled tangent. A tangent that is not positive

@@ -1,5 +1,5 @@
 //! Solver-level tests: element consistency, Newton convergence, what a scene allocates,
-//! rotated nodal constraints, adaptive stepping, error messages.
+//! rotated nodal constraints, adaptive stepping, the account of new tangents, error messages.
 #[path = "../common/mod.rs"]
 mod common;
 
@@ -9,4 +9,5 @@ mod errors;
 mod newton_convergence;
 mod rotated_constraint;
 mod scene_allocation;
+mod tangent_reuse;
 mod time_stepping;

@@ -83,6 +83,20 @@ pub struct Summary {
     /// Global assemblies (residual-only and with tangent).
     #[serde(default)]
     pub assemblies: usize,
+    /// The assemblies that also built the tangent.
+    #[serde(default)]
+    pub tangent_assemblies: usize,
+    /// Why Newton built a new tangent rather than reuse the last factorization: none was
+    /// usable (the first solve; the constrained dofs or their frames changed, as when a node
+    /// touches or a contact frame turns with its node) ...
+    #[serde(default)]
+    pub new_tangents_constraints: usize,
+    /// ... constrained dofs still had motion pending ...
+    #[serde(default)]
+    pub new_tangents_motion: usize,
+    /// ... the last iteration contracted the residual too little (or backtracked).
+    #[serde(default)]
+    pub new_tangents_contraction: usize,
     /// Numeric factorizations of the tangent (fewer than Newton iterations when the last
     /// factorization is reused).
     #[serde(default)]
@@ -95,8 +109,14 @@ pub struct Summary {
     pub wall_seconds: f64,
     /// Time in assembly, s.
     pub assembly_seconds: f64,
+    /// The part of `assembly_seconds` in the assemblies with a tangent, s.
+    #[serde(default)]
+    pub tangent_assembly_seconds: f64,
     /// Time in factorizations, s.
     pub factorization_seconds: f64,
+    /// Time in the triangular solves (one per Newton iteration), s.
+    #[serde(default)]
+    pub solve_seconds: f64,
     /// Time in material updates (summed over threads), s.
     pub material_seconds: f64,
     /// Peak resident memory of the process, bytes, where known (Linux).
@@ -285,12 +305,18 @@ fn simulate_once(
         active_set_passes: st.active_set_passes,
         uzawa_updates: st.uzawa_updates,
         assemblies: st.assemblies,
+        tangent_assemblies: st.tangent_assemblies,
+        new_tangents_constraints: st.new_tangents_constraints,
+        new_tangents_motion: st.new_tangents_motion,
+        new_tangents_contraction: st.new_tangents_contraction,
         factorizations: st.factorizations,
         internal_variables: st.internal_variables,
         pressure_unknowns: st.pressure_unknowns,
         wall_seconds: wall.elapsed().as_secs_f64(),
         assembly_seconds: st.assembly_seconds,
+        tangent_assembly_seconds: st.tangent_assembly_seconds,
         factorization_seconds: st.factorization_seconds,
+        solve_seconds: st.solve_seconds,
         material_seconds: st.material_seconds,
         peak_memory_bytes: result::peak_memory_bytes(),
         contact: scene.solver.contact,
