@@ -22,7 +22,7 @@ pub use bc::{Component, Condition, History, NodalConstraint};
 pub use error::{Error, Result};
 pub use material::{Constitutive, NeoHookean, StressTangent};
 pub use mesh::{BoundaryEdge, Mesh, MeshExt};
-pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot};
+pub use output::{RunOutput, Sample, SolverStats, SurfaceSnapshot, TangentAccount};
 pub use shape::ElementOrder;
 pub use solver::{
     ActiveSet, ElementChoice, FormulationOptions, NewtonOptions, NoActiveSet, NodalTerm, Outputs,

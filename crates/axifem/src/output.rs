@@ -32,22 +32,9 @@ pub struct SolverStats {
     pub line_search_backtracks: usize,
     /// Assemblies (residual + tangent).
     pub assemblies: usize,
-    /// Assemblies that also built the tangent (the rest built the residual alone).
+    /// The assemblies that built a tangent, and why.
     #[serde(default)]
-    pub tangent_assemblies: usize,
-    /// Why Newton assembled a new tangent instead of reusing the last factorization
-    /// (modified Newton): there was none yet, or the constrained dofs or their frames had
-    /// changed (contact, a frame that followed its node on a curved indenter).
-    #[serde(default)]
-    pub new_tangents_constraints: usize,
-    /// ... constrained dofs still had motion pending (a prescribed increment, a contact
-    /// target that moved), which a residual-only pass leaves out of the free right-hand side.
-    #[serde(default)]
-    pub new_tangents_motion: usize,
-    /// ... the last iteration contracted the residual by less than
-    /// [`crate::NewtonOptions::tangent_reuse_ratio`], or its line search backtracked.
-    #[serde(default)]
-    pub new_tangents_contraction: usize,
+    pub tangents: TangentAccount,
     /// Symbolic analyses.
     pub symbolic_factorizations: usize,
     /// Numeric factorizations.
@@ -65,6 +52,25 @@ pub struct SolverStats {
     pub material_seconds: f64,
     /// Wall time inside `run`, s.
     pub wall_seconds: f64,
+}
+
+/// How a run built its tangents. Newton reuses its last factorization (modified Newton)
+/// until it has a reason for a new tangent; each new tangent is counted under the first
+/// reason that holds, so that the three reasons add up to `assemblies` (in a run without
+/// failed assemblies).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct TangentAccount {
+    /// Assemblies that built the tangent too (the others built the residual alone).
+    pub assemblies: usize,
+    /// No usable factorization: the first solve, or the constrained dofs or their frames
+    /// had changed (contact, a frame that followed its node on a curved indenter).
+    pub for_constraints: usize,
+    /// Constrained dofs still had motion pending (a prescribed increment, a contact target
+    /// that moved), which a residual-only pass leaves out of the free right-hand side.
+    pub for_motion: usize,
+    /// The last iteration contracted the residual by less than
+    /// [`crate::NewtonOptions::tangent_reuse_ratio`], or its line search backtracked.
+    pub for_contraction: usize,
 }
 
 /// Recorded values at one sample time.

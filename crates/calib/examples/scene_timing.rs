@@ -250,7 +250,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 row.push_str(&format!(" {} |", v.threads));
             }
             if breakdown {
-                let residual = s.assemblies - s.tangent_assemblies;
+                let (account, residual) = (s.tangents, s.assemblies - s.tangents.assemblies);
                 let each = |seconds: f64, n: usize| {
                     if n == 0 {
                         "-".to_string()
@@ -266,13 +266,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     s.newton_iterations,
                     each(s.solve_seconds, s.newton_iterations),
                     each(s.assembly_seconds - s.tangent_assembly_seconds, residual),
-                    s.tangent_assemblies,
-                    each(s.tangent_assembly_seconds, s.tangent_assemblies),
+                    account.assemblies,
+                    each(s.tangent_assembly_seconds, account.assemblies),
                     s.factorizations,
                     each(s.factorization_seconds, s.factorizations),
-                    s.new_tangents_constraints,
-                    s.new_tangents_motion,
-                    s.new_tangents_contraction,
+                    account.for_constraints,
+                    account.for_motion,
+                    account.for_contraction,
                     share(rest),
                 );
                 continue;

@@ -140,7 +140,7 @@ impl Simulation {
         let seconds = clock.elapsed().as_secs_f64();
         self.stats.assembly_seconds += seconds;
         if tangent {
-            self.stats.tangent_assemblies += 1;
+            self.stats.tangents.assemblies += 1;
             self.stats.tangent_assembly_seconds += seconds;
         }
         // one element in MATERIAL_TIMING_STRIDE was timed

@@ -168,13 +168,13 @@ impl Simulation {
     /// Counts a new tangent by its reason, the first that holds: no usable factorization
     /// (constraints), pending constrained `motion`, a `slow` contraction.
     fn count_new_tangent(&mut self, motion: bool, slow: bool) {
-        let st = &mut self.stats;
+        let account = &mut self.stats.tangents;
         if !self.work.factor_valid {
-            st.new_tangents_constraints += 1;
+            account.for_constraints += 1;
         } else if motion {
-            st.new_tangents_motion += 1;
+            account.for_motion += 1;
         } else if slow {
-            st.new_tangents_contraction += 1;
+            account.for_contraction += 1;
         }
     }
 

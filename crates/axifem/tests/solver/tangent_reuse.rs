@@ -1,5 +1,5 @@
-//! The solver's account of its tangents: every tangent assembly of a run is counted under
-//! exactly one reason (`SolverStats::new_tangents_*`), and each reason is the one that holds
+//! The solver's account of its tangents (`SolverStats::tangents`): every tangent assembly
+//! of a run is counted under exactly one reason, and each reason is the one that holds
 //! on problems built to have it: a bonded cylinder compressed 5 % over ten steps (neo-Hookean
 //! G = 1 kPa, K = 10 kPa), with the prescribed top moved by the predictor or left behind.
 
@@ -55,11 +55,8 @@ fn compress(newton: NewtonOptions, extrapolate: bool) -> (SolverStats, f64) {
 }
 
 fn reasons(st: &SolverStats) -> [usize; 3] {
-    [
-        st.new_tangents_constraints,
-        st.new_tangents_motion,
-        st.new_tangents_contraction,
-    ]
+    let a = st.tangents;
+    [a.for_constraints, a.for_motion, a.for_contraction]
 }
 
 /// Every tangent assembly has its one reason, and the constrained set, fixed from the first
@@ -70,16 +67,16 @@ fn assert_accounted(name: &str, st: &SolverStats) {
     assert_eq!(st.cutbacks, 0, "{name}");
     assert_eq!(
         reasons(st).iter().sum::<usize>(),
-        st.tangent_assemblies,
+        st.tangents.assemblies,
         "{name}: {:?} against {} tangent assemblies",
         reasons(st),
-        st.tangent_assemblies
+        st.tangents.assemblies
     );
     assert_eq!(
-        st.new_tangents_constraints, 1,
+        st.tangents.for_constraints, 1,
         "{name}: the first solve only"
     );
-    assert!(st.tangent_assemblies <= st.assemblies, "{name}");
+    assert!(st.tangents.assemblies <= st.assemblies, "{name}");
     assert!(
         st.tangent_assembly_seconds <= st.assembly_seconds && st.tangent_assembly_seconds > 0.0,
         "{name}"
@@ -96,9 +93,9 @@ fn every_new_tangent_has_its_reason() {
     };
     let (st, f_full) = compress(full, true);
     assert_accounted("full Newton", &st);
-    assert_eq!(st.factorizations, st.tangent_assemblies);
+    assert_eq!(st.factorizations, st.tangents.assemblies);
     assert_eq!(
-        st.new_tangents_contraction + st.steps,
+        st.tangents.for_contraction + st.steps,
         st.newton_iterations,
         "full Newton: one new tangent per iteration but each step's last"
     );
@@ -107,13 +104,13 @@ fn every_new_tangent_has_its_reason() {
     // on their targets, nothing is pending after the first steps
     let (st, f_modified) = compress(NewtonOptions::default(), true);
     assert_accounted("modified Newton, extrapolated", &st);
-    assert!(st.new_tangents_motion <= 1, "{:?}", reasons(&st));
+    assert!(st.tangents.for_motion <= 1, "{:?}", reasons(&st));
 
     // without extrapolation every step starts with the top's increment pending: each step
     // after the first gets a new tangent for it
     let (st, f_still) = compress(NewtonOptions::default(), false);
     assert_accounted("modified Newton, not extrapolated", &st);
-    assert_eq!(st.new_tangents_motion, 9, "{:?}", reasons(&st));
+    assert_eq!(st.tangents.for_motion, 9, "{:?}", reasons(&st));
 
     // the account changes the cost, not the solution
     for f in [f_modified, f_still] {

@@ -83,20 +83,9 @@ pub struct Summary {
     /// Global assemblies (residual-only and with tangent).
     #[serde(default)]
     pub assemblies: usize,
-    /// The assemblies that also built the tangent.
+    /// The assemblies that built a tangent, and why (the solver's account).
     #[serde(default)]
-    pub tangent_assemblies: usize,
-    /// Why Newton built a new tangent rather than reuse the last factorization: none was
-    /// usable (the first solve; the constrained dofs or their frames changed, as when a node
-    /// touches or a contact frame turns with its node) ...
-    #[serde(default)]
-    pub new_tangents_constraints: usize,
-    /// ... constrained dofs still had motion pending ...
-    #[serde(default)]
-    pub new_tangents_motion: usize,
-    /// ... the last iteration contracted the residual too little (or backtracked).
-    #[serde(default)]
-    pub new_tangents_contraction: usize,
+    pub tangents: axifem::TangentAccount,
     /// Numeric factorizations of the tangent (fewer than Newton iterations when the last
     /// factorization is reused).
     #[serde(default)]
@@ -305,10 +294,7 @@ fn simulate_once(
         active_set_passes: st.active_set_passes,
         uzawa_updates: st.uzawa_updates,
         assemblies: st.assemblies,
-        tangent_assemblies: st.tangent_assemblies,
-        new_tangents_constraints: st.new_tangents_constraints,
-        new_tangents_motion: st.new_tangents_motion,
-        new_tangents_contraction: st.new_tangents_contraction,
+        tangents: st.tangents,
         factorizations: st.factorizations,
         internal_variables: st.internal_variables,
         pressure_unknowns: st.pressure_unknowns,
