@@ -16,10 +16,10 @@
 //! optimiser or the network does.
 //!
 //! Designs, from one set of simulations: flat only, without and with the box prior below;
-//! flat + sharp; flat + sharp with a linear
-//! baseline drift as a further nuisance per curve (the fit's prior without an approach,
-//! `calibrate::DRIFT_PRIOR_PER_S` x peak per s); flat + sharp with the cytoplasm (`g_c`,
-//! `k_c`) known; with `kappa_z` known; with both known; with the force scale known exactly; with noise 0.3 % of the peak;
+//! flat + sharp; flat + sharp with a linear baseline drift as a further nuisance per curve
+//! (the fit's prior without an approach, `calibrate::DRIFT_PRIOR_PER_S` x peak per s);
+//! flat + sharp with the cytoplasm (`g_c`, `k_c`) known; with `kappa_z` known; with both
+//! known; with the force scale known exactly; with noise 0.3 % of the peak;
 //! flat + sharp with the model's box as a prior (each normalised parameter with the sd of a
 //! uniform on [0, 1]); and, last, with the ramp's shape nuisance that the fit carries too
 //! (`calibrate::shape_functions`, prior from `calibrate::mesh_shape_error`).

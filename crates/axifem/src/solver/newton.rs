@@ -73,9 +73,10 @@ impl Simulation {
         let pending_max =
             (0..self.model.pattern.n).fold(0.0f64, |m, d| m.max(self.pending(d).abs()));
         let pend_tol = PENDING_REUSE_TOLERANCE * self.model.length;
-        let mut fresh = !self.work.factor_valid || pending_max > pend_tol;
+        let motion = pending_max > pend_tol;
+        let mut fresh = !self.work.factor_valid || motion;
         if fresh {
-            self.count_new_tangent(pending_max > pend_tol, false);
+            self.count_new_tangent(motion, false);
         }
         let (mut rmax, mut fscale, mut pmax) = if residual_current && !fresh {
             self.residual_norms()?
@@ -141,9 +142,10 @@ impl Simulation {
             trace.push(rmax);
             // the next iteration (if any) with the tangent here unless this one contracted well
             let slow = backtracks > 0 || !(rmax <= o.tangent_reuse_ratio * r0);
-            fresh = slow || pmax > pend_tol || !self.work.factor_valid;
+            let motion = pmax > pend_tol;
+            fresh = slow || motion || !self.work.factor_valid;
             if fresh && !(pmax <= disp_tol && rmax <= self.force_tolerance(fscale)) {
-                self.count_new_tangent(pmax > pend_tol, slow);
+                self.count_new_tangent(motion, slow);
                 (rmax, fscale, pmax) = self.assemble(t, dt, true, hook)?;
             }
             // round-off floor: the increment no longer moves anything

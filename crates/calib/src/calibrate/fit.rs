@@ -130,6 +130,16 @@ pub(super) struct FitEnd {
 }
 
 impl FitEnd {
+    /// An end before the budget, for the reason `stop`.
+    fn stopped(stop: String, jac: Vec<Vec<f64>>, fresh: bool) -> Self {
+        FitEnd {
+            stop,
+            jac,
+            fresh,
+            budget_gain: None,
+        }
+    }
+
     /// The end at the simulation budget `budget`, the last accepted step having lowered the
     /// objective by `last_gain`.
     fn at_budget(budget: usize, last_gain: f64, jac: Vec<Vec<f64>>, fresh: bool) -> Self {
@@ -233,12 +243,6 @@ pub(super) fn fit(
     let mut fresh = true;
     let mut lambda = 1e-3;
     let mut last_gain = f64::INFINITY;
-    let end = |stop: String, jac: Vec<Vec<f64>>, fresh: bool| FitEnd {
-        stop,
-        jac,
-        fresh,
-        budget_gain: None,
-    };
     let noise_band = |e: &Evaluation| {
         let n = e.n_data.max(1) as f64;
         e.chi2 / n <= 1.0 + 3.0 * (2.0 / n).sqrt()
@@ -258,7 +262,11 @@ pub(super) fn fit(
             }
         }
         if trials.is_empty() {
-            return Ok(end("singular normal equations".into(), jac, fresh));
+            return Ok(FitEnd::stopped(
+                "singular normal equations".into(),
+                jac,
+                fresh,
+            ));
         }
         let pts: Vec<Vec<f64>> = trials.iter().map(|(_, t)| t.clone()).collect();
         let predicted: Vec<f64> = pts
@@ -311,7 +319,7 @@ pub(super) fn fit(
                     && last_gain < CONVERGED_GAIN
                     && predicted_gain(problem, &jac, theta, &at.r) < CONVERGED_GAIN
                 {
-                    return Ok(end(
+                    return Ok(FitEnd::stopped(
                         format!(
                             "chi^2 / n = {:.3} within the noise band and the last step lowered the objective by {:.2} (< {CONVERGED_GAIN}, and less predicted)",
                             at.chi2 / at.n_data.max(1) as f64,
@@ -330,7 +338,7 @@ pub(super) fn fit(
                         || predicted_gain(problem, &jac, theta, &at.r)
                             < options.tolerance * at.cost())
                 {
-                    return Ok(end(
+                    return Ok(FitEnd::stopped(
                         format!(
                             "objective improved by {gain_rel:.2e} < tolerance {:.1e}",
                             options.tolerance
@@ -340,7 +348,7 @@ pub(super) fn fit(
                     ));
                 }
                 if moved < 1e-5 {
-                    return Ok(end("step below 1e-5 in u".into(), jac, fresh));
+                    return Ok(FitEnd::stopped("step below 1e-5 in u".into(), jac, fresh));
                 }
                 if quality < 0.25 && diagnostics.simulations + n_theta + 2 <= budget {
                     jac = problem.jacobian(theta, at)?;
@@ -353,7 +361,7 @@ pub(super) fn fit(
                 if fresh {
                     lambda *= 30.0;
                     if lambda > 1e6 {
-                        return Ok(end(
+                        return Ok(FitEnd::stopped(
                             "no decrease along the gradient: at a minimum".into(),
                             jac,
                             fresh,
